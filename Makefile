@@ -1,0 +1,39 @@
+# sh-gym: two entry points, `make demo` and `make test`. Both create .venv if
+# missing, install the project into it, and are fast when already installed.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+# torch first, pinned: this machine holds a CPU build of 2.13.0 on disk; an
+# unpinned torch (pulled by stable-baselines3) would fetch a multi-GB CUDA build.
+TORCH := torch==2.13.0
+EXTRAS := rl,test,notebooks,ray
+
+.PHONY: demo test install lint bench clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q $(TORCH)
+	$(PY) -m pip install -q -e ".[$(EXTRAS)]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+lint: install
+	$(PY) -m ruff check sh_gym planners evaluation tests benchmarks
+
+test: install lint
+	$(PY) -m pytest -q -m "not slow"
+
+demo: install
+	$(PY) -m evaluation.demo --out results
+
+bench: install
+	$(PY) benchmarks/env_speed.py
+	$(PY) benchmarks/sh_fit.py
+
+clean:
+	rm -rf $(VENV) results .pytest_cache

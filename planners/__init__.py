@@ -1,0 +1,10 @@
+"""Planners for sh_gym envs: SH-MPC, ellipsoid baselines, RL policies.
+
+`planners.make(name, env, **config)` builds a registered planner; every planner
+has the stable-baselines3 `predict(obs, state=None, episode_start=None,
+deterministic=True) -> (action, state)` signature.
+"""
+
+from planners.registry import make, register, registered
+
+__all__ = ["make", "register", "registered"]
