@@ -1,0 +1,174 @@
+"""Solver choice for the MPC: built once per planner, re-solved with parameters.
+
+- SQP: CasADi `sqpmethod` with the `qrqp` active-set QP, exact Hessian
+  (regularised to stay convex), warm-started primal and dual. The default.
+- IPOPT: interior point; slower per step here but robust. Also the fallback
+  `MPCSolver` tries when the primary solver fails.
+- FATROP: structure-exploiting interior point, where the CasADi build has it;
+  needs `Formulation.MULTIPLE_SHOOTING` (stage-ordered variables).
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from planners.mpc.problem import Formulation, MPCProblem
+
+
+class SolverKind(str, enum.Enum):
+    SQP = "sqp"
+    IPOPT = "ipopt"
+    FATROP = "fatrop"
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """Solver settings.
+
+    kind: primary `SolverKind`. fallback_ipopt: retry with Ipopt when the primary fails.
+    max_iter: iteration cap of the primary solver (SQP iterations / IP iterations).
+    fallback_max_iter: Ipopt's cap when used as fallback. tol: feasibility tolerance
+    (constraint units, m or m^2) for accepting a returned point.
+    """
+
+    kind: SolverKind = SolverKind.SQP
+    fallback_ipopt: bool = True
+    max_iter: int = 30
+    fallback_max_iter: int = 100
+    tol: float = 1e-4
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", SolverKind(self.kind))
+        if int(self.max_iter) != self.max_iter or self.max_iter < 1:
+            raise ValueError(f"max_iter must be a positive integer, got {self.max_iter!r}")
+        if int(self.fallback_max_iter) != self.fallback_max_iter or self.fallback_max_iter < 1:
+            raise ValueError(
+                f"fallback_max_iter must be a positive integer, got {self.fallback_max_iter!r}"
+            )
+        if not (np.isfinite(self.tol) and self.tol > 0):
+            raise ValueError(f"tol must be > 0, got {self.tol!r}")
+
+
+def available_kinds() -> list[SolverKind]:
+    """Solver kinds this CasADi build has."""
+    names = {SolverKind.SQP: "sqpmethod", SolverKind.IPOPT: "ipopt", SolverKind.FATROP: "fatrop"}
+    return [k for k, n in names.items() if ca.has_nlpsol(n)]
+
+
+def make_nlpsol(problem: MPCProblem, kind: SolverKind, max_iter: int) -> ca.Function:
+    """A CasADi nlpsol for `problem`, quiet, with `max_iter` iterations."""
+    kind = SolverKind(kind)
+    if kind is SolverKind.SQP:
+        opts = {
+            "qpsol": "qrqp",
+            "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+            "hessian_approximation": "exact",
+            "convexify_strategy": "regularize",
+            "max_iter": int(max_iter),
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        return ca.nlpsol("mpc_sqp", "sqpmethod", problem.nlp, opts)
+    if kind is SolverKind.IPOPT:
+        opts = {
+            "ipopt": {
+                "print_level": 0,
+                "max_iter": int(max_iter),
+                "sb": "yes",
+                "tol": 1e-8,
+                "warm_start_init_point": "yes",
+                "mu_init": 1e-3,
+            },
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        return ca.nlpsol("mpc_ipopt", "ipopt", problem.nlp, opts)
+    if kind is SolverKind.FATROP:
+        if problem.config.formulation is not Formulation.MULTIPLE_SHOOTING:
+            raise ValueError("FATROP needs MPCConfig(formulation='multiple-shooting')")
+        opts = {
+            "structure_detection": "auto",
+            "fatrop": {"print_level": 0, "max_iter": int(max_iter)},
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        return ca.nlpsol("mpc_fatrop", "fatrop", problem.nlp, opts)
+    raise ValueError(f"unknown solver kind {kind!r}")
+
+
+@dataclass
+class SolveResult:
+    """One solve: w (n_w,), duals, status text, success (converged and feasible), iterations."""
+
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    status: str
+    success: bool
+    iterations: int
+    violation: float
+    solver: str
+    time_ms: float
+
+
+class MPCSolver:
+    """The primary solver (and the Ipopt fallback), built once; `solve` re-solves."""
+
+    def __init__(self, problem: MPCProblem, config: SolverConfig) -> None:
+        self.problem = problem
+        self.config = config
+        self.primary = make_nlpsol(problem, config.kind, config.max_iter)
+        self.fallback = None
+        if config.fallback_ipopt:
+            self.fallback = make_nlpsol(problem, SolverKind.IPOPT, config.fallback_max_iter)
+        self._g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
+        self.n_builds = 1  # solvers are built here only; tests assert this stays 1
+
+    def _violation(self, w: np.ndarray, p: np.ndarray) -> float:
+        pr = self.problem
+        if not np.all(np.isfinite(w)):
+            return np.inf
+        g = np.asarray(self._g(w, p)).ravel()
+        if not np.all(np.isfinite(g)):
+            return np.inf
+        v = max(np.max(pr.lbx - w, initial=0.0), np.max(w - pr.ubx, initial=0.0))
+        if g.size:
+            v = max(v, np.max(pr.lbg - g, initial=0.0), np.max(g - pr.ubg, initial=0.0))
+        return float(v)
+
+    def _run(self, solver: ca.Function, name: str, p, w0, lam_x0, lam_g0) -> SolveResult:
+        pr = self.problem
+        t0 = time.perf_counter()
+        try:
+            args = {"x0": w0, "p": p, "lbx": pr.lbx, "ubx": pr.ubx, "lbg": pr.lbg, "ubg": pr.ubg}
+            if lam_x0 is not None:
+                args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
+            sol = solver(**args)
+            stats = solver.stats()
+            w = np.asarray(sol["x"]).ravel()
+            lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+            status = str(stats.get("return_status", "unknown"))
+            ok = bool(stats.get("success", False))
+            iters = int(stats.get("iter_count", -1))
+        except Exception as exc:  # a solver error must never escape the control loop
+            w, lam_x, lam_g = np.full(pr.n_w, np.nan), None, None
+            status, ok, iters = f"exception: {type(exc).__name__}: {exc}", False, -1
+        ms = 1e3 * (time.perf_counter() - t0)
+        viol = self._violation(w, p)
+        success = ok and viol <= self.config.tol
+        return SolveResult(w, lam_x, lam_g, status, success, iters, viol, name, ms)
+
+    def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
+        """Primary solve, then the Ipopt fallback if that failed. Returns the attempts in order."""
+        attempts = [self._run(self.primary, self.config.kind.value, p, w0, lam_x0, lam_g0)]
+        if not attempts[-1].success and self.fallback is not None:
+            attempts.append(self._run(self.fallback, SolverKind.IPOPT.value, p, w0, None, None))
+        return attempts
