@@ -7,4 +7,8 @@ deterministic=True) -> (action, state)` signature.
 
 from planners.registry import make, register, registered
 
+register("sh-mpc", "planners.sh_mpc:make_sh_mpc")
+
 __all__ = ["make", "register", "registered"]
+
+register("goal-seeker", "planners.greedy:make_goal_seeker")
