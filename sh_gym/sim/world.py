@@ -1,0 +1,205 @@
+"""The PyBullet world of one env: a physics client, the floor, the obstacles and the drone.
+
+Each `World` owns its own `BulletClient` (DIRECT, or GUI for `render_mode="human"`),
+so many envs in one process do not interfere. Units: SI; world frame z up.
+
+The drone is a single-body multibody built from primitive collision shapes (no
+URDF): a central box plus four thin rotor-disk cylinders, all inside the ball of
+radius `QuadrotorParams.agent_radius` around the centre of mass. Its mass and
+principal inertia are set explicitly from `QuadrotorParams` (PyBullet would
+otherwise derive an inertia from the collision shapes). Every physics step the
+four rotor thrusts (at the rotor hubs, along body z), the yaw reaction torque
+and a linear body-frame drag force are applied in the body (LINK) frame; gravity
+is PyBullet's. PyBullet clears external forces after each step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import pybullet as p
+from pybullet_utils.bullet_client import BulletClient
+
+from sh_gym.scenarios.types import Obstacle
+from sh_gym.sim.quadrotor import GRAVITY, QuadrotorParams
+
+
+class World:
+    """Physics world with one drone; see the module docstring.
+
+    Args:
+        params: airframe parameters.
+        physics_hz: physics rate (Hz); one `step()` advances 1 / physics_hz seconds.
+        gui: open the PyBullet GUI instead of a headless DIRECT client.
+    """
+
+    def __init__(self, params: QuadrotorParams, physics_hz: float, gui: bool = False) -> None:
+        if not physics_hz > 0:
+            raise ValueError(f"physics_hz must be positive, got {physics_hz}")
+        self.params = params
+        self.dt = 1.0 / physics_hz
+        self.gui = gui
+        self._client: BulletClient | None = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+        self.drone = -1
+        self.floor = -1
+        self.obstacle_ids: list[int] = []
+        self._rotor_pos = [(x, y, params.rotor_disk_height()) for x, y in params.rotor_positions]
+        self._drag = tuple(-d for d in params.drag_coeff)
+        self._centers = np.zeros((0, 3))
+        self._radii = np.zeros(0)
+
+    @property
+    def client(self) -> BulletClient:
+        if self._client is None:
+            raise RuntimeError("the World is closed")
+        return self._client
+
+    # ----------------------------------------------------------------- scene
+    def reset(
+        self,
+        obstacles: Sequence[Obstacle],
+        position: Sequence[float],
+        yaw: float,
+    ) -> None:
+        """Rebuild the scene: floor, obstacles (at their given poses) and the drone at rest."""
+        c = self.client
+        c.resetSimulation()
+        c.setGravity(0.0, 0.0, -GRAVITY)
+        c.setTimeStep(self.dt)
+        if self.gui:
+            c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
+        try:
+            from sh_gym.sim import bodies
+        except ImportError:  # TEMPORARY until ENV-A's bodies module lands
+            if obstacles:
+                raise
+            self.floor = c.createMultiBody(0, c.createCollisionShape(p.GEOM_PLANE))
+            self.obstacle_ids = []
+        else:
+            self.floor = bodies.create_floor(c)
+            self.obstacle_ids = list(bodies.create_obstacle_bodies(c, obstacles))
+        self.drone = self._create_drone(position, yaw)
+        self._set_bounding_balls(obstacles)
+
+    def move_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
+        """Teleport the obstacle bodies to the poses in `obstacles` (same order as at reset)."""
+        from sh_gym.sim import bodies
+
+        bodies.move_obstacle_bodies(self.client, self.obstacle_ids, obstacles)
+        self._set_bounding_balls(obstacles)
+
+    def _set_bounding_balls(self, obstacles: Sequence[Obstacle]) -> None:
+        from sh_gym.scenarios.geometry import bounding_radius
+
+        self._centers = np.array([o.center for o in obstacles], dtype=float).reshape(-1, 3)
+        self._radii = np.array([bounding_radius(o) for o in obstacles], dtype=float)
+
+    def _create_drone(self, position: Sequence[float], yaw: float) -> int:
+        c, prm = self.client, self.params
+        hx, hy, hz = prm.body_half_extents
+        h = prm.rotor_disk_height()
+        n = 1 + len(prm.rotor_positions)
+        frames = [[0.0, 0.0, 0.0]] + [[x, y, h] for x, y in prm.rotor_positions]
+        kw = dict(
+            shapeTypes=[p.GEOM_BOX] + [p.GEOM_CYLINDER] * (n - 1),
+            halfExtents=[[hx, hy, hz]] + [[0.0, 0.0, 0.0]] * (n - 1),
+            radii=[0.0] + [prm.prop_radius] * (n - 1),
+            lengths=[0.0] + [0.01] * (n - 1),
+        )
+        col = c.createCollisionShapeArray(collisionFramePositions=frames, **kw)
+        vis = c.createVisualShapeArray(
+            visualFramePositions=frames,
+            rgbaColors=[[0.15, 0.15, 0.15, 1.0]]
+            + [[0.9, 0.2, 0.2, 1.0], [0.2, 0.2, 0.9, 1.0]] * ((n - 1) // 2),
+            **kw,
+        )
+        quat = c.getQuaternionFromEuler((0.0, 0.0, yaw))
+        body = c.createMultiBody(prm.mass, col, vis, list(position), quat)
+        c.changeDynamics(
+            body,
+            -1,
+            localInertiaDiagonal=list(prm.inertia),
+            linearDamping=0.0,
+            angularDamping=0.0,
+        )
+        return body
+
+    # --------------------------------------------------------------- dynamics
+    def drone_state(self) -> tuple[tuple, tuple, tuple, tuple]:
+        """(position, quaternion xyzw, linear velocity, angular velocity), world frame."""
+        c = self.client
+        pos, quat = c.getBasePositionAndOrientation(self.drone)
+        vel, ang = c.getBaseVelocity(self.drone)
+        return pos, quat, vel, ang
+
+    def apply_rotor_forces(
+        self, thrusts: np.ndarray, yaw_torque: float, vel_body: np.ndarray
+    ) -> None:
+        """Apply rotor thrusts (N), yaw reaction torque (N m) and linear drag for one step.
+
+        `vel_body` is the drone's velocity in the body frame (m/s), for the drag force.
+        """
+        c, d = self.client, self.drone
+        frame = p.LINK_FRAME
+        for i, pos in enumerate(self._rotor_pos):
+            c.applyExternalForce(d, -1, (0.0, 0.0, float(thrusts[i])), pos, frame)
+        kx, ky, kz = self._drag
+        drag = (kx * float(vel_body[0]), ky * float(vel_body[1]), kz * float(vel_body[2]))
+        c.applyExternalForce(d, -1, drag, (0.0, 0.0, 0.0), frame)
+        c.applyExternalTorque(d, -1, (0.0, 0.0, yaw_torque), frame)
+
+    def step(self) -> None:
+        """Advance the physics by one step of `dt` seconds."""
+        self.client.stepSimulation()
+
+    def in_contact(self) -> bool:
+        """Whether the drone's collision shape touches anything (an obstacle or the floor)."""
+        return len(self.client.getContactPoints(bodyA=self.drone)) > 0
+
+    def clearance(self, position: Sequence[float]) -> float:
+        """True distance (m) from the drone's collision shape to the nearest obstacle.
+
+        The floor is excluded. Negative when penetrating; `inf` with no obstacles.
+        Exact: a bounding-ball bound prunes the obstacles, PyBullet's
+        `getClosestPoints` measures the rest.
+        """
+        if len(self.obstacle_ids) == 0:
+            return math.inf
+        centre_dist = np.linalg.norm(self._centers - np.asarray(position), axis=1)
+        upper = float(centre_dist.min())  # both centres lie inside their shapes
+        lower = centre_dist - self._radii - self.params.agent_radius
+        best = upper
+        c = self.client
+        for i in np.flatnonzero(lower <= upper):
+            for pt in c.getClosestPoints(self.drone, self.obstacle_ids[i], best):
+                best = min(best, pt[8])
+        return float(best)
+
+    # -------------------------------------------------------------- rendering
+    def render(
+        self,
+        width: int,
+        height: int,
+        eye: Sequence[float],
+        target: Sequence[float],
+        up: Sequence[float] = (0.0, 0.0, 1.0),
+        fov: float = 60.0,
+    ) -> np.ndarray:
+        """An RGB image (height, width, 3) uint8 from TinyRenderer (headless)."""
+        c = self.client
+        view = c.computeViewMatrix(list(eye), list(target), list(up))
+        proj = c.computeProjectionMatrixFOV(fov, width / height, 0.05, 100.0)
+        img = c.getCameraImage(width, height, view, proj, renderer=p.ER_TINY_RENDERER, shadow=0)
+        rgba = np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)
+        return np.ascontiguousarray(rgba[:, :, :3])
+
+    def close(self) -> None:
+        """Disconnect the client; safe to call more than once."""
+        if self._client is not None:
+            try:
+                self._client.disconnect()
+            except p.error:
+                pass
+            self._client = None
