@@ -1,0 +1,223 @@
+"""``SHFreeSpace``: configuration plus a reusable fitter, cloud in, :class:`SHRegion` out.
+
+Frame: body-centred (agent centre at the origin), world-aligned axes (rotate the lidar cloud
+into world-aligned axes before fitting); metres. Never raises on bad *data* (NaN, empty,
+intrusion): the result's :class:`FitStatus` says what happened and the region is the
+documented fallback. Wrong array *shapes* are programming errors and raise ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planners.sh.basis import n_coefficients, real_sh
+from planners.sh.fit import (
+    FitMethod,
+    QPSolver,
+    SphereLSQ,
+    direction_buckets,
+    largest_sphere_radius,
+)
+from planners.sh.preprocess import (
+    DirectionIndex,
+    angular_margin,
+    erode_geometric,
+    erode_radial,
+    radius_of_concern,
+    split_cloud,
+)
+from planners.sh.region import FitStatus, SHRegion
+from planners.sh.sampling import angular_spacing
+
+__all__ = ["Erosion", "SHFreeSpace", "FreeDistances"]
+
+
+class Erosion(enum.Enum):
+    """``GEOMETRIC``: first entry into an inflated point. ``RADIAL``: ``range - r``."""
+
+    GEOMETRIC = "geometric"
+    RADIAL = "radial"
+
+
+@dataclass(frozen=True)
+class FreeDistances:
+    """Preprocessing output: measured directions ``(m, 3)`` and eroded free distances ``(m,)``."""
+
+    directions: np.ndarray
+    free: np.ndarray
+    sphere_upper: np.ndarray | None
+    n_invalid: int
+
+
+@dataclass(frozen=True)
+class SHFreeSpace:
+    """Spherical-harmonic free-space estimator (configuration + cached fitter).
+
+    Attributes:
+        order: SH degree ``L`` (``(L+1)**2`` coefficients).
+        radius: radius of concern ``R`` (m); points beyond are pulled in to ``R``; default
+            ``v_max * T + r_agent`` = 2 m/s * 2 s + 0.2 m.
+        agent_radius: ``r_agent`` (m), taken off by erosion; the region bounds the centre.
+        n_sphere_points: Fibonacci points carrying the objective and ``0 <= A x <= b``.
+        sphere_bound: ``b`` (m); default ``R - r_agent`` (the farthest the centre need go).
+        coefficient_bound: box ``|x_j| <= h`` (m); default ``4 R``.
+        erosion: :class:`Erosion` (geometric by default; radial only for comparison).
+        angular_margin: subtract ``margin_scale * d_i * delta_i`` from each free distance,
+            ``delta_i`` the angle to the ``margin_neighbours``-th nearest ray.
+        erode_sphere_points: also bound ``A x`` at the sphere points by the geometric free
+            distance there (with the median-spacing margin), not only by ``b``.
+        solver, method: QP back end and working-set vs full QP.
+        tol: feasibility tolerance of the working-set check and the solvers (m).
+    """
+
+    order: int = 4
+    radius: float = field(default_factory=radius_of_concern)
+    agent_radius: float = 0.2
+    n_sphere_points: int = 1000
+    sphere_bound: float | None = None
+    coefficient_bound: float | None = None
+    erosion: Erosion = Erosion.GEOMETRIC
+    angular_margin: bool = True
+    margin_scale: float = 1.0
+    margin_neighbours: int = 4
+    erode_sphere_points: bool = True
+    solver: QPSolver = QPSolver.DAQP
+    method: FitMethod = FitMethod.WORKING_SET
+    tol: float = 1e-9
+    _cache: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if int(self.order) != self.order or self.order < 0:
+            raise ValueError(f"order must be a non-negative integer, got {self.order}")
+        if not self.agent_radius >= 0.0:
+            raise ValueError(f"agent_radius must be >= 0 m, got {self.agent_radius}")
+        if not self.radius > self.agent_radius:
+            raise ValueError(f"radius {self.radius} m must exceed agent_radius")
+        if self.n_sphere_points < n_coefficients(self.order):
+            raise ValueError(f"n_sphere_points must be >= {n_coefficients(self.order)}")
+        if self.sphere_bound is not None and not self.sphere_bound > 0.0:
+            raise ValueError(f"sphere_bound must be > 0 m, got {self.sphere_bound}")
+        if self.coefficient_bound is not None and not self.coefficient_bound > 0.0:
+            raise ValueError(f"coefficient_bound must be > 0, got {self.coefficient_bound}")
+        if not self.margin_scale >= 0.0 or self.margin_neighbours < 1:
+            raise ValueError("margin_scale must be >= 0 and margin_neighbours >= 1")
+        if not 0.0 < self.tol < 1e-3:
+            raise ValueError(f"tol must be in (0, 1e-3), got {self.tol}")
+        for name, kind in (("erosion", Erosion), ("solver", QPSolver), ("method", FitMethod)):
+            object.__setattr__(self, name, kind(getattr(self, name)))
+
+    @property
+    def cap(self) -> float:
+        """Free distance where nothing is measured: ``R - r_agent`` (m)."""
+        return float(self.radius - self.agent_radius)
+
+    @property
+    def bound(self) -> float:
+        """Sphere bound ``b`` (m)."""
+        return float(self.cap if self.sphere_bound is None else self.sphere_bound)
+
+    @property
+    def lsq(self) -> SphereLSQ:
+        """The built-once fixed part of the QP (``A``, ``P``, sphere rows, warm start)."""
+        if "lsq" not in self._cache:
+            h = 4.0 * self.radius if self.coefficient_bound is None else self.coefficient_bound
+            self._cache["lsq"] = SphereLSQ(
+                self.order, self.n_sphere_points, self.bound, h, self.solver, self.method, self.tol
+            )
+            self._cache["sphere_index"] = DirectionIndex(self._cache["lsq"].sphere_dirs)
+        return self._cache["lsq"]
+
+    def _pattern(self, dirs: np.ndarray) -> tuple[DirectionIndex, np.ndarray, np.ndarray]:
+        """KD-tree, angular spacing and row buckets of a ray pattern, cached while it repeats."""
+        cached = self._cache.get("pattern")
+        if cached is not None and cached[0].directions.shape == dirs.shape:
+            if np.array_equal(cached[0].directions, dirs):
+                return cached
+        index = DirectionIndex(dirs)
+        spacing = angular_spacing(dirs, k=self.margin_neighbours)
+        self._cache["pattern"] = (index, spacing, direction_buckets(dirs))
+        return self._cache["pattern"]
+
+    def free_distances(self, directions: np.ndarray, ranges: np.ndarray) -> FreeDistances:
+        """Preprocess one scan: validity, pull-in to ``R``, erosion, angular margin."""
+        u = np.asarray(directions, dtype=np.float64)
+        rg = np.asarray(ranges, dtype=np.float64).ravel()
+        if u.ndim != 2 or u.shape[1] != 3 or u.shape[0] != rg.size:
+            raise ValueError(f"need directions (n, 3) and ranges (n,), got {u.shape}, {rg.shape}")
+        norm = np.linalg.norm(u, axis=1)
+        valid = np.isfinite(norm) & (norm > 0.0) & np.isfinite(rg) & (rg >= 0.0)
+        u = u[valid] / norm[valid, None]
+        rg = np.minimum(rg[valid], self.radius)
+        n_invalid = int((~valid).sum())
+        _ = self.lsq
+        if self.erosion is Erosion.RADIAL:
+            free = erode_radial(rg, self.agent_radius, self.cap)
+            spacing = self._pattern(u)[1] if self.angular_margin else None
+            upper = None
+        else:
+            index, spacing, _ = self._pattern(u)
+            free = erode_geometric(index, u, rg, self.agent_radius, self.cap)
+            upper = None
+            if self.erode_sphere_points:
+                upper = erode_geometric(
+                    self._cache["sphere_index"], u, rg, self.agent_radius, self.cap
+                )
+        if self.angular_margin and u.shape[0] > 0:
+            free = angular_margin(free, spacing, self.margin_scale)
+            if upper is not None:
+                upper = angular_margin(upper, np.median(spacing), self.margin_scale)
+        if upper is not None:
+            upper = np.minimum(upper, self.bound)
+        return FreeDistances(u, free, upper, n_invalid)
+
+    def fit(self, points: np.ndarray) -> SHRegion:
+        """Fit an ``(n, 3)`` body-centred cloud (no-hit rays as points at max range)."""
+        p = np.asarray(points, dtype=np.float64)
+        if p.size == 0:
+            p = p.reshape(0, 3)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise ValueError(f"points must have shape (n, 3), got {p.shape}")
+        u, rg, valid = split_cloud(p)
+        return self._fit(u, rg, int((~valid).sum()))
+
+    def fit_directions(self, directions: np.ndarray, ranges: np.ndarray) -> SHRegion:
+        """Fit ranges (m) along unit directions ``(n, 3)``; NaN/inf/negative ranges are invalid."""
+        return self._fit(np.asarray(directions, dtype=np.float64), np.asarray(ranges), 0)
+
+    def _fit(self, directions: np.ndarray, ranges: np.ndarray, n_bad: int) -> SHRegion:
+        t0 = time.perf_counter()
+        pre = self.free_distances(directions, ranges)
+        t1 = time.perf_counter()
+        n_invalid = n_bad + pre.n_invalid
+        info: dict[str, Any] = {"solver": self.solver.value, "method": self.method.value}
+        if pre.directions.shape[0] == 0:
+            info["preprocess_ms"] = (t1 - t0) * 1e3
+            return SHRegion.sphere(
+                self.order, 0.0, FitStatus.DEGENERATE, n_invalid=n_invalid, info=info
+            )
+        d = pre.free
+        bad = d <= 0.0
+        upper = pre.sphere_upper
+        if upper is not None:
+            upper = np.maximum(upper, 0.0)
+        status = (
+            FitStatus.INFEASIBLE
+            if bad.any()
+            else (FitStatus.DEGENERATE if n_invalid else FitStatus.OK)
+        )
+        d = np.maximum(d, 0.0)
+        C = real_sh(self.order, pre.directions)
+        x, rounds = self.lsq.solve(C, d, upper, self._pattern(pre.directions)[2])
+        info["preprocess_ms"] = (t1 - t0) * 1e3
+        info["fit_ms"] = (time.perf_counter() - t1) * 1e3
+        kw = dict(n_invalid=n_invalid, n_infeasible=int(bad.sum()), iterations=rounds, info=info)
+        if x is None:
+            bound = self.bound if upper is None else float(np.min(upper))
+            rad = largest_sphere_radius(d, bound)
+            return SHRegion.sphere(self.order, rad, FitStatus.SOLVER_FAILED, **kw)
+        return SHRegion(x, self.order, status, objective=self.lsq.objective(x), **kw)

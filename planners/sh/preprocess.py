@@ -1,0 +1,126 @@
+"""Point-cloud preprocessing: radius of concern, geometric erosion, angular-resolution margin.
+
+Frame: body-centred (agent at the origin), world-aligned axes; metres.
+
+The free distance for the agent *centre* along a unit direction ``u`` is the first point where
+the ray enters a ball of radius ``r_agent`` around any measured point ``p``:
+
+    f(u) = min_p ( u.p - sqrt(r^2 - (|p|^2 - (u.p)^2)) )  over p whose ball the ray meets,
+
+capped at ``R - r_agent`` (``R`` the radius of concern). This is *geometric* erosion. The
+paper's *radial* erosion ``|p_u| - r`` (subtract the radius along the ray's own hit) is
+optimistic at grazing incidence: a wall seen at a shallow angle is nearer to the ray than the
+ray's own hit says. Only points within angular radius ``asin(r / |p|)`` of ``u`` can matter,
+so the pairs are found with a KD-tree over unit vectors (chord metric), fully vectorised.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = [
+    "radius_of_concern",
+    "split_cloud",
+    "erode_geometric",
+    "erode_radial",
+    "DirectionIndex",
+]
+
+
+def radius_of_concern(v_max: float = 2.0, horizon: float = 2.0, agent_radius: float = 0.2) -> float:
+    """``R = v_max * T + r_agent`` (m): how far the agent's hull can reach within the horizon."""
+    if v_max <= 0 or horizon <= 0 or agent_radius < 0:
+        raise ValueError(f"need v_max, horizon > 0, agent_radius >= 0; got {v_max, horizon}")
+    return float(v_max * horizon + agent_radius)
+
+
+def split_cloud(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(n, 3)`` cloud -> ``(unit directions (k, 3), ranges (k,), valid mask (n,))``.
+
+    Rows with a non-finite coordinate or zero length are invalid and dropped.
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    rng = np.linalg.norm(p, axis=1)
+    valid = np.isfinite(rng) & (rng > 0.0)
+    rv = rng[valid]
+    return p[valid] / rv[:, None], rv, valid
+
+
+class DirectionIndex:
+    """KD-tree over a fixed set of query unit vectors, built once per lidar pattern."""
+
+    def __init__(self, directions: np.ndarray) -> None:
+        self.directions = np.ascontiguousarray(directions, dtype=np.float64)
+        self.tree = cKDTree(self.directions)
+
+    def __len__(self) -> int:
+        return self.directions.shape[0]
+
+
+def erode_geometric(
+    query: np.ndarray | DirectionIndex,
+    obstacle_dirs: np.ndarray,
+    obstacle_ranges: np.ndarray,
+    agent_radius: float,
+    cap: float,
+) -> np.ndarray:
+    """Geometric free distance (m) of the agent centre along each query direction.
+
+    Args:
+        query: ``(m, 3)`` unit vectors, or a prebuilt :class:`DirectionIndex`.
+        obstacle_dirs, obstacle_ranges: measured hits as unit vectors ``(k, 3)`` and ranges
+            ``(k,)``; hits at or beyond ``cap + agent_radius`` cannot matter and are skipped.
+        agent_radius: ``r >= 0`` (m).
+        cap: free distance where nothing is in the way (``R - r``).
+
+    Returns:
+        ``(m,)`` free distances ``<= cap``; negative where the agent already overlaps a point.
+    """
+    index = query if isinstance(query, DirectionIndex) else DirectionIndex(query)
+    out = np.full(len(index), float(cap))
+    r = float(agent_radius)
+    near = obstacle_ranges < cap + r
+    if not near.any():
+        return out
+    pd, pr = obstacle_dirs[near], obstacle_ranges[near]
+    if r == 0.0:
+        # Zero radius: only the ray's own hit; match query directions that coincide.
+        d, i = index.tree.query(pd, k=1)
+        hit = d < 1e-12
+        np.minimum.at(out, i[hit], pr[hit])
+        return out
+    sin_a = np.clip(r / pr, 0.0, 1.0)
+    alpha = np.where(pr > r, np.arcsin(sin_a), math.pi)
+    chord = 2.0 * np.sin(alpha / 2.0) + 1e-12
+    lists = index.tree.query_ball_point(pd, chord, return_sorted=False)
+    counts = np.fromiter(map(len, lists), dtype=np.intp, count=len(lists))
+    if counts.sum() == 0:
+        return out
+    qi = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.intp, count=int(counts.sum()))
+    pi = np.repeat(np.arange(pd.shape[0]), counts)
+    p = pd[pi] * pr[pi, None]
+    along = np.einsum("ij,ij->i", index.directions[qi], p)
+    perp2 = pr[pi] ** 2 - along**2
+    disc = r * r - perp2
+    meets = disc >= 0.0
+    t = along[meets] - np.sqrt(disc[meets])
+    np.minimum.at(out, qi[meets], t)
+    return out
+
+
+def erode_radial(ranges: np.ndarray, agent_radius: float, cap: float) -> np.ndarray:
+    """The paper's radial erosion ``min(range, R) - r`` per ray (optimistic; for comparison)."""
+    return np.minimum(np.asarray(ranges, dtype=np.float64) - agent_radius, cap)
+
+
+def angular_margin(free: np.ndarray, spacing: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    """Subtract the chord an obstacle can hide between neighbouring rays: ``f - scale * f * delta``.
+
+    ``spacing`` is the local angular ray spacing ``delta`` (rad, see
+    :func:`planners.sh.sampling.angular_spacing`). Never increases the free distance.
+    """
+    return free - scale * np.maximum(free, 0.0) * spacing
