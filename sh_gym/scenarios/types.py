@@ -110,7 +110,9 @@ class Sphere:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center", _vec3(self.center, "center"))
-        if not (isinstance(self.radius, (int, float)) and np.isfinite(self.radius) and self.radius > 0):
+        if not (
+            isinstance(self.radius, (int, float)) and np.isfinite(self.radius) and self.radius > 0
+        ):
             raise ScenarioError(f"radius must be a positive number, got {self.radius!r}")
 
 
