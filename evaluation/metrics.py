@@ -88,6 +88,7 @@ class EpisodeResult:
     fallbacks: int = 0
     error: str = ""
     trajectory: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    frames: list = field(default_factory=list, repr=False, compare=False)  # RGB, if rendered
 
     @classmethod
     def failed(cls, planner: str, scenario: str, seed: int, error: str) -> EpisodeResult:
@@ -100,7 +101,7 @@ class EpisodeResult:
 
     def row(self) -> dict[str, Any]:
         """The CSV row (column -> value), without the trajectory."""
-        names = {f.name for f in fields(self)} - {"trajectory"}
+        names = {f.name for f in fields(self)} - {"trajectory", "frames"}
         assert set(CSV_COLUMNS) == names, "CSV_COLUMNS and EpisodeResult disagree"
         return {c: getattr(self, c) for c in CSV_COLUMNS}
 

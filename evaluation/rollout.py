@@ -122,6 +122,8 @@ class RolloutConfig:
     time_limit_s: end the episode (as a timeout) after this much simulated time (s);
         None uses the env's own limit.
     stuck: the rule that flags (and by default ends) a frozen episode.
+    render: collect `env.render()` frames (the env is built with render_mode="rgb_array")
+        into `EpisodeResult.frames`, for videos; not for sweeps.
     reuse: keep the env and planner alive in this process for the next episode with
         the same scenario and planner (the planner's `reset()` is called between
         episodes, after `env.reset`); False builds both afresh every episode.
@@ -131,6 +133,7 @@ class RolloutConfig:
     time_limit_s: float | None = None
     stuck: StuckRule = field(default_factory=StuckRule)
     reuse: bool = True
+    render: bool = False
 
     def __post_init__(self) -> None:
         if self.time_limit_s is not None and not (self.time_limit_s > 0):
@@ -144,15 +147,16 @@ _CACHE: OrderedDict[str, tuple[Any, Any]] = OrderedDict()
 _CACHE_SIZE = 4
 
 
-def _build(ref: ScenarioRef, planner_name: str, planner_config: dict) -> tuple[Any, Any]:
+def _build(ref: ScenarioRef, planner_name: str, cfg: RolloutConfig) -> tuple[Any, Any]:
     import gymnasium as gym
 
     import planners
     import sh_gym  # noqa: F401  (registers the ShGym ids)
 
-    env = gym.make(ref.env_id, **ref.kwargs)
+    extra = {"render_mode": "rgb_array"} if cfg.render else {}
+    env = gym.make(ref.env_id, **ref.kwargs, **extra)
     try:
-        planner = planners.make(planner_name, env, **planner_config)
+        planner = planners.make(planner_name, env, **cfg.planner_config)
     except BaseException:
         env.close()
         raise
@@ -175,12 +179,12 @@ def clear_cache() -> None:
 
 def _acquire(ref: ScenarioRef, planner_name: str, cfg: RolloutConfig) -> tuple[Any, Any]:
     if not cfg.reuse:
-        return _build(ref, planner_name, cfg.planner_config)
-    key = json.dumps([ref.cache_key(), planner_name, cfg.planner_config], default=str)
+        return _build(ref, planner_name, cfg)
+    key = json.dumps([ref.cache_key(), planner_name, cfg.planner_config, cfg.render], default=str)
     if key in _CACHE:
         _CACHE.move_to_end(key)
         return _CACHE[key]
-    pair = _build(ref, planner_name, cfg.planner_config)
+    pair = _build(ref, planner_name, cfg)
     _CACHE[key] = pair
     while len(_CACHE) > _CACHE_SIZE:
         _close_pair(_CACHE.popitem(last=False)[1])
@@ -258,6 +262,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     collision = terminated = truncated = stuck = capped = False
     success = False
     policy_state = None
+    frames = [env.render()] if cfg.render else []
     step = 0
     while True:
         t0 = time.perf_counter()
@@ -276,6 +281,8 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         clearance.append(float(info.get("min_clearance", math.nan)))
         dist.append(float(info.get("distance_to_goal", np.linalg.norm(obs["goal"]))))
         best.append(min(best[-1], dist[-1]))
+        if cfg.render:
+            frames.append(env.render())
         collision = collision or bool(info.get("collision", False))
         success = bool(info.get("is_success", False))
         if terminated or truncated:
@@ -335,6 +342,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     for name in stage_names:
         traj[f"stage_{name}"] = np.array([s.get(name, math.nan) for s in stages])
     result.trajectory = traj
+    result.frames = frames
     return result
 
 
