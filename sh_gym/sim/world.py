@@ -15,6 +15,7 @@ is PyBullet's. PyBullet clears external forces after each step.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -42,6 +43,16 @@ class World:
         self.dt = 1.0 / physics_hz
         self.gui = gui
         self._client: BulletClient | None = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
+        # BulletClient.__getattr__ builds a functools.partial on every call; the
+        # per-physics-step calls are bound once here instead (about 1 us each saved).
+        cid = self._client._client
+        self._f_step = functools.partial(p.stepSimulation, physicsClientId=cid)
+        self._f_pose = functools.partial(p.getBasePositionAndOrientation, physicsClientId=cid)
+        self._f_vel = functools.partial(p.getBaseVelocity, physicsClientId=cid)
+        self._f_force = functools.partial(p.applyExternalForce, physicsClientId=cid)
+        self._f_torque = functools.partial(p.applyExternalTorque, physicsClientId=cid)
+        self._f_contacts = functools.partial(p.getContactPoints, physicsClientId=cid)
+        self.matrix_from_quaternion = p.getMatrixFromQuaternion  # row-major 9-tuple
         self.drone = -1
         self.floor = -1
         self.obstacle_ids: list[int] = []
@@ -90,6 +101,14 @@ class World:
         bodies.move_obstacle_bodies(self.client, self.obstacle_ids, obstacles)
         self._set_bounding_balls(obstacles)
 
+    def move_obstacles_subset(self, indices: Sequence[int], obstacles: Sequence[Obstacle]) -> None:
+        """Teleport the obstacles with the given indices (reset order) to `obstacles`' poses."""
+        from sh_gym.sim import bodies
+
+        bodies.move_obstacle_bodies(self.client, [self.obstacle_ids[i] for i in indices], obstacles)
+        for i, o in zip(indices, obstacles, strict=True):
+            self._centers[i] = o.center
+
     def _set_bounding_balls(self, obstacles: Sequence[Obstacle]) -> None:
         from sh_gym.scenarios.geometry import bounding_radius
 
@@ -129,9 +148,8 @@ class World:
     # --------------------------------------------------------------- dynamics
     def drone_state(self) -> tuple[tuple, tuple, tuple, tuple]:
         """(position, quaternion xyzw, linear velocity, angular velocity), world frame."""
-        c = self.client
-        pos, quat = c.getBasePositionAndOrientation(self.drone)
-        vel, ang = c.getBaseVelocity(self.drone)
+        pos, quat = self._f_pose(self.drone)
+        vel, ang = self._f_vel(self.drone)
         return pos, quat, vel, ang
 
     def apply_rotor_forces(
@@ -141,22 +159,22 @@ class World:
 
         `vel_body` is the drone's velocity in the body frame (m/s), for the drag force.
         """
-        c, d = self.client, self.drone
+        d, force = self.drone, self._f_force
         frame = p.LINK_FRAME
         for i, pos in enumerate(self._rotor_pos):
-            c.applyExternalForce(d, -1, (0.0, 0.0, float(thrusts[i])), pos, frame)
+            force(d, -1, (0.0, 0.0, float(thrusts[i])), pos, frame)
         kx, ky, kz = self._drag
         drag = (kx * float(vel_body[0]), ky * float(vel_body[1]), kz * float(vel_body[2]))
-        c.applyExternalForce(d, -1, drag, (0.0, 0.0, 0.0), frame)
-        c.applyExternalTorque(d, -1, (0.0, 0.0, yaw_torque), frame)
+        force(d, -1, drag, (0.0, 0.0, 0.0), frame)
+        self._f_torque(d, -1, (0.0, 0.0, float(yaw_torque)), frame)
 
     def step(self) -> None:
         """Advance the physics by one step of `dt` seconds."""
-        self.client.stepSimulation()
+        self._f_step()
 
     def in_contact(self) -> bool:
         """Whether the drone's collision shape touches anything (an obstacle or the floor)."""
-        return len(self.client.getContactPoints(bodyA=self.drone)) > 0
+        return len(self._f_contacts(bodyA=self.drone)) > 0
 
     def clearance(self, position: Sequence[float]) -> float:
         """True distance (m) from the drone's collision shape to the nearest obstacle.
