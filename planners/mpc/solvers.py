@@ -2,6 +2,8 @@
 
 - SQP: CasADi `sqpmethod` with the `qrqp` active-set QP, exact Hessian
   (regularised to stay convex), warm-started primal and dual. The default.
+- SQP_QPOASES: the same SQP with qpOASES as QP solver (no convexification;
+  qpOASES copes with indefinite Hessians), markedly more robust here.
 - IPOPT: interior point; slower per step here but robust. Also the fallback
   `MPCSolver` tries when the primary solver fails.
 - FATROP: structure-exploiting interior point, where the CasADi build has it;
@@ -21,7 +23,8 @@ from planners.mpc.problem import Formulation, MPCProblem
 
 
 class SolverKind(str, enum.Enum):
-    SQP = "sqp"
+    SQP = "sqp"  # sqpmethod + qrqp
+    SQP_QPOASES = "sqp-qpoases"  # sqpmethod + qpOASES (handles indefinite QP Hessians)
     IPOPT = "ipopt"
     FATROP = "fatrop"
 
@@ -56,7 +59,12 @@ class SolverConfig:
 
 def available_kinds() -> list[SolverKind]:
     """Solver kinds this CasADi build has."""
-    names = {SolverKind.SQP: "sqpmethod", SolverKind.IPOPT: "ipopt", SolverKind.FATROP: "fatrop"}
+    names = {
+        SolverKind.SQP: "sqpmethod",
+        SolverKind.SQP_QPOASES: "sqpmethod",
+        SolverKind.IPOPT: "ipopt",
+        SolverKind.FATROP: "fatrop",
+    }
     return [k for k, n in names.items() if ca.has_nlpsol(n)]
 
 
@@ -77,6 +85,19 @@ def make_nlpsol(problem: MPCProblem, kind: SolverKind, max_iter: int) -> ca.Func
             "error_on_fail": False,
         }
         return ca.nlpsol("mpc_sqp", "sqpmethod", problem.nlp, opts)
+    if kind is SolverKind.SQP_QPOASES:
+        opts = {
+            "qpsol": "qpoases",
+            "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+            "hessian_approximation": "exact",
+            "max_iter": int(max_iter),
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        return ca.nlpsol("mpc_sqp_qpoases", "sqpmethod", problem.nlp, opts)
     if kind is SolverKind.IPOPT:
         opts = {
             "ipopt": {
