@@ -249,7 +249,7 @@ def build_problem(
     if ms:
         add(X[0] - x0, 0.0, 0.0, 0, 0)
         for t in range(N):
-            add(X[t + 1] - (model.A @ X[t] + model.B @ U[t]), 0.0, 0.0, t, 2)
+            add((model.A @ X[t] + model.B @ U[t]) - X[t + 1], 0.0, 0.0, t, 2)
     if config.input_bound is InputBound.NORM:
         for t in range(N):
             add(ca.sumsqr(U[t]), -np.inf, v_max**2, t, 1)

@@ -7,7 +7,9 @@
 - IPOPT: interior point; slower per step here but robust. Also the fallback
   `MPCSolver` tries when the primary solver fails.
 - FATROP: structure-exploiting interior point, where the CasADi build has it;
-  needs `Formulation.MULTIPLE_SHOOTING` (stage-ordered variables).
+  needs `Formulation.MULTIPLE_SHOOTING` (stage-ordered variables). Experimental:
+  with CasADi 3.8.2 its automatic structure detection rejects this layout
+  ("specified structure of A does not correspond ..."), so building raises.
 """
 
 from __future__ import annotations
@@ -117,6 +119,7 @@ def make_nlpsol(problem: MPCProblem, kind: SolverKind, max_iter: int) -> ca.Func
             raise ValueError("FATROP needs MPCConfig(formulation='multiple-shooting')")
         opts = {
             "structure_detection": "auto",
+            "equality": [bool(lb == ub) for lb, ub in zip(problem.lbg, problem.ubg, strict=True)],
             "fatrop": {"print_level": 0, "max_iter": int(max_iter)},
             "print_time": False,
             "error_on_fail": False,
