@@ -3,6 +3,7 @@
 The JSON holds: algorithm, config (the full typed config), steps (env steps of the
 model), training_time_s, seed, scenarios, env_kwargs, n_envs, git_commit (of the code
 that exported it, with "+dirty" if the tree had changes), and the run's last evaluation.
+The run's curve.csv is copied to <algo>_curve.csv (for `planners.rl.plot`).
 Only the policy weights and what SB3 needs to load are kept (no replay buffer).
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 import subprocess
 from pathlib import Path
 from typing import Any
@@ -66,6 +68,8 @@ def export_checkpoint(run: str | Path, which: str = "best", dest: str | Path | N
         "last_eval": _last_eval(run),
     }
     out.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
+    if (run / "curve.csv").exists():
+        shutil.copyfile(run / "curve.csv", dest / f"{algo}_curve.csv")
     return out
 
 
