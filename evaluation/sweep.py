@@ -15,6 +15,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import multiprocessing as mp
 import os
 import time
@@ -27,7 +29,13 @@ from pathlib import Path
 from typing import Any
 
 from evaluation.metrics import EpisodeResult
-from evaluation.results_io import CsvAppender, completed_keys, save_trajectory, trajectory_path
+from evaluation.results_io import (
+    CsvAppender,
+    atomic_write_text,
+    completed_keys,
+    save_trajectory,
+    trajectory_path,
+)
 from evaluation.rollout import RolloutConfig, ScenarioRef, run_episode
 
 
@@ -182,6 +190,7 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     report = SweepReport(total=len(episodes))
+    _check_manifest(out / "sweep_config.json", episodes)
     csv = CsvAppender(out / "episodes.csv")  # creates the file, or drops a cut-off last row
     done = completed_keys(out / "episodes.csv")
     todo = [e for e in episodes if e.key not in done]
@@ -201,6 +210,41 @@ def run_sweep(
         recorder.close()
     report.wall_s = time.monotonic() - t0
     return report
+
+
+def _config_record(cfg: RolloutConfig) -> dict[str, Any]:
+    """The parts of a RolloutConfig that change results (not `reuse` or `render`)."""
+    return json.loads(
+        json.dumps(
+            {
+                "planner_config": cfg.planner_config,
+                "time_limit_s": cfg.time_limit_s,
+                "stuck": dataclasses.asdict(cfg.stuck),
+            },
+            sort_keys=True,
+            default=str,
+        )
+    )
+
+
+def _check_manifest(path: Path, episodes: Sequence[EpisodeSpec]) -> None:
+    """Refuse to resume a directory with a different config for the same planner.
+
+    Resuming skips episodes by (planner, scenario, seed) only, so mixing configs in
+    one episodes.csv would silently mix results; DIR/sweep_config.json records them.
+    """
+    old = json.loads(path.read_text()) if path.is_file() else {}
+    new = dict(old)
+    for e in episodes:
+        rec = _config_record(e.config)
+        have = new.setdefault(e.planner, rec)
+        if have != rec:
+            raise ValueError(
+                f"{path.parent} already holds episodes of {e.planner!r} run with config "
+                f"{have}, not {rec}; use another --out directory (or the same settings)"
+            )
+    if new != old:
+        atomic_write_text(path, json.dumps(new, indent=2, sort_keys=True) + "\n")
 
 
 # ---------------------------------------------------------------- local processes

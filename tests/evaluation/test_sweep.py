@@ -118,3 +118,13 @@ def test_ray_backend_matches_local(tmp_path):
     a = sorted(read_episodes(tmp_path / "local" / "episodes.csv"), key=str)
     b = sorted(read_episodes(tmp_path / "ray" / "episodes.csv"), key=str)
     assert repr(a) == repr(b)
+
+
+def test_resuming_with_another_config_is_refused(tmp_path):
+    eps = episode_list(["fake"], SCEN, [0], RolloutConfig(time_limit_s=5.0))
+    run_sweep(eps, tmp_path, workers=0, episode_fn=fake_episode, progress=False)
+    other = episode_list(["fake"], SCEN, [1], RolloutConfig(time_limit_s=9.0))
+    with pytest.raises(ValueError, match="another --out"):
+        run_sweep(other, tmp_path, workers=0, episode_fn=fake_episode, progress=False)
+    more = episode_list(["fake2"], SCEN, [1], RolloutConfig(time_limit_s=9.0))
+    assert run_sweep(more, tmp_path, workers=0, episode_fn=fake_episode, progress=False).ran == 2
