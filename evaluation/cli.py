@@ -168,15 +168,20 @@ def _sweep(args, planner_names, scenarios, seeds, title: str):
         f"{len(seeds)} seeds -> {args.out}",
         file=sys.stderr,
     )
-    rep = run_sweep(
-        eps,
-        args.out,
-        workers=args.workers,
-        backend=args.backend,
-        ray_address=args.ray_address,
-        episode_timeout_s=args.episode_timeout,
-        progress=not args.no_progress,
-    )
+    from evaluation.results_io import ResultsFileError
+
+    try:
+        rep = run_sweep(
+            eps,
+            args.out,
+            workers=args.workers,
+            backend=args.backend,
+            ray_address=args.ray_address,
+            episode_timeout_s=args.episode_timeout,
+            progress=not args.no_progress,
+        )
+    except (ValueError, ResultsFileError, ImportError) as exc:
+        raise CliError(str(exc)) from None
     print(
         f"ran {rep.ran} (skipped {rep.skipped} already done), {rep.successes} successes, "
         f"{rep.errors} errors, {rep.wall_s:.0f} s",
