@@ -210,7 +210,11 @@ class SHFreeSpace:
             if bad.any()
             else (FitStatus.DEGENERATE if n_invalid else FitStatus.OK)
         )
-        d = np.maximum(d, 0.0)
+        if bad.any():
+            info["preprocess_ms"] = (t1 - t0) * 1e3
+            return SHRegion.sphere(
+                self.order, 0.0, status, n_invalid=n_invalid, n_infeasible=int(bad.sum()), info=info
+            )
         C = real_sh(self.order, pre.directions)
         x, rounds = self.lsq.solve(C, d, upper, self._pattern(pre.directions)[2])
         info["preprocess_ms"] = (t1 - t0) * 1e3

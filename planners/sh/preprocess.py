@@ -78,7 +78,9 @@ def erode_geometric(
         cap: free distance where nothing is in the way (``R - r``).
 
     Returns:
-        ``(m,)`` free distances ``<= cap``; negative where the agent already overlaps a point.
+        ``(m,)`` free distances ``<= cap``; negative where the agent already overlaps a point
+        (``|p| <= r``: the origin is inside that point's ball, so every ray starts blocked).
+        The angular filter keeps only points in front of the ray, so elsewhere ``f > 0``.
     """
     index = query if isinstance(query, DirectionIndex) else DirectionIndex(query)
     out = np.full(len(index), float(cap))

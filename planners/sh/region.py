@@ -22,10 +22,12 @@ class FitStatus(enum.Enum):
     """Outcome of a fit. Anything but ``OK`` comes with a documented fallback region.
 
     * ``OK``: the constrained least squares solved; the region obeys every constraint.
-    * ``INFEASIBLE``: some eroded free distance ``d_i <= 0`` (the agent is already closer to a
-      measured point than its radius). Those ``d_i`` are clipped to 0 and the fit is done
-      anyway, so the region has radius 0 towards the intrusion and stays open elsewhere: an
-      escape region. The origin itself is not clear; the caller should treat this as an alarm.
+    * ``INFEASIBLE``: some eroded free distance ``d_i <= 0``: a measured point lies within
+      the agent radius of the centre, so the agent already overlaps an (inflated) obstacle and
+      no star-shaped region around the centre is clear. The region is radius 0 everywhere
+      ("stop"); ``n_infeasible`` counts the blocked directions. (An "escape" region is not
+      representable: the blocked directions form a hemisphere, and a degree-``L`` polynomial
+      that vanishes on a hemisphere vanishes everywhere.)
     * ``DEGENERATE``: empty cloud, or some rays with non-finite / non-positive ranges. Invalid
       rays are dropped; with no valid ray at all the region is radius 0 everywhere ("stop").
     * ``SOLVER_FAILED``: the QP solver did not converge; the region is the largest sphere
