@@ -41,8 +41,20 @@ def outcome(row: dict[str, Any]) -> str:
     return "other"
 
 
-def draw_obstacles(ax, obstacles: list[dict[str, Any]], color="0.55") -> None:
-    """Top-down footprints: boxes as rotated rectangles, cylinders and spheres as circles."""
+def _z_extent(ob: dict[str, Any]) -> tuple[float, float]:
+    cz = float(ob["center"][2])
+    half = {"box": lambda: ob["half_extents"][2], "cylinder": lambda: ob["height"] / 2}.get(
+        ob.get("type"), lambda: ob.get("radius", 0.0)
+    )()
+    return cz - float(half), cz + float(half)
+
+
+def draw_obstacles(ax, obstacles: list[dict[str, Any]], z_band=None, color="0.55") -> None:
+    """Top-down footprints: boxes as rotated rectangles, cylinders and spheres as circles.
+
+    Obstacles entirely outside `z_band` (m, the altitudes flown) are drawn faint and
+    dashed, since a path may pass over or under them; moving ones are lighter.
+    """
     for ob in obstacles:
         c = np.asarray(ob["center"], dtype=float)
         kind = ob.get("type")
@@ -56,9 +68,15 @@ def draw_obstacles(ax, obstacles: list[dict[str, Any]], color="0.55") -> None:
             patch = Circle(c[:2], float(ob["radius"]))
         else:
             continue
+        zlo, zhi = _z_extent(ob)
+        off_band = z_band is not None and (zhi < z_band[0] or zlo > z_band[1])
         patch.set_facecolor(color)
         patch.set_edgecolor("0.3")
-        patch.set_alpha(0.6 if ob.get("motion") is None else 0.3)
+        if off_band:
+            patch.set_alpha(0.15)
+            patch.set_linestyle("--")
+        else:
+            patch.set_alpha(0.6 if ob.get("motion") is None else 0.3)
         ax.add_patch(patch)
 
 
@@ -67,28 +85,62 @@ def _load(out: Path, row: dict[str, Any]) -> dict[str, np.ndarray] | None:
     return load_trajectory(path) if path.is_file() else None
 
 
+def _limits(tr: dict[str, np.ndarray], paths: list[np.ndarray], margin: float = 3.0):
+    """x-y view: the scenario's bounds, cropped to `margin` m around start, goal and paths."""
+    pts = np.vstack([tr["pos"][:1, :2], tr["goal"][None, :2], *[p[:, :2] for p in paths]])
+    lo = np.maximum(tr["bounds_min"][:2], pts.min(0) - margin)
+    hi = np.minimum(tr["bounds_max"][:2], pts.max(0) + margin)
+    return lo, hi
+
+
 def portrait(out: Path, scenario: str, rows: list[dict[str, Any]], colors, max_seeds: int = 3):
     """Top-down paths of every planner for up to `max_seeds` seeds of one scenario."""
     rows = [r for r in rows if r["scenario"] == scenario and not r["error"]]
-    seeds = sorted({r["seed"] for r in rows})[:max_seeds]
-    if not seeds:
+    panels = []  # (seed, [(row, trajectory), ...])
+    for seed in sorted({r["seed"] for r in rows}):
+        got = [(r, t) for r in rows if r["seed"] == seed and (t := _load(out, r)) is not None]
+        if got:
+            panels.append((seed, got))
+        if len(panels) == max_seeds:
+            break
+    if not panels:
         return None
-    fig, axes = plt.subplots(1, len(seeds), figsize=(5.2 * len(seeds), 4.4), squeeze=False)
-    for ax, seed in zip(axes[0], seeds, strict=True):
-        obstacles_drawn = False
-        pts = []
-        for r in (r for r in rows if r["seed"] == seed):
-            tr = _load(out, r)
-            if tr is None:
-                continue
-            if not obstacles_drawn:
-                draw_obstacles(ax, json.loads(str(tr["obstacles_json"])))
-                ax.plot(*tr["pos"][0, :2], "k^", ms=8, zorder=5)
-                ax.plot(*tr["goal"][:2], marker="*", color="gold", mec="k", ms=16, zorder=5)
-                pts += [tr["pos"][0, :2], tr["goal"][:2]]
-                obstacles_drawn = True
-            pos = tr["pos"]
-            col = colors[r["planner"]]
+    views = [_limits(got[0][1], [t["pos"] for _, t in got]) for _, got in panels]
+    w, h = max(hi[0] - lo[0] for lo, hi in views), max(hi[1] - lo[1] for lo, hi in views)
+    wide = w / max(h, 1e-6) > 1.6  # wide scenes stack their panels vertically
+    n = len(panels)
+    if wide:
+        fig, axes = plt.subplots(
+            n,
+            1,
+            figsize=(11, min(3.2 * n, 0.9 + n * 11 * h / w + 0.6 * n)),
+            squeeze=False,
+            layout="constrained",
+        )
+        axes = axes[:, 0]
+    else:
+        fig, axes = plt.subplots(
+            1, n, figsize=(4.6 * n, 4.6 * h / w + 1.2), squeeze=False, layout="constrained"
+        )
+        axes = axes[0]
+    for ax, (seed, got), (lo, hi) in zip(axes, panels, views, strict=True):
+        tr0 = got[0][1]
+        z = np.concatenate([t["pos"][:, 2] for _, t in got])
+        r = float(tr0["agent_radius"])
+        draw_obstacles(ax, json.loads(str(tr0["obstacles_json"])), (z.min() - r, z.max() + r))
+        ax.plot(*tr0["pos"][0, :2], "k^", ms=8, zorder=7, label="start")
+        ax.plot(
+            *tr0["goal"][:2],
+            marker="*",
+            color="gold",
+            mec="k",
+            ms=16,
+            zorder=5,
+            ls="none",
+            label="goal",
+        )
+        for r, tr in got:
+            pos, col = tr["pos"], colors[r["planner"]]
             ax.plot(pos[:, 0], pos[:, 1], color=col, lw=1.8, label=r["planner"], zorder=4)
             ax.plot(
                 *pos[-1, :2],
@@ -99,30 +151,25 @@ def portrait(out: Path, scenario: str, rows: list[dict[str, Any]], colors, max_s
                 zorder=6,
                 ls="none",
             )
-            pts.append(pos[:, :2])
-        if pts:
-            allp = np.vstack([np.atleast_2d(p) for p in pts])
-            lo, hi = allp.min(0) - 2.0, allp.max(0) + 2.0
-            ax.set_xlim(lo[0], hi[0])
-            ax.set_ylim(lo[1], hi[1])
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")
-        ax.set_title(f"{scenario}, seed {seed}")
-        ax.set_xlabel("x (m)")
+        ax.set_title(f"{scenario}, seed {seed}", fontsize=10)
         ax.set_ylabel("y (m)")
         ax.grid(alpha=0.3)
-    handles, labels = axes[0][0].get_legend_handles_labels()
+    axes[-1].set_xlabel("x (m)")
+    handles, labels = axes[0].get_legend_handles_labels()
     uniq = dict(zip(labels, handles, strict=True))
-    marker_note = "end: * success, X collision, s timeout/stuck"
     fig.legend(
         uniq.values(),
         uniq.keys(),
-        loc="upper center",
-        ncol=min(6, len(uniq)),
-        title=marker_note,
+        loc="outside upper center",
+        ncol=min(7, len(uniq)),
+        title="path end: * success, X collision, s timeout/stuck, o other; "
+        "faint obstacles: above or below every path",
         fontsize=9,
         title_fontsize=8,
     )
-    fig.tight_layout(rect=(0, 0, 1, 0.86))
     path = out / "plots" / f"portrait_{safe_name(scenario)}.png"
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -156,6 +156,9 @@ def _build(ref: ScenarioRef, planner_name: str, cfg: RolloutConfig) -> tuple[Any
     extra = {"render_mode": "rgb_array"} if cfg.render else {}
     env = gym.make(ref.env_id, **ref.kwargs, **extra)
     try:
+        # planners read env.unwrapped.planner_interface() when built, which needs a
+        # reset env; every episode then starts with its own env.reset(seed=...)
+        env.reset(seed=0)
         planner = planners.make(planner_name, env, **cfg.planner_config)
     except BaseException:
         env.close()
