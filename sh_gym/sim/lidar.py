@@ -36,8 +36,8 @@ from sh_gym.scenarios.types import Obstacle
 from sh_gym.sim.raycast import PrimitiveRaycaster
 
 MAX_RAYS_PER_BATCH = 16383  # PyBullet's hard cap on rays per rayTestBatch call
-_EXCLUDE_RETRIES = 4  # re-casts past the excluded body (non-convex drone shapes)
-_EXCLUDE_STEP = 1e-4  # m, how far past an excluded hit a re-cast starts
+_EXCLUDE_RETRIES = 2  # re-casts past the excluded body
+_EXCLUDE_STEP = 2e-3  # m, past the excluded body's bounding box (> Bullet's 1 mm tolerance)
 
 
 class Pattern(str, enum.Enum):
@@ -227,20 +227,23 @@ def pybullet_cast(
 ) -> np.ndarray:
     """Distances (n,) along world `directions` via `client.rayTestBatch`; inf if no hit.
 
-    Rays whose first hit is `exclude_body` are re-cast from just past that hit (up to
-    a few times, for non-convex shapes). Rays that start inside a shape do not see it.
+    Rays whose first hit is `exclude_body` are cast again from where they leave that
+    body's bounding box (all links), so the drone never sees itself; a surface inside
+    the drone's own bounding box is then missed, but that is a collision anyway. Rays
+    that start inside a shape do not see it (Bullet's rule).
     """
     origin = np.asarray(origin, dtype=float)
+    directions = np.asarray(directions, dtype=float)
     n = len(directions)
     dist = np.full(n, np.inf)
     start = np.zeros(n)  # distance along each ray where its current cast begins
     todo = np.arange(n)
+    box = None
     for _ in range(_EXCLUDE_RETRIES + 1):
         frm = origin + start[todo, None] * directions[todo]
         to = origin + max_range * directions[todo]
         ids, frac = _ray_test_batch(client, frm, to, num_threads)
-        seg = max_range - start[todo]
-        t = start[todo] + frac * seg
+        t = start[todo] + frac * (max_range - start[todo])
         hit = ids >= 0
         own = hit & (ids == exclude_body) if exclude_body is not None else np.zeros_like(hit)
         good = hit & ~own
@@ -248,12 +251,31 @@ def pybullet_cast(
         if not own.any():
             break
         todo = todo[own]
-        start[todo] = t[own] + _EXCLUDE_STEP
-        keep = start[todo] < max_range
-        todo = todo[keep]
+        if box is None:
+            box = _body_aabb(client, exclude_body)
+        exit_t = _aabb_exit(origin, directions[todo], *box)
+        start[todo] = np.maximum(t[own], exit_t) + _EXCLUDE_STEP
+        todo = todo[start[todo] < max_range]
         if len(todo) == 0:
             break
     return dist
+
+
+def _body_aabb(client, body: int) -> tuple[np.ndarray, np.ndarray]:
+    """World AABB (lo, hi) over the base and every link of a body."""
+    boxes = [client.getAABB(body, link) for link in range(-1, client.getNumJoints(body))]
+    lo = np.min([b[0] for b in boxes], axis=0)
+    hi = np.max([b[1] for b in boxes], axis=0)
+    return lo, hi
+
+
+def _aabb_exit(origin: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Distance along each ray at which it has left the box [lo, hi] (0 if never inside)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (lo - origin) / dirs
+        t2 = (hi - origin) / dirs
+    t_far = np.nan_to_num(np.maximum(t1, t2), nan=np.inf).min(axis=1)
+    return np.maximum(t_far, 0.0)
 
 
 def _ray_test_batch(client, frm: np.ndarray, to: np.ndarray, num_threads: int):
