@@ -31,7 +31,7 @@ class Certificate:
     Attributes:
         worst_violation: ``max_u (r_SH(u) - f(u))`` over the dense directions (m); ``<= 0``
             means safe on that set (its magnitude is then the smallest radial clearance);
-            ``-inf`` when no inflated obstacle is within reach of the region at all.
+            ``-inf`` when no inflated obstacle is within 1 m of the region's reach.
         worst_direction: unit vector ``(3,)`` where it occurs.
         violating_fraction: fraction of dense directions with violation ``> tol``.
         n_directions: number of dense directions checked.
@@ -68,8 +68,8 @@ def certify(
     index = _INDEX_CACHE[n_directions]
     r_sh = region.radius(index.directions)
     dirs, ranges, _ = split_cloud(obstacle_points)
-    # Farther than max(r_SH) + r_agent no inflated point can be reached.
-    reach = float(max(np.max(r_sh), 0.0)) + 1e-9
+    # Obstacles beyond max(r_SH) + 1 m cannot be reached; nearer ones give the clearance.
+    reach = float(max(np.max(r_sh), 0.0)) + 1.0
     free = erode_geometric(index, dirs, ranges, agent_radius, cap=reach)
     viol = np.where(free < reach, r_sh - free, -np.inf)
     k = int(np.argmax(viol))
