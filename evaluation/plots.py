@@ -26,6 +26,9 @@ from matplotlib.patches import Circle, Polygon  # noqa: E402
 from evaluation.metrics import wilson_interval  # noqa: E402
 from evaluation.results_io import load_trajectory, safe_name, trajectory_path  # noqa: E402
 
+# boxplot's `vert` became `orientation` in matplotlib 3.10 (vert deprecated in 3.11)
+_MPL = tuple(int(x) for x in matplotlib.__version__.split(".")[:2])
+_HORIZONTAL = {"orientation": "horizontal"} if _MPL >= (3, 10) else {"vert": False}
 OUTCOME_MARKERS = {"success": "*", "collision": "X", "timeout": "s", "stuck": "s", "other": "o"}
 
 
@@ -201,7 +204,7 @@ def timing(out: Path, planner: str, rows: list[dict[str, Any]]):
     data = [np.concatenate([t[k] for _, t in trajs if k in t]) for k in parts]
     data.append(np.concatenate([t["plan_ms"] for _, t in trajs]))
     data = [d[np.isfinite(d)] for d in data]
-    a2.boxplot(data, vert=False, showfliers=True, flierprops={"markersize": 2})
+    a2.boxplot(data, showfliers=True, flierprops={"markersize": 2}, **_HORIZONTAL)
     a2.set_yticks(range(1, len(names) + 1), names, fontsize=8)
     a2.set_xscale("log")
     a2.set_xlabel("ms per step (log)")
