@@ -1,0 +1,225 @@
+"""Built-in scenarios: determinism, guarantees (free start/goal, obstacles in bounds),
+NarrowGap geometry, parameters, and the exact signed distances they rely on."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sh_gym.scenarios import (
+    CLEARANCE,
+    SCENARIOS,
+    Box,
+    Cylinder,
+    Motion,
+    PathKind,
+    ScenarioError,
+    ScenarioSpec,
+    Sphere,
+    at_time,
+    default_params,
+    ellipsoid_required_width,
+    make_scenario,
+    scenario_names,
+)
+from sh_gym.scenarios.geometry import aabb, signed_distance, swept_signed_distance
+
+NAMES = ["NarrowGap", "Corridor", "Window", "Forest", "Clutter", "BugTrap", "Dynamic"]
+SEEDS = range(6)
+
+
+def make(name, seed, **kw) -> ScenarioSpec:
+    return make_scenario(name, np.random.default_rng(seed), **kw)
+
+
+def test_registry_names():
+    assert scenario_names() == NAMES
+    assert set(SCENARIOS) == set(NAMES)
+    for name in NAMES:
+        params = default_params(name)
+        assert dataclasses.is_dataclass(params)
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            params.time_limit = 1.0
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_deterministic_given_the_seed(name):
+    specs = [make(name, s) for s in SEEDS]
+    for s, spec in zip(SEEDS, specs, strict=True):
+        assert make(name, s) == spec
+    assert len({repr(sp) for sp in specs}) == len(specs)  # every seed gives another scene
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_start_goal_free_and_obstacles_in_bounds(name, seed):
+    spec = make(name, seed)
+    pts = np.array([spec.start_position, spec.goal_position])
+    lo, hi = np.array(spec.bounds_min), np.array(spec.bounds_max)
+    assert np.all(pts > lo) and np.all(pts < hi)
+    assert lo[2] == 0.0
+    assert 8.0 <= np.linalg.norm(pts[1] - pts[0]) <= 15.0
+    for ob in spec.obstacles:
+        assert signed_distance(ob, pts).min() >= CLEARANCE - 1e-9
+        # moving obstacles: along their path too (bounce: whole segment; linear: 60 s)
+        assert swept_signed_distance(ob, pts).min() >= CLEARANCE - 1e-9
+        for t in (0.0, 3.3, 17.0):
+            assert signed_distance(at_time(ob, t), pts).min() >= CLEARANCE - 1e-9
+        b_lo, b_hi = aabb(ob)
+        assert np.all(b_lo >= lo - 1e-9) and np.all(b_hi <= hi + 1e-9)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_narrow_gap_geometry(seed):
+    spec = make("NarrowGap", seed)
+    a, b = sorted(spec.obstacles, key=lambda o: o.center[1])
+    w, r = 1.0, 0.2
+    gap = (b.center[1] - b.half_extents[1]) - (a.center[1] + a.half_extents[1])
+    assert gap == pytest.approx(0.9, abs=1e-12)
+    assert 2 * a.half_extents[0] == pytest.approx(w) and 2 * a.half_extents[1] == pytest.approx(w)
+    assert ellipsoid_required_width(w, r) == pytest.approx(2 * r + w * (math.sqrt(3) - 1))
+    assert ellipsoid_required_width(w, r) > gap > 2 * r
+    # no way over (boxes reach the ceiling) or around (bounds touch the outer faces)
+    assert a.center[2] + a.half_extents[2] == pytest.approx(spec.bounds_max[2])
+    assert a.center[1] - a.half_extents[1] == pytest.approx(spec.bounds_min[1])
+    assert b.center[1] + b.half_extents[1] == pytest.approx(spec.bounds_max[1])
+    # start in line with one box, goal straight behind it (jitter a few cm)
+    assert abs(spec.start_position[1] - a.center[1]) <= 0.05
+    assert abs(spec.goal_position[1] - a.center[1]) <= 0.05
+    assert spec.start_position[0] < a.center[0] < spec.goal_position[0]
+    assert spec.metadata["gap_width"] == pytest.approx(0.9)
+
+
+def test_narrow_gap_params_are_exact():
+    spec = make("NarrowGap", 0, gap_width=0.6, box_width=1.5, box_height=2.0, jitter=0.0)
+    a, b = sorted(spec.obstacles, key=lambda o: o.center[1])
+    assert (b.center[1] - b.half_extents[1]) - (a.center[1] + a.half_extents[1]) == pytest.approx(
+        0.6
+    )
+    assert a.half_extents == (0.75, 0.75, 1.0)
+    assert spec.start_position == (0.0, a.center[1], 1.5)
+
+
+@pytest.mark.parametrize("name,param", [("Forest", "density"), ("Clutter", "density")])
+def test_density_controls_obstacle_count(name, param):
+    sparse = len(make(name, 0, **{param: 0.5 * getattr(default_params(name), param)}).obstacles)
+    dense = len(make(name, 0, **{param: 1.5 * getattr(default_params(name), param)}).obstacles)
+    assert dense > 1.5 * sparse > 0
+    assert len(make(name, 0, **{param: 0}).obstacles) == 0
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_forest_trees_keep_their_gap(seed):
+    spec = make("Forest", seed)
+    p = default_params("Forest")
+    assert len(spec.obstacles) == round(p.density * p.forest_length * 2 * p.half_width)
+    c = np.array([t.center[:2] for t in spec.obstacles])
+    r = np.array([t.radius for t in spec.obstacles])
+    gaps = np.linalg.norm(c[:, None] - c[None], axis=2) - r[:, None] - r[None]
+    np.fill_diagonal(gaps, np.inf)
+    assert gaps.min() >= p.min_gap
+    assert all(isinstance(t, Cylinder) and t.height == p.ceiling for t in spec.obstacles)
+
+
+def test_window_opening_moves_with_the_seed_and_has_the_size():
+    centres = set()
+    for seed in SEEDS:
+        spec = make("Window", seed, opening_width=1.2, opening_height=0.8)
+        oy, oz = spec.metadata["opening_center"]
+        centres.add((round(oy, 6), round(oz, 6)))
+        x = spec.obstacles[0].center[0]
+        probe = np.array([[x, oy, oz], [x, oy + 0.59, oz + 0.39], [x, oy + 0.61, oz]])
+        sd = np.array(
+            [min(signed_distance(o, probe[i])[0] for o in spec.obstacles) for i in range(3)]
+        )
+        assert sd[0] == pytest.approx(0.4) and sd[1] > 0 and sd[2] < 0
+    assert len(centres) == len(SEEDS)
+
+
+def test_bug_trap_blocks_the_straight_line():
+    spec = make("BugTrap", 0)
+    s, g = np.array(spec.start_position), np.array(spec.goal_position)
+    line = s + np.linspace(0, 1, 400)[:, None] * (g - s)
+    assert min(signed_distance(o, line).min() for o in spec.obstacles) < 0
+    back = max(spec.obstacles, key=lambda o: o.half_extents[1])
+    assert back.half_extents[1] + 1.0 < spec.bounds_max[1]  # a way around exists
+
+
+def test_dynamic_obstacles_move():
+    spec = make("Dynamic", 0)
+    assert all(o.motion is not None for o in spec.obstacles)
+    kinds = {o.motion.kind for o in spec.obstacles}
+    assert kinds <= {PathKind.BOUNCE, PathKind.LINEAR}
+    ob = spec.obstacles[0]
+    assert at_time(ob, 1.0).center != ob.center
+
+
+@pytest.mark.parametrize(
+    "name,kwargs,match",
+    [
+        ("Nope", {}, "valid"),
+        ("NarrowGap", {"gap": 1.0}, "gap_width"),
+        ("NarrowGap", {"gap_width": -1}, "gap_width"),
+        ("NarrowGap", {"gap_width": "wide"}, "gap_width"),
+        ("NarrowGap", {"box_height": 10.0}, "box_height"),
+        ("Forest", {"density": float("nan")}, "density"),
+        ("Corridor", {"n_bends": 1.5}, "n_bends"),
+        ("Clutter", {"size_max": 0.1}, "size_max"),
+    ],
+)
+def test_bad_names_and_params_raise(name, kwargs, match):
+    with pytest.raises(ScenarioError, match=match):
+        make(name, 0, **kwargs)
+
+
+def test_int_params_and_int_seeds_are_accepted():
+    assert make("NarrowGap", 0, gap_width=1) == make_scenario("NarrowGap", 0, gap_width=1.0)
+    with pytest.raises(TypeError):
+        make_scenario("NarrowGap", "seed")
+
+
+# ---------------------------------------------------------------- signed distances
+
+
+def test_signed_distance_box_with_yaw():
+    box = Box((1.0, 2.0, 1.0), (1.0, 0.5, 0.5), yaw=math.pi / 2)  # long axis along world y
+    pts = np.array([[1, 2, 1], [1, 4, 1], [2, 2, 1], [1.2, 2.8, 1.0], [2.5, 4.0, 2.5]])
+    want = [-0.5, 1.0, 0.5, -0.2, math.sqrt(1.0**2 + 1.0**2 + 1.0**2)]
+    np.testing.assert_allclose(signed_distance(box, pts), want, atol=1e-12)
+
+
+def test_signed_distance_cylinder_and_sphere():
+    cyl = Cylinder((0, 0, 1), 1.0, 2.0)
+    pts = np.array([[0, 0, 1], [3, 0, 1], [0, 0, 2.5], [2, 0, 3], [0.5, 0, 1.9]])
+    want = [-1.0, 2.0, 0.5, math.sqrt(2), -0.1]
+    np.testing.assert_allclose(signed_distance(cyl, pts), want, atol=1e-12)
+    sph = Sphere((1, 1, 1), 0.5)
+    np.testing.assert_allclose(signed_distance(sph, [[1, 1, 1], [1, 1, 3]]), [-0.5, 1.5])
+
+
+def test_signed_distance_matches_brute_force_on_random_points():
+    """Against the distance to densely sampled surface points (outside) / inside check."""
+    rng = np.random.default_rng(0)
+    box = Box((0, 0, 0), (0.7, 0.4, 0.3), yaw=0.6)
+    u = rng.uniform(-1, 1, size=(200_000, 3)) * np.array(box.half_extents)
+    face = rng.integers(3, size=len(u))
+    u[np.arange(len(u)), face] = (
+        np.sign(rng.uniform(-1, 1, len(u))) * np.array(box.half_extents)[face]
+    )
+    c, s = math.cos(0.6), math.sin(0.6)
+    surf = u @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
+    q = rng.uniform(-2, 2, size=(50, 3))
+    sd = signed_distance(box, q)
+    out = sd > 0
+    brute = np.linalg.norm(q[out, None] - surf[None], axis=2).min(axis=1)
+    np.testing.assert_allclose(sd[out], brute, atol=0.02)
+
+
+def test_motion_paths():
+    bounce = Motion((0, 1.0, 0), PathKind.BOUNCE, extent=2.0)
+    ob = Sphere((0, 0, 1), 0.3, motion=bounce)
+    ys = [at_time(ob, t).center[1] for t in (0, 1, 2, 3, 4, 6, 8)]
+    np.testing.assert_allclose(ys, [0, 1, 2, 1, 0, -2, 0], atol=1e-12)
