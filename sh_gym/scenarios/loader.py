@@ -88,7 +88,7 @@ class _Reader:
 
     def obj(self, v: Any, path: str, required: set[str], allowed: set[str]) -> dict:
         if not isinstance(v, dict):
-            raise self.err(path, f"must be an object, got {type(v).__name__}")
+            raise self.err(path or "document", f"must be an object, got {type(v).__name__}")
         for k in v:
             if not isinstance(k, str) or k not in allowed:
                 raise self.err(
