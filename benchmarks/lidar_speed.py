@@ -1,0 +1,120 @@
+"""Lidar scan time: the exact numpy caster vs PyBullet's rayTestBatch, same scenes, same run.
+
+For NarrowGap, Forest and Clutter (default parameters, seed 0) and 1024 / 2048 Fibonacci
+rays, a full `Lidar.scan` (rotation, cast, range conversion) is timed from sensor poses
+drawn along the start-goal line (random yaw, jitter), after a warm-up. Single thread
+(rayTestBatch numThreads=1). Prints a markdown table of median and p95 in microseconds
+and the speed-up; `--json PATH` also writes the numbers.
+
+    .venv/bin/python benchmarks/lidar_speed.py [--repeats 200] [--json results/lidar_speed.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+from pybullet_utils.bullet_client import BulletClient
+
+from sh_gym.scenarios import make_scenario
+from sh_gym.scenarios.geometry import min_signed_distance
+from sh_gym.sim.bodies import create_floor, create_obstacle_bodies
+from sh_gym.sim.lidar import Backend, Lidar, LidarConfig
+
+SCENES = ("NarrowGap", "Forest", "Clutter")
+RAYS = (1024, 2048)
+
+
+def yaw_matrix(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def sensor_poses(spec, n: int, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Free poses along the start-goal line (>= 0.3 m from obstacles), random yaw."""
+    s, g = np.array(spec.start_position), np.array(spec.goal_position)
+    poses = []
+    while len(poses) < n:
+        o = s + rng.uniform(0, 1) * (g - s) + rng.uniform(-0.5, 0.5, 3) * [0.0, 1.0, 0.5]
+        if not spec.obstacles or min_signed_distance(spec.obstacles, o)[0] > 0.3:
+            poses.append((o, yaw_matrix(rng.uniform(-np.pi, np.pi))))
+    return poses
+
+
+def time_scans(lidar, poses, obstacles, client, drone) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    for o, r in poses[:10]:  # warm-up
+        lidar.scan(o, r, obstacles, rng, client=client, exclude_body=drone)
+    out = np.empty(len(poses))
+    for i, (o, r) in enumerate(poses):
+        t0 = time.perf_counter()
+        lidar.scan(o, r, obstacles, rng, client=client, exclude_body=drone)
+        out[i] = time.perf_counter() - t0
+    return out
+
+
+def run(repeats: int) -> list[dict]:
+    rows = []
+    for name in SCENES:
+        spec = make_scenario(name, np.random.default_rng(0))
+        client = BulletClient(p.DIRECT)
+        create_floor(client)
+        create_obstacle_bodies(client, spec.obstacles)
+        drone = client.createMultiBody(
+            0.5, client.createCollisionShape(p.GEOM_SPHERE, radius=0.15), basePosition=[0, 0, -5]
+        )
+        poses = sensor_poses(spec, repeats, np.random.default_rng(1))
+        for n in RAYS:
+            row = {"scene": name, "obstacles": len(spec.obstacles), "rays": n}
+            for backend in Backend:
+                lidar = Lidar(LidarConfig(n_rays=n, backend=backend))
+                t = time_scans(lidar, poses, spec.obstacles, client, drone)
+                row[backend.value] = {
+                    "median_us": float(np.median(t) * 1e6),
+                    "p95_us": float(np.percentile(t, 95) * 1e6),
+                }
+            rows.append(row)
+        client.disconnect()
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    lines = [
+        "| scene | obstacles | rays | numpy median (us) | numpy p95 (us) "
+        "| rayTestBatch median (us) | rayTestBatch p95 (us) | speed-up (median) "
+        "| numpy Mrays/s | rayTestBatch Mrays/s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        a, b = r["primitives"], r["pybullet"]
+        lines.append(
+            f"| {r['scene']} | {r['obstacles']} | {r['rays']} | {a['median_us']:.0f} | "
+            f"{a['p95_us']:.0f} | {b['median_us']:.0f} | {b['p95_us']:.0f} | "
+            f"{b['median_us'] / a['median_us']:.1f}x | {r['rays'] / a['median_us']:.2f} | "
+            f"{r['rays'] / b['median_us']:.2f} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=200)
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args()
+    rows = run(args.repeats)
+    machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
+    print(f"Lidar scan time, one thread, {args.repeats} poses per cell ({machine})\n")
+    print(markdown(rows))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"machine": machine, "rows": rows}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
