@@ -179,6 +179,15 @@ def portrait(out: Path, scenario: str, rows: list[dict[str, Any]], colors, max_s
     return path
 
 
+_PIPELINE = ("preprocess", "fit", "build", "setup", "solve")
+
+
+def _stage_order(key: str) -> tuple[int, str]:
+    """Pipeline order (preprocess, fit, ..., solve), then the rest alphabetically."""
+    name = key.removeprefix("stage_").removesuffix("_ms")
+    return (_PIPELINE.index(name) if name in _PIPELINE else len(_PIPELINE), name)
+
+
 def timing(out: Path, planner: str, rows: list[dict[str, Any]]):
     """Per-step planning time by stage: one episode stacked, and all steps as box plots."""
     rows = [r for r in rows if r["planner"] == planner and not r["error"]]
@@ -186,7 +195,7 @@ def timing(out: Path, planner: str, rows: list[dict[str, Any]]):
     if not trajs:
         return None
     stage_keys = sorted({k for _, t in trajs for k in t if k.startswith("stage_")})
-    parts = [k for k in stage_keys if k != "stage_total_ms"]
+    parts = sorted((k for k in stage_keys if k != "stage_total_ms"), key=_stage_order)
     # the representative episode: the longest one (most steps to look at)
     rep_row, rep = max(trajs, key=lambda rt: len(rt[1]["plan_ms"]))
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.2), gridspec_kw={"width_ratios": [3, 2]})
@@ -195,6 +204,8 @@ def timing(out: Path, planner: str, rows: list[dict[str, Any]]):
         stack = [np.nan_to_num(rep[k]) if k in rep else np.zeros(len(steps)) for k in parts]
         a1.stackplot(steps, stack, labels=[k[6:] for k in parts], alpha=0.8)
     a1.plot(steps, rep["plan_ms"], "k-", lw=1.0, label="predict() wall time")
+    budget = 1e3 * float(rep["decision_dt"])
+    a1.axhline(budget, color="r", ls="--", lw=1, label=f"decision period {budget:g} ms")
     a1.set_xlabel("step")
     a1.set_ylabel("ms")
     a1.set_title(f"{planner}: {rep_row['scenario']} seed {rep_row['seed']}")
@@ -206,6 +217,7 @@ def timing(out: Path, planner: str, rows: list[dict[str, Any]]):
     data = [d[np.isfinite(d)] for d in data]
     a2.boxplot(data, showfliers=True, flierprops={"markersize": 2}, **_HORIZONTAL)
     a2.set_yticks(range(1, len(names) + 1), names, fontsize=8)
+    a2.axvline(budget, color="r", ls="--", lw=1)
     a2.set_xscale("log")
     a2.set_xlabel("ms per step (log)")
     a2.set_title(f"all {sum(len(d) for d in data[-1:])} steps, {len(trajs)} episodes")

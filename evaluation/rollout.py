@@ -262,6 +262,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     dist = [float(np.linalg.norm(obs["goal"]))]
     best = [dist[0]]
     actions, clearance, plan_ms, stages, failed, fell_back = [], [], [], [], [], []
+    status: list[str] = []
     collision = terminated = truncated = stuck = capped = False
     success = False
     policy_state = None
@@ -275,8 +276,9 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         plan_ms.append((time.perf_counter() - t0) * 1e3)
         rec = _record_dict(getattr(planner, "last_record", None))
         stages.append({k: float(v) for k, v in rec.items() if k.endswith("_ms") and _num(v)})
-        failed.append(bool(rec.get("solver_failed", False)))
-        fell_back.append(rec.get("fallback") not in (None, "", False))
+        failed.append(_solver_failed(rec))
+        fell_back.append(str(rec.get("fallback", "none")).lower() not in _NO_FALLBACK)
+        status.append(str(rec.get("status", "")))
         obs, _reward, terminated, truncated, info = env.step(action)
         step += 1
         actions.append(np.asarray(action, dtype=float).ravel())
@@ -334,6 +336,8 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         "plan_ms": np.asarray(plan_ms),
         "solver_failed": np.asarray(failed, dtype=bool),
         "fallback": np.asarray(fell_back, dtype=bool),
+        "solver_status": np.asarray(status, dtype=str),
+        "terminal_info_json": np.array(json.dumps(_plain(info), default=_json_default)),
         "goal": goal_world,
         "agent_radius": np.float64(pi.agent_radius),
         "bounds_min": np.asarray(pi.bounds_min, dtype=float),
@@ -347,6 +351,22 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     result.trajectory = traj
     result.frames = frames
     return result
+
+
+_NO_FALLBACK = frozenset({"none", "", "false"})
+
+
+def _solver_failed(rec: dict[str, Any]) -> bool:
+    """`solver_failed` if the record has it, else `not success` (planners.mpc's StepRecord)."""
+    if "solver_failed" in rec:
+        return bool(rec["solver_failed"])
+    if "success" in rec:
+        return not bool(rec["success"])
+    return False
+
+
+def _plain(info: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in info.items() if isinstance(v, (bool, int, float, str, np.generic))}
 
 
 def _num(v: Any) -> bool:
