@@ -102,6 +102,7 @@ MALFORMED = [
     (_delete(["goal"]), "goal"),
     (_set(["goal", "position"], [12, -1, 1e400]), "goal.position[2]"),
     (_set(["goal", "tolerance"], 0.0), "goal.tolerance"),
+    (_set(["goal", "position"], [1e300, -1, 1.5]), "goal.position[0]"),
     (_set(["goal", "tolerance"], -0.3), "goal.tolerance"),
     (_set(["time_limit"], -1), "time_limit"),
     (_set(["time_limit"], "40"), "time_limit"),

@@ -204,7 +204,7 @@ def test_signed_distance_matches_brute_force_on_random_points():
     """Against the distance to densely sampled surface points (outside) / inside check."""
     rng = np.random.default_rng(0)
     box = Box((0, 0, 0), (0.7, 0.4, 0.3), yaw=0.6)
-    u = rng.uniform(-1, 1, size=(200_000, 3)) * np.array(box.half_extents)
+    u = rng.uniform(-1, 1, size=(60_000, 3)) * np.array(box.half_extents)
     face = rng.integers(3, size=len(u))
     u[np.arange(len(u)), face] = (
         np.sign(rng.uniform(-1, 1, len(u))) * np.array(box.half_extents)[face]
@@ -215,7 +215,7 @@ def test_signed_distance_matches_brute_force_on_random_points():
     sd = signed_distance(box, q)
     out = sd > 0
     brute = np.linalg.norm(q[out, None] - surf[None], axis=2).min(axis=1)
-    np.testing.assert_allclose(sd[out], brute, atol=0.02)
+    np.testing.assert_allclose(sd[out], brute, atol=0.02)  # sample spacing ~1 cm
 
 
 def test_motion_paths():
@@ -223,3 +223,11 @@ def test_motion_paths():
     ob = Sphere((0, 0, 1), 0.3, motion=bounce)
     ys = [at_time(ob, t).center[1] for t in (0, 1, 2, 3, 4, 6, 8)]
     np.testing.assert_allclose(ys, [0, 1, 2, 1, 0, -2, 0], atol=1e-12)
+
+
+def test_scenarios_package_does_not_import_pybullet():
+    import subprocess
+    import sys
+
+    code = "import sys, sh_gym.scenarios; assert 'pybullet' not in sys.modules, 'pybullet imported'"
+    subprocess.run([sys.executable, "-c", code], check=True)

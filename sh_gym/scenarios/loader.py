@@ -30,12 +30,12 @@ may be empty). Optional fields and their defaults:
   Cylinders are vertical; `height` is their full height and `center` their middle.
 
 Checks, each raising `ScenarioError` (a `ValueError`) naming the file and the field path
-(e.g. `obstacles[2].radius`): file unreadable, not UTF-8, not JSON, duplicate keys, NaN or
-infinity, a value of the wrong type, an unknown key or obstacle type, a missing required
-field, sizes not > 0, `bounds.min` not below `bounds.max`, start or goal outside the bounds
-or not above the floor, and start or goal inside an obstacle or closer to it than
-`clearance` (default 0.2 m, the drone's radius; a touching start is a collision at reset).
-Moving obstacles are checked at t = 0.
+(e.g. `obstacles[2].radius`): file unreadable, not UTF-8, not JSON, duplicate keys, NaN,
+infinity or a magnitude above 1e6, a value of the wrong type, an unknown key or obstacle
+type, a missing required field, sizes not > 0, `bounds.min` not below `bounds.max`, start
+or goal outside the bounds or not above the floor, and start or goal inside an obstacle
+or closer to it than `clearance` (default 0.2 m, the drone's radius; a touching start is
+a collision at reset). Moving obstacles are checked at t = 0.
 """
 
 from __future__ import annotations
@@ -66,6 +66,7 @@ DEFAULT_TOLERANCE = 0.3
 DEFAULT_TIME_LIMIT = 40.0
 DEFAULT_EXTENT = 1.0
 BOUNDS_PADDING = 2.0
+MAX_ABS = 1e6  # largest magnitude accepted for any number (m, rad, s): keeps the maths finite
 
 _TOP_KEYS = {"name", "bounds", "start", "goal", "time_limit", "obstacles", "description"}
 _SHAPE_KEYS = {
@@ -108,6 +109,8 @@ class _Reader:
             raise self.err(path, "number out of range") from None
         if not math.isfinite(x):
             raise self.err(path, f"must be finite, got {x}")
+        if abs(x) > MAX_ABS:
+            raise self.err(path, f"must be within +-{MAX_ABS:g}, got {x:g}")
         if positive and not x > 0:
             raise self.err(path, f"must be > 0, got {x}")
         return x
