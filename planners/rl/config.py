@@ -126,7 +126,7 @@ class SACConfig:
     learning_rate: float = 3e-4
     buffer_size: int = 300_000
     learning_starts: int = 5_000
-    batch_size: int = 256
+    batch_size: int = 128
     tau: float = 0.005
     gamma: float = 0.99
     train_freq: int = 1
@@ -134,7 +134,9 @@ class SACConfig:
     ent_coef: str | float = "auto"
     obs: ObsConfig = field(default_factory=ObsConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
-    policy: PolicyConfig = field(default_factory=PolicyConfig)
+    # (128, 128) and batch 128: a gradient step costs ~4x less than (256, 256) / 256 on
+    # this shared 2-core CPU, which is what bounds SAC here
+    policy: PolicyConfig = field(default_factory=lambda: PolicyConfig(net_arch=(128, 128)))
 
     def __post_init__(self) -> None:
         _positive(self, "learning_rate", "buffer_size", "batch_size", "tau", "gamma")

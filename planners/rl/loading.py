@@ -39,15 +39,21 @@ class RLPlanner:
     """
 
     def __init__(self, model: Any, env: Any, obs_cfg: ObsConfig, meta: dict[str, Any]) -> None:
-        from planners.rl.wrappers import ActionDecoder, ObservationEncoder
+        from planners.rl.wrappers import ActionDecoder
 
-        self.model, self.env, self.meta = model, env, meta
-        self.encoder = ObservationEncoder(env.unwrapped.planner_interface(), obs_cfg)
+        self.model, self.env, self.meta, self.obs_cfg = model, env, meta, obs_cfg
+        self.encoder: Any = None  # built on first use: the env's interface exists after reset
         self.decoder = ActionDecoder()
 
     def reset(self) -> None:
-        """Re-read the flight-volume bounds (call after each env reset)."""
-        self.encoder.set_bounds(self.env.unwrapped.planner_interface())
+        """Re-read the env's lidar and flight-volume bounds (call after each env reset)."""
+        from planners.rl.wrappers import ObservationEncoder
+
+        iface = self.env.unwrapped.planner_interface()
+        if self.encoder is None:
+            self.encoder = ObservationEncoder(iface, self.obs_cfg)
+        else:
+            self.encoder.set_bounds(iface)
 
     def predict(
         self,
@@ -57,7 +63,7 @@ class RLPlanner:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         lidar = np.asarray(observation["lidar"])
-        if episode_start is not None and np.any(episode_start):
+        if self.encoder is None or (episode_start is not None and np.any(episode_start)):
             self.reset()
         batched = lidar.ndim == 2
         obs_list = (

@@ -47,6 +47,14 @@ def heading_rotation(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rot, rz
 
 
+def encoded_space(cfg: ObsConfig) -> spaces.Box:
+    """The Box of `ObservationEncoder`'s output (it depends on the config only)."""
+    n = cfg.n_elevation * cfg.n_azimuth
+    low = np.concatenate([np.zeros(n), -np.ones(3), [0.0], -2 * np.ones(3), np.zeros(6)])
+    high = np.concatenate([np.ones(n), np.ones(3), [1.0], 2 * np.ones(3), np.ones(6)])
+    return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+
+
 class ObservationEncoder:
     """Raw env observation dict -> flat float32 vector [lidar image | 13 vector features].
 
@@ -63,10 +71,7 @@ class ObservationEncoder:
         self.v_max = float(interface.action_scaling.v_max)
         self.n_cells = self.cfg.n_elevation * self.cfg.n_azimuth
         self.set_bounds(interface)
-        n = self.n_cells
-        low = np.concatenate([np.zeros(n), -np.ones(3), [0.0], -2 * np.ones(3), np.zeros(6)])
-        high = np.concatenate([np.ones(n), np.ones(3), [1.0], 2 * np.ones(3), np.ones(6)])
-        self.space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+        self.space = encoded_space(self.cfg)
 
     @property
     def dim(self) -> int:
@@ -135,20 +140,27 @@ class LearningEnv(gym.Wrapper):
 
     def __init__(self, env: gym.Env, obs_cfg: ObsConfig | None = None) -> None:
         super().__init__(env)
-        self.encoder = ObservationEncoder(env.unwrapped.planner_interface(), obs_cfg)
+        self.obs_cfg = obs_cfg or ObsConfig()
+        self.encoder: ObservationEncoder | None = (
+            None  # built at reset: the env knows its lidar then
+        )
         self.decoder = ActionDecoder()
-        self.observation_space = self.encoder.space
+        self.observation_space = encoded_space(self.obs_cfg)
         self.action_space = self.decoder.space
         self._raw: dict[str, np.ndarray] | None = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         raw, info = self.env.reset(seed=seed, options=options)
-        self.encoder.set_bounds(self.env.unwrapped.planner_interface())
+        iface = self.env.unwrapped.planner_interface()
+        if self.encoder is None:
+            self.encoder = ObservationEncoder(iface, self.obs_cfg)
+        else:
+            self.encoder.set_bounds(iface)
         self._raw = raw
         return self.encoder(raw), info
 
     def step(self, action):
-        if self._raw is None:
+        if self._raw is None or self.encoder is None:
             raise RuntimeError("LearningEnv.step called before reset")
         raw, reward, terminated, truncated, info = self.env.step(self.decoder(action, self._raw))
         self._raw = raw
@@ -254,6 +266,8 @@ class MixedScenarioEnv(gym.Env):
 
     def _child(self, name: str) -> gym.Env:
         if name not in self._envs:
+            import sh_gym  # noqa: F401  (registers the ShGym ids; loads no simulator)
+
             env = gym.make(scenario_id(name), **self.env_kwargs.get(name, {}))
             if self._envs and env.observation_space != self.observation_space:
                 raise ValueError(f"scenario {name!r} has a different observation space")

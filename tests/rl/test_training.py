@@ -16,10 +16,10 @@ from planners.rl.export import export_checkpoint  # noqa: E402
 from planners.rl.loading import load_policy  # noqa: E402
 from planners.rl.train import train  # noqa: E402
 from planners.rl.wrappers import scenario_id  # noqa: E402
-from tests.rl.point_env import SCENARIO  # noqa: E402
 
 pytestmark = pytest.mark.rl
 SMALL = PolicyConfig(net_arch=(32, 32))
+SCENARIO = "Forest"  # the real env (PyBullet); a few thousand steps take seconds
 
 
 def curve_rows(path):
@@ -28,6 +28,8 @@ def curve_rows(path):
 
 
 def rollout_obs(n=8, seed=0):
+    import sh_gym  # noqa: F401
+
     env = gym.make(scenario_id(SCENARIO))
     obs, _ = env.reset(seed=seed)
     out = [obs]

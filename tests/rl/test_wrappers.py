@@ -135,6 +135,19 @@ def test_learning_env_passes_gymnasium_checker():
     env.close()
 
 
+def test_learning_env_on_the_real_env_passes_checkers():
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = make_learning_env(["Forest", "Clutter"])
+    check_env(env.unwrapped)
+    sb3_check_env(env)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and info["scenario"] in ("Forest", "Clutter")
+    obs, r, *_ = env.step(np.array([1.0, 0.0, 0.0], np.float32))
+    assert env.observation_space.contains(obs) and np.isfinite(r)
+    env.close()
+
+
 def test_shaped_reward_matches_its_formula():
     cfg = RewardConfig(progress=2.0, time_penalty=0.1, proximity=0.0, success_bonus=5.0)
     env = ShapedReward(MixedScenarioEnv([SCENARIO]), cfg)
