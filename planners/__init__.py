@@ -12,3 +12,6 @@ register("sh-mpc", "planners.sh_mpc:make_sh_mpc")
 __all__ = ["make", "register", "registered"]
 
 register("goal-seeker", "planners.greedy:make_goal_seeker")
+
+register("ppo", "planners.rl.loading:make_ppo")
+register("sac", "planners.rl.loading:make_sac")
