@@ -238,10 +238,18 @@ def _plot(out: Path, pts: list[GapPoint], res: list[dict[str, Any]], r: float) -
     for i, p in enumerate(planners):
         sel = [x for x in res if x["planner"] == p]
         ws = np.array([x["box_width_m"] for x in sel]) + (i - len(planners) / 2) * 0.01
-        ax.plot(ws, [x["threshold_gap_m"] for x in sel], "o-", color=colors[p], ms=8, label=p)
+        th = np.array([x["threshold_gap_m"] for x in sel])
+        ax.plot(ws, th, "o-", color=colors[p], ms=8, label=p)
+        # never passed reliably: a hollow up-triangle at the widest gap tested
+        widest = max(x.gap_width for x in pts)
+        none = np.isnan(th)
+        if none.any():
+            ax.plot(
+                ws[none], np.full(none.sum(), widest), "^", mfc="none", mec=colors[p], ms=10, mew=2
+            )
     ax.set_xlabel("box width w (m)")
     ax.set_ylabel("smallest reliable gap (m)")
-    ax.set_title("measured thresholds")
+    ax.set_title("measured thresholds (hollow ^: none up to the widest gap)", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
