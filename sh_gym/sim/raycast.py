@@ -14,7 +14,8 @@ PyBullet's `rayTestBatch` instead ignores a shape that contains the ray's start.
 
 Cost: obstacles whose bounding ball lies beyond `max_range` are skipped; for the others,
 only the rays inside the cone that the bounding ball subtends at the origin are tested
-(one (n, m) matrix product decides), so the work scales with the rays that can hit.
+(one (n, m) matrix product decides; vertical cylinders also need a heading within the
+wedge their axis circle subtends), so the work scales with the rays that can hit.
 """
 
 from __future__ import annotations
@@ -100,7 +101,25 @@ class PrimitiveRaycaster:
         cos_half = np.sqrt(np.clip(1.0 - (r / safe_dist) ** 2, 0.0, 1.0)) - 1e-9
         cos_half[inside] = -2.0  # origin inside the ball: every ray
         cos_half[dist - r > max_range] = 2.0  # beyond range: none
-        return (rel / safe_dist[:, None]) @ dirs.T >= cos_half[:, None]
+        mask = (rel / safe_dist[:, None]) @ dirs.T >= cos_half[:, None]
+        sl = self._slices[1]
+        if sl.stop > sl.start:
+            mask[sl] &= self._cylinder_azimuth_mask(rel[sl], dirs)
+        return mask
+
+    def _cylinder_azimuth_mask(self, rel: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        """(m_cyl, n) mask: the ray's horizontal heading points within asin(r / d_xy) of
+        the axis (a necessary condition to meet a vertical cylinder from outside it)."""
+        hxy = dirs[:, :2]
+        norm = np.sqrt(np.einsum("ij,ij->i", hxy, hxy))
+        h = hxy / np.where(norm > 0.0, norm, 1.0)[:, None]  # vertical rays: (0, 0)
+        dxy = np.sqrt(np.einsum("ij,ij->i", rel[:, :2], rel[:, :2]))
+        r = self.cyl_r
+        inside = dxy <= r
+        safe = np.where(inside, 1.0, dxy)
+        cos_half = np.sqrt(np.clip(1.0 - (r / safe) ** 2, 0.0, 1.0)) - 1e-9
+        cos_half[inside] = -2.0
+        return (rel[:, :2] / safe[:, None]) @ h.T >= cos_half[:, None]
 
     def _cast_obstacles(self, o, dirs, dT, max_range, out) -> None:
         mask = self._candidates(o, dirs, max_range)
