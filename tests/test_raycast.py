@@ -202,3 +202,28 @@ def test_pybullet_cast_chunks_and_excludes_own_body(client):
     np.testing.assert_allclose(seen, 0.7, atol=1e-3)  # the sphere in front
     past = pybullet_cast(client, o, d, 8.0, exclude_body=own)
     np.testing.assert_allclose(past, 4.5, atol=1e-9)  # the wall behind it
+
+
+def test_bodies_match_the_primitives_and_move(client):
+    from sh_gym.scenarios.geometry import aabb
+    from sh_gym.scenarios.types import Motion, PathKind, at_time
+    from sh_gym.sim.bodies import move_obstacle_bodies
+
+    mover = Sphere((4, 0, 1.5), 0.5, motion=Motion((0, 1.0, 0), PathKind.BOUNCE, 2.0))
+    obs = [Box((2, 3, 1), (0.5, 0.2, 1.0), yaw=0.5), Cylinder((-2, 1, 1), 0.3, 2.0), mover]
+    ids = create_obstacle_bodies(client, obs)
+    floor = create_floor(client)
+    assert len(set(ids + [floor])) == 4
+    for bid, ob in zip(ids, obs, strict=True):
+        lo, hi = client.getAABB(bid)
+        want_lo, want_hi = aabb(ob)
+        np.testing.assert_allclose(lo, want_lo, atol=0.05)  # Bullet pads AABBs by its margin
+        np.testing.assert_allclose(hi, want_hi, atol=0.05)
+    later = [at_time(o, 1.0) for o in obs]
+    move_obstacle_bodies(client, ids, later)
+    pos, _ = client.getBasePositionAndOrientation(ids[2])
+    np.testing.assert_allclose(pos, (4, 1, 1.5), atol=1e-9)
+    o, d = np.array([4.0, 1.0, 4.0]), unit([[0, 0, -1]])
+    np.testing.assert_allclose(pybullet_cast(client, o, d, 8.0), [2.0], atol=BULLET_TOL)
+    with pytest.raises(ValueError):
+        move_obstacle_bodies(client, ids[:2], later)
