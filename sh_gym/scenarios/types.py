@@ -8,6 +8,7 @@ builds bodies from it, and nothing here imports PyBullet.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,18 +52,23 @@ class Motion:
 
     def offset(self, t: float) -> np.ndarray:
         """Displacement (m) of the centre from its initial position at time `t` (s)."""
-        v = np.asarray(self.velocity)
+        return np.array(self._offset(t))
+
+    def _offset(self, t: float) -> tuple[float, float, float]:
+        # plain floats: called for every moving obstacle at every physics step
+        vx, vy, vz = self.velocity
+        t = float(t)
         if self.kind is PathKind.LINEAR:
-            return v * t
-        speed = float(np.linalg.norm(v))
+            return (vx * t, vy * t, vz * t)
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         if speed == 0.0:
-            return np.zeros(3)
+            return (0.0, 0.0, 0.0)
         # triangle wave in [-extent, extent], starting at 0 moving along +v
-        period = 4.0 * self.extent / speed
-        phase = (t % period) * speed  # distance travelled within one period
         e = self.extent
-        s = np.where(phase < e, phase, np.where(phase < 3 * e, 2 * e - phase, phase - 4 * e))
-        return v / speed * float(s)
+        phase = (t % (4.0 * e / speed)) * speed  # distance travelled within one period
+        s = phase if phase < e else (2 * e - phase if phase < 3 * e else phase - 4 * e)
+        k = s / speed
+        return (vx * k, vy * k, vz * k)
 
 
 @dataclass(frozen=True)
@@ -123,10 +129,15 @@ def at_time(obstacle: Obstacle, t: float) -> Obstacle:
     """The obstacle with its centre moved to where its motion puts it at time `t` (s)."""
     if obstacle.motion is None:
         return obstacle
-    from dataclasses import replace
-
-    c = np.asarray(obstacle.center) + obstacle.motion.offset(t)
-    return replace(obstacle, center=tuple(float(x) for x in c))
+    if not math.isfinite(t):
+        raise ValueError(f"t must be finite, got {t!r}")
+    dx, dy, dz = obstacle.motion._offset(t)
+    cx, cy, cz = obstacle.center
+    # a validated obstacle moved by a finite offset: copy it without re-validating (fast)
+    moved = object.__new__(type(obstacle))
+    moved.__dict__.update(obstacle.__dict__)
+    object.__setattr__(moved, "center", (cx + dx, cy + dy, cz + dz))
+    return moved
 
 
 @dataclass(frozen=True)
