@@ -91,6 +91,7 @@ def main(argv=None) -> int:
     lines += [header, "|---|---|---|---|---|---|---|---|---|"]
     for scen in args.scenarios:
         env = gym.make(f"ShGym/{scen}-v0", **args.env_kwargs)
+        env.reset(seed=args.first_seed)  # the interface is read after a reset
         for solver in args.solvers:
             t0 = time.perf_counter()
             planner = planners.make(args.planner, env, solver=solver)

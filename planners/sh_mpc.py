@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.mpc.constraints import BoundsConstraint
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.mpc.sh_constraint import SHConstraint
 
@@ -30,13 +31,29 @@ class SHMPCConfig(MPCPlannerConfig):
     v_max * horizon + agent radius. eps: smoothing length of the constraint's
     direction (m). fit_options: extra keyword arguments for `SHFreeSpace`
     (e.g. {"margin_scale": 1.0, "solver": "daqp"}), as a tuple of (key, value)
-    pairs or a dict.
+    pairs or a dict. respect_bounds: also keep every sample inside the env's
+    bounds shrunk by the agent radius plus bounds_margin (m) (`BoundsConstraint`).
+    constraint_margin (m): plans keep this far inside the region's boundary (a
+    centre exactly on the eroded boundary makes the next region collapse along the
+    wall). safety_margin (m): extra clearance added to the agent radius for the erosion
+    (the constraint is tight at the optimum; without it the drone grazes walls and
+    the next scan reads as an intrusion). local_goal: when the goal lies outside
+    the fitted region, pull the cost towards the lidar point nearest the goal
+    among the rays' eroded free distances (scaled by local_goal_scale), not the
+    goal itself: the raw rays see a gap the order-L region smooths over. A
+    departure from the paper's plain cost that avoids stalling in front of walls.
     """
 
     sh_order: int = 4
     region_radius: float | None = None
     eps: float = 1e-3
     fit_options: Any = ()
+    respect_bounds: bool = True
+    bounds_margin: float = 0.05
+    safety_margin: float = 0.05
+    constraint_margin: float = 0.05
+    local_goal: bool = True
+    local_goal_scale: float = 0.8
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -46,6 +63,10 @@ class SHMPCConfig(MPCPlannerConfig):
             raise ValueError(f"region_radius must be > 0 m, got {self.region_radius!r}")
         if not (np.isfinite(self.eps) and self.eps > 0):
             raise ValueError(f"eps must be > 0 m, got {self.eps!r}")
+        if not (np.isfinite(self.safety_margin) and self.safety_margin >= 0):
+            raise ValueError(f"safety_margin must be >= 0 m, got {self.safety_margin!r}")
+        if not 0 < self.local_goal_scale <= 1:
+            raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
         opts = dict(self.fit_options)
         object.__setattr__(self, "fit_options", tuple(sorted(opts.items())))
 
@@ -67,12 +88,48 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         if radius is None:
             radius = radius_of_concern(v_max, config.horizon, r_agent)
         self.free_space = SHFreeSpace(
-            order=config.sh_order, radius=radius, agent_radius=r_agent, **dict(config.fit_options)
+            order=config.sh_order,
+            radius=radius,
+            agent_radius=r_agent + config.safety_margin,
+            **dict(config.fit_options),
         )
+        from planners.sh import fibonacci_sphere, real_sh
+
+        self._goal_dirs = fibonacci_sphere(600)
+        self._goal_basis = real_sh(config.sh_order, self._goal_dirs)
         self.sh_constraint = SHConstraint(
-            config.sh_order, lambda points, ctx: self.free_space.fit(points), eps=config.eps
+            config.sh_order,
+            lambda points, ctx: self.free_space.fit(points),
+            eps=config.eps,
+            shrink=config.constraint_margin,
         )
-        super().__init__(interface, config, [self.sh_constraint])
+        factories = [self.sh_constraint]
+        if config.respect_bounds:
+            factories.append(BoundsConstraint(config.bounds_margin))
+        super().__init__(interface, config, factories)
+
+    def _local_goal(self, ctx):
+        region = self.sh_constraint.last_region
+        if not self.config.local_goal or region is None:
+            return ctx.goal
+        p0 = np.asarray(ctx.x0[:3], dtype=float)
+        rel = ctx.goal - p0
+        dist = float(np.linalg.norm(rel))
+        if dist < 1e-9:
+            return ctx.goal
+        r_goal = float(np.asarray(region.radius((rel / dist)[None])).ravel()[0])
+        if dist <= r_goal - self.config.constraint_margin:
+            return ctx.goal  # the goal is inside the region
+        ranges = np.linalg.norm(ctx.points, axis=1)
+        ok = ranges > 1e-9
+        dirs = ctx.points[ok] / ranges[ok, None]
+        free = self.free_space.free_distances(dirs, ranges[ok])
+        cand = (self.config.local_goal_scale * np.maximum(free.free, 0.0))[
+            :, None
+        ] * free.directions
+        cand = np.vstack([cand, np.zeros((1, 3))])
+        best = int(np.argmin(np.sum((cand - rel) ** 2, axis=1)))
+        return p0 + cand[best]
 
     @property
     def last_region(self):

@@ -119,3 +119,39 @@ class BallConstraint:
 
     def describe(self) -> dict:
         return {}
+
+
+class BoundsConstraint:
+    """Keep every sample inside the env's box bounds shrunk by the agent radius.
+
+    lo + r <= p <= hi - r per axis, with lo, hi, r read each step from the
+    `PlannerInterface` (bounds_min, bounds_max, agent_radius) as parameters, so a
+    scenario that changes its bounds per episode needs no rebuild. Linear.
+    `margin` (m) adds clearance beyond the agent radius.
+    """
+
+    name = "bounds"
+    n_parameters = 6
+
+    def __init__(self, margin: float = 0.0) -> None:
+        if not (np.isfinite(margin) and margin >= 0):
+            raise ValueError(f"margin must be >= 0 m, got {margin!r}")
+        self.margin = float(margin)
+
+    def build(self, positions, times, params) -> ConstraintBlock:
+        m = positions.shape[1]
+        lo, hi = params[0:3], params[3:6]
+        below = ca.reshape(positions - ca.repmat(lo, 1, m), 3 * m, 1)
+        above = ca.reshape(ca.repmat(hi, 1, m) - positions, 3 * m, 1)
+        g = ca.vertcat(below, above)
+        return ConstraintBlock(g, np.zeros(6 * m), np.full(6 * m, np.inf))
+
+    def numeric_parameters(self, context: StepContext) -> np.ndarray:
+        it = context.interface
+        pad = float(it.agent_radius) + self.margin
+        lo = np.asarray(it.bounds_min, dtype=float) + pad
+        hi = np.asarray(it.bounds_max, dtype=float) - pad
+        return np.concatenate([lo, hi])
+
+    def describe(self) -> dict:
+        return {}

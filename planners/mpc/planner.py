@@ -219,6 +219,8 @@ class RecedingHorizonPlanner:
         thetas = [f.numeric_parameters(ctx) for f in self.factories]
         for f in self.factories:
             rec.info.update(f.describe())
+        goal = self._local_goal(ctx)
+        rec.info["local_goal"] = goal.tolist()
         p = pr.parameters(x0, goal, thetas)
         t2 = time.perf_counter()
         rec.fit_ms = 1e3 * (t2 - t1)
@@ -260,6 +262,11 @@ class RecedingHorizonPlanner:
             rec.fallback, rec.violation, rec.plan = Fallback.PLAN_TAIL.value, float(viol), pos
             return mem.plan.input_at(t_now)
         return np.zeros(INPUT_DIM)
+
+    def _local_goal(self, ctx: StepContext) -> np.ndarray:
+        """The goal the MPC's cost pulls towards this step (world, m); subclasses may
+        replace a far or blocked goal by a local one. Default: the env's goal."""
+        return ctx.goal
 
     def _guess(self, mem: _Memory, x0: np.ndarray, goal: np.ndarray, t_now: float) -> np.ndarray:
         """Warm start: the last plan shifted to now; cold: a gentle push towards the goal.

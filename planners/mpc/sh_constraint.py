@@ -40,13 +40,18 @@ class SHConstraint:
 
     order: SH degree L. eps: smoothing length (m). fit: a callable
     (points (n, 3), StepContext) -> region with `.coefficients` ((L+1)^2,), e.g. a
-    bound `SHFreeSpace.fit`. The last region is kept in `last_region`.
+    bound `SHFreeSpace.fit`. shrink (m): require r_SH - rho >= shrink, so plans stop
+    short of the region's boundary. The last region is kept in `last_region`.
     """
 
     name = "sh"
 
     def __init__(
-        self, order: int, fit: Callable[[np.ndarray, StepContext], Any], eps: float = 1e-3
+        self,
+        order: int,
+        fit: Callable[[np.ndarray, StepContext], Any],
+        eps: float = 1e-3,
+        shrink: float = 0.0,
     ) -> None:
         from planners.sh import n_coefficients
 
@@ -54,6 +59,9 @@ class SHConstraint:
             raise ValueError(f"eps must be > 0 m, got {eps!r}")
         self.order = int(order)
         self.eps = float(eps)
+        if not (np.isfinite(shrink) and shrink >= 0):
+            raise ValueError(f"shrink must be >= 0 m, got {shrink!r}")
+        self.shrink = float(shrink)
         self.n_coefficients = n_coefficients(self.order)
         self.n_parameters = self.n_coefficients + 3
         self._fit = fit
@@ -65,7 +73,7 @@ class SHConstraint:
         margin = sh_radius_function(self.order, self.eps).map(m)
         d = positions - ca.repmat(p0, 1, m)
         g = margin(d, ca.repmat(c, 1, m))[0].T
-        return ConstraintBlock(g, np.zeros(m), np.full(m, np.inf))
+        return ConstraintBlock(g, np.full(m, self.shrink), np.full(m, np.inf))
 
     def numeric_parameters(self, context: StepContext) -> np.ndarray:
         region = self._fit(context.points, context)
