@@ -52,8 +52,11 @@ def _shapes(client, ob: Obstacle, color) -> tuple[int, int]:
     raise TypeError(f"unknown obstacle type {type(ob).__name__}")
 
 
+_IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
 def _orientation(ob: Obstacle) -> tuple[float, float, float, float]:
-    return _yaw_quat(ob.yaw) if isinstance(ob, Box) else (0.0, 0.0, 0.0, 1.0)
+    return _yaw_quat(ob.yaw) if isinstance(ob, Box) and ob.yaw != 0.0 else _IDENTITY
 
 
 def create_obstacle_bodies(client, obstacles: Sequence[Obstacle]) -> list[int]:
@@ -95,6 +98,7 @@ def move_obstacle_bodies(client, body_ids: Sequence[int], obstacles: Sequence[Ob
     """
     if len(body_ids) != len(obstacles):
         raise ValueError(f"{len(body_ids)} body ids for {len(obstacles)} obstacles")
+    reset = client.resetBasePositionAndOrientation
     for bid, ob in zip(body_ids, obstacles, strict=True):
         if ob.motion is not None:
-            client.resetBasePositionAndOrientation(bid, list(ob.center), _orientation(ob))
+            reset(bid, ob.center, _orientation(ob))
