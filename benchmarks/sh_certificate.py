@@ -23,9 +23,9 @@ CONFIGS = {
     "radial (paper), no margin": dict(erosion="radial", angular_margin=False),
     "geometric, no margin": dict(angular_margin=False),
     "geometric, margin x0.5": dict(margin_scale=0.5),
-    "geometric, margin x1 (default)": dict(),
-    "geometric, margin x2": dict(margin_scale=2.0),
-    "geometric, margin x1, no sphere-point erosion": dict(erode_sphere_points=False),
+    "geometric, margin x1": dict(margin_scale=1.0),
+    "geometric, margin x2 (default)": dict(),
+    "geometric, margin x2, no sphere-point erosion": dict(erode_sphere_points=False),
 }
 
 

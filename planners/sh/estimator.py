@@ -46,10 +46,15 @@ class Erosion(enum.Enum):
 
 @dataclass(frozen=True)
 class FreeDistances:
-    """Preprocessing output: measured directions ``(m, 3)`` and eroded free distances ``(m,)``."""
+    """Preprocessing output: measured directions ``(m, 3)`` and eroded free distances ``(m,)``.
+
+    ``blocked`` marks true intrusions (eroded distance ``<= 0`` *before* the angular margin);
+    ``free`` is after the margin and clipped at 0 (a coarse pattern must not fake an intrusion).
+    """
 
     directions: np.ndarray
     free: np.ndarray
+    blocked: np.ndarray
     sphere_upper: np.ndarray | None
     n_invalid: int
 
@@ -68,7 +73,10 @@ class SHFreeSpace:
         coefficient_bound: box ``|x_j| <= h`` (m); default ``4 R``.
         erosion: :class:`Erosion` (geometric by default; radial only for comparison).
         angular_margin: subtract ``margin_scale * d_i * delta_i`` from each free distance,
-            ``delta_i`` the angle to the ``margin_neighbours``-th nearest ray.
+            ``delta_i`` the angle to the ``margin_neighbours``-th nearest ray. Default scale
+            2: the smallest tried that certified safe on the margin study (20 random clutter
+            clouds, 1500 rays: worst violation -0.016 m; scale 1 left 0.10 m) at a cost of
+            46 % of free volume vs no margin (benchmarks/sh_certificate.py).
         erode_sphere_points: also bound ``A x`` at the sphere points by the geometric free
             distance there (with the median-spacing margin), not only by ``b``.
         solver, method: QP back end and working-set vs full QP.
@@ -83,7 +91,7 @@ class SHFreeSpace:
     coefficient_bound: float | None = None
     erosion: Erosion = Erosion.GEOMETRIC
     angular_margin: bool = True
-    margin_scale: float = 1.0
+    margin_scale: float = 2.0
     margin_neighbours: int = 4
     erode_sphere_points: bool = True
     solver: QPSolver = QPSolver.DAQP
@@ -167,13 +175,14 @@ class SHFreeSpace:
                 upper = erode_geometric(
                     self._cache["sphere_index"], u, rg, self.agent_radius, self.cap
                 )
+        blocked = free <= 0.0
         if self.angular_margin and u.shape[0] > 0:
             free = angular_margin(free, spacing, self.margin_scale)
             if upper is not None:
                 upper = angular_margin(upper, np.median(spacing), self.margin_scale)
         if upper is not None:
-            upper = np.minimum(upper, self.bound)
-        return FreeDistances(u, free, upper, n_invalid)
+            upper = np.clip(upper, 0.0, self.bound)
+        return FreeDistances(u, np.maximum(free, 0.0), blocked, upper, n_invalid)
 
     def fit(self, points: np.ndarray) -> SHRegion:
         """Fit an ``(n, 3)`` body-centred cloud (no-hit rays as points at max range)."""
@@ -201,7 +210,7 @@ class SHFreeSpace:
                 self.order, 0.0, FitStatus.DEGENERATE, n_invalid=n_invalid, info=info
             )
         d = pre.free
-        bad = d <= 0.0
+        bad = pre.blocked
         upper = pre.sphere_upper
         if upper is not None:
             upper = np.maximum(upper, 0.0)

@@ -8,7 +8,7 @@ from planners.sh.synthetic import random_clutter, raycast, surface_samples
 
 # Stated tolerance for the default on these clouds (1500 rays, ~5 deg spacing): thin features
 # hiding entirely between rays cannot be seen; see benchmarks/sh_certificate.py.
-DEFAULT_TOL = 0.12
+DEFAULT_TOL = 0.02
 
 
 def test_certificate_with_and_without_margin():

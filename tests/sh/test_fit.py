@@ -100,7 +100,7 @@ def test_degenerate_inputs():
     t[:5] = np.nan
     part = est.fit_directions(u, t)
     assert part.status is FitStatus.DEGENERATE and part.n_invalid == 5
-    assert part.radius(u).max() > 3.0  # the valid rays still give a region
+    assert part.radius(u).max() > 1.0  # the valid rays still give a region
 
 
 def test_region_api():
