@@ -17,6 +17,7 @@ from sh_gym.scenarios import (
     PathKind,
     ScenarioError,
     Sphere,
+    bundled_scenarios,
     load_scenario,
     make_scenario,
     scenario_names,
@@ -46,6 +47,19 @@ def test_issue_example_file_loads():
     assert mover.motion.velocity == (0, 0.5, 0)
     assert load_scenario(EXAMPLE) == spec  # a Path works too
     assert load_scenario(example()) == spec  # and the equivalent dict
+
+
+def test_bundled_files_load_and_narrow_gap_file_matches_the_generator():
+    files = bundled_scenarios()
+    assert {"two_boxes", "narrow_gap"} <= set(files)
+    for path in files.values():
+        load_scenario(path)
+    from_file = load_scenario(files["narrow_gap"])
+    generated = make_scenario("NarrowGap", np.random.default_rng(0), jitter=0.0)
+    assert from_file.obstacles == generated.obstacles
+    assert from_file.start_position == generated.start_position
+    assert from_file.bounds_min == generated.bounds_min
+    assert from_file.bounds_max == generated.bounds_max
 
 
 def test_optional_fields_take_their_defaults():

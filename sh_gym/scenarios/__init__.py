@@ -28,7 +28,7 @@ from sh_gym.scenarios.builtin import (
     make_scenario,
     scenario_names,
 )
-from sh_gym.scenarios.loader import load_scenario, scenario_to_dict
+from sh_gym.scenarios.loader import bundled_scenarios, load_scenario, scenario_to_dict
 from sh_gym.scenarios.types import (
     Box,
     Cylinder,
@@ -62,6 +62,7 @@ __all__ = [
     "Sphere",
     "WindowParams",
     "at_time",
+    "bundled_scenarios",
     "default_params",
     "ellipsoid_required_width",
     "geometry",

@@ -325,6 +325,14 @@ def scenario_to_dict(spec: ScenarioSpec) -> dict:
     return d
 
 
+FILES_DIR = Path(__file__).parent / "files"
+
+
+def bundled_scenarios() -> dict[str, Path]:
+    """The example scenario files shipped with the package, by file stem."""
+    return {f.stem: f for f in sorted(FILES_DIR.glob("*.json"))}
+
+
 def save_scenario(spec: ScenarioSpec, path: str | os.PathLike) -> None:
     """Write the spec as a JSON scenario file."""
     Path(path).write_text(json.dumps(scenario_to_dict(spec), indent=2) + "\n", encoding="utf-8")
