@@ -77,6 +77,7 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--env-kwargs", type=json.loads, default={}, help='JSON, e.g. {"gap_width": 0.8}'
     )
+    ap.add_argument("--lidar-noise", type=float, default=0.02, help="range noise std (m)")
     args = ap.parse_args(argv)
 
     if not args.no_pin and hasattr(os, "sched_setaffinity"):
@@ -90,7 +91,10 @@ def main(argv=None) -> int:
     header = "| scenario | solver | episodes | success | collision | stage | median | p95 | max |"
     lines += [header, "|---|---|---|---|---|---|---|---|---|"]
     for scen in args.scenarios:
-        env = gym.make(f"ShGym/{scen}-v0", **args.env_kwargs)
+        from sh_gym.sim.lidar import LidarConfig
+
+        lidar = LidarConfig(noise_std=args.lidar_noise)
+        env = gym.make(f"ShGym/{scen}-v0", lidar=lidar, **args.env_kwargs)
         env.reset(seed=args.first_seed)  # the interface is read after a reset
         for solver in args.solvers:
             t0 = time.perf_counter()

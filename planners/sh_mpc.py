@@ -38,9 +38,9 @@ class SHMPCConfig(MPCPlannerConfig):
     wall). safety_margin (m): extra clearance added to the agent radius for the erosion
     (the constraint is tight at the optimum; without it the drone grazes walls and
     the next scan reads as an intrusion). local_goal: when the goal lies outside
-    the fitted region, pull the cost towards the lidar point nearest the goal
-    among the rays' eroded free distances (scaled by local_goal_scale), not the
-    goal itself: the raw rays see a gap the order-L region smooths over. A
+    the fitted region, turn it (same distance) towards the ray whose eroded free
+    point (free distance x local_goal_scale) comes nearest the goal: the raw rays
+    see a gap the order-L region smooths over. A
     departure from the paper's plain cost that avoids stalling in front of walls.
     """
 
@@ -127,9 +127,9 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         cand = (self.config.local_goal_scale * np.maximum(free.free, 0.0))[
             :, None
         ] * free.directions
-        cand = np.vstack([cand, np.zeros((1, 3))])
         best = int(np.argmin(np.sum((cand - rel) ** 2, axis=1)))
-        return p0 + cand[best]
+        # Keep the goal's distance, turn it towards the best free ray: same pull, new heading.
+        return p0 + dist * free.directions[best]
 
     @property
     def last_region(self):
