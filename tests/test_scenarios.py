@@ -231,3 +231,22 @@ def test_scenarios_package_does_not_import_pybullet():
 
     code = "import sys, sh_gym.scenarios; assert 'pybullet' not in sys.modules, 'pybullet imported'"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_failed_draws_are_redrawn_deterministically_then_raise():
+    from sh_gym.scenarios import NarrowGapParams, ScenarioGenerator
+    from sh_gym.scenarios.builtin import MAX_ATTEMPTS, _Retry, narrow_gap
+
+    def flaky(rng, p):
+        if rng.random() < 0.7:  # most draws "fail"
+            raise _Retry("unlucky")
+        return narrow_gap(rng, p)
+
+    gen = ScenarioGenerator("Flaky", NarrowGapParams, flaky)
+    assert gen(np.random.default_rng(5)) == gen(np.random.default_rng(5))
+
+    def hopeless(rng, p):
+        raise _Retry("never")
+
+    with pytest.raises(ScenarioError, match=f"{MAX_ATTEMPTS} draws"):
+        ScenarioGenerator("Hopeless", NarrowGapParams, hopeless)(np.random.default_rng(0))

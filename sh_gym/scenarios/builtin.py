@@ -7,7 +7,9 @@ start near x = 0. Bounds are explicit per scenario; leaving them ends an episode
 
 Every generated scenario has start and goal at least `CLEARANCE` (1.0 m) from every
 obstacle (by `geometry.signed_distance`; for moving obstacles over their whole path),
-and every obstacle's initial bounding box inside the bounds.
+and every obstacle's initial bounding box inside the bounds. A draw that breaks this is
+drawn again from the same rng (deterministic); parameters that fail `MAX_ATTEMPTS`
+draws raise `ScenarioError`. Forest and Clutter instead drop the offending candidates.
 
 NarrowGap, the paper's case study (defaults: w = 1.0 m boxes, 0.9 m gap): the boxes sit
 at y = +-(gap/2 + w/2), x = `distance`; the start is in line with the box at negative y,
@@ -48,6 +50,13 @@ from sh_gym.scenarios.types import (
 )
 
 CLEARANCE = 1.0  # m, guaranteed free space around start and goal
+MAX_ATTEMPTS = 20  # draws per scenario before giving up on the parameters
+
+
+class _Retry(Exception):
+    """A draw broke a guarantee; the generator draws again from the same rng stream."""
+
+
 NOMINAL_AGENT_RADIUS = 0.2  # m, the drone's bounding radius assumed by the scenario design
 
 
@@ -65,15 +74,15 @@ def _jitter(rng: np.random.Generator, j: float, n: int = 3) -> np.ndarray:
 
 
 def _finish(name, params, start, goal, obstacles, bounds_min, bounds_max, **meta) -> ScenarioSpec:
-    """Assemble the spec and check the guarantees (a failure here is a generator bug)."""
+    """Assemble the spec and check the guarantees (a failure makes the caller draw again)."""
     pts = np.array([start, goal], dtype=float)
     for i, ob in enumerate(obstacles):
         d = geometry.swept_signed_distance(ob, pts)
         if d.min() < CLEARANCE - 1e-9:
-            raise RuntimeError(f"{name}: obstacle {i} is {d.min():.3f} m from start/goal")
+            raise _Retry(f"obstacle {i} is {d.min():.3f} m from start/goal")
         lo, hi = geometry.aabb(ob)
         if np.any(lo < np.asarray(bounds_min) - 1e-6) or np.any(hi > np.asarray(bounds_max) + 1e-6):
-            raise RuntimeError(f"{name}: obstacle {i} is outside the bounds")
+            raise _Retry(f"obstacle {i} is outside the bounds")
     return ScenarioSpec(
         name=name,
         start_position=_v(*start),
@@ -379,7 +388,15 @@ class ScenarioGenerator:
             rng = np.random.default_rng(int(rng))
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        return self.build(rng, self.make_params(**params))
+        p = self.make_params(**params)
+        for _ in range(MAX_ATTEMPTS):
+            try:
+                return self.build(rng, p)
+            except _Retry as e:
+                reason = str(e)
+        raise ScenarioError(
+            f"{self.name}: no valid scene in {MAX_ATTEMPTS} draws with {p} (last: {reason})"
+        )
 
 
 def _gen(name, params_cls, build) -> ScenarioGenerator:
