@@ -213,6 +213,10 @@ def test_bad_files(tmp_path, raw, match):
 def test_missing_file_and_wrong_source_type(tmp_path):
     with pytest.raises(ScenarioError, match="cannot read"):
         load_scenario(tmp_path / "nope.json")
+    with pytest.raises(ScenarioError, match="cannot read"):
+        load_scenario("bad\x00name.json")
+    with pytest.raises(ScenarioError, match="cannot read"):
+        load_scenario(tmp_path)  # a directory
     with pytest.raises(ScenarioError, match="path or a dict"):
         load_scenario(42)
 

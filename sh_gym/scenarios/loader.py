@@ -208,8 +208,8 @@ def load_scenario(
     path = Path(source)
     try:
         raw = path.read_bytes()
-    except OSError as e:
-        raise ScenarioError(f"{path}: cannot read scenario file: {e.strerror or e}") from None
+    except (OSError, ValueError) as e:  # ValueError: e.g. a NUL byte in the path
+        raise ScenarioError(f"{path}: cannot read scenario file: {e}") from None
     return loads_scenario(raw, label=str(path), clearance=clearance)
 
 
