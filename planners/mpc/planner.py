@@ -36,7 +36,8 @@ class MPCPlannerConfig:
     horizon (s), steps, n_intermediate, position_weight (1/m^2), input_weight (s^2/m^2),
     terminal_position_weight, terminal_velocity_weight: see `MPCConfig`.
     input_bound: "box" (per axis, default; the env clips per axis) or "norm".
-    solver: "sqp" (default), "ipopt" or "fatrop" (multiple-shooting layout is then used).
+    solver: "sqp-qpoases" (default; sqpmethod + qpOASES), "sqp" (sqpmethod + qrqp),
+        "ipopt" or "fatrop" (multiple-shooting layout; does not build with CasADi 3.8.2).
     fallback_ipopt: retry failed solves with Ipopt. max_iter: primary solver iterations.
     tol: feasibility tolerance for accepting a solution or a plan tail.
     keep_records: keep at most this many step records (oldest dropped).
@@ -50,7 +51,7 @@ class MPCPlannerConfig:
     terminal_position_weight: Any = 0.0
     terminal_velocity_weight: Any = 0.0
     input_bound: InputBound = InputBound.BOX
-    solver: SolverKind = SolverKind.SQP
+    solver: SolverKind = SolverKind.SQP_QPOASES
     fallback_ipopt: bool = True
     max_iter: int = 30
     tol: float = 1e-4

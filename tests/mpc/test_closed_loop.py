@@ -1,0 +1,58 @@
+"""SH-MPC in the PyBullet env: through the narrow gap without collision (small CI sample)."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import planners
+
+sh_gym = pytest.importorskip("sh_gym")
+pytest.importorskip("pybullet")
+
+
+def make_env(seed: int = 0, noise: float = 0.02):
+    from sh_gym.sim.lidar import LidarConfig
+
+    env = gym.make("ShGym/NarrowGap-v0", lidar=LidarConfig(noise_std=noise))
+    obs, _ = env.reset(seed=seed)
+    return env, obs
+
+
+def rollout(env, planner, obs):
+    planner.reset()
+    done, info = False, {}
+    while not done:
+        action, _ = planner.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    return info
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_narrow_gap_passes_without_collision(seed):
+    env, obs = make_env(seed)
+    planner = planners.make("sh-mpc", env)
+    info = rollout(env, planner, obs)
+    env.close()
+    assert not info["collision"] and not info["out_of_bounds"]
+    assert info["is_success"], info
+    assert all(np.isfinite(r.total_ms) for r in planner.records)
+
+
+def test_evaluate_policy_runs_the_planner():
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    env, _ = make_env(3)
+    planner = planners.make("sh-mpc", env)
+    mean, std = evaluate_policy(planner, env, n_eval_episodes=1, deterministic=True)
+    env.close()
+    assert np.isfinite(mean) and mean > 0  # progress reward: it moved towards the goal
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(10))
+def test_narrow_gap_ten_seeds(seed):
+    env, obs = make_env(seed)
+    info = rollout(env, planners.make("sh-mpc", env), obs)
+    env.close()
+    assert info["is_success"] and not info["collision"]
