@@ -3,8 +3,9 @@
 For NarrowGap, Forest and Clutter (default parameters, seed 0) and 1024 / 2048 Fibonacci
 rays, a full `Lidar.scan` (rotation, cast, range conversion) is timed from sensor poses
 drawn along the start-goal line (random yaw, jitter), after a warm-up. Single thread
-(rayTestBatch numThreads=1). Prints a markdown table of median and p95 in microseconds
-and the speed-up; `--json PATH` also writes the numbers.
+(rayTestBatch numThreads=1). Prints markdown tables of median and p95 in microseconds
+and the speed-up, by wall clock and by thread CPU time (the robust figure on a shared
+machine); `--json PATH` also writes the numbers.
 
     .venv/bin/python benchmarks/lidar_speed.py [--repeats 200] [--json results/lidar_speed.json]
 """
@@ -47,16 +48,19 @@ def sensor_poses(spec, n: int, rng: np.random.Generator) -> list[tuple[np.ndarra
     return poses
 
 
-def time_scans(lidar, poses, obstacles, client, drone) -> np.ndarray:
+def time_scans(lidar, poses, obstacles, client, drone) -> tuple[np.ndarray, np.ndarray]:
+    """Wall-clock and thread-CPU seconds per scan (CPU time ignores time descheduled)."""
     rng = np.random.default_rng(0)
     for o, r in poses[:10]:  # warm-up
         lidar.scan(o, r, obstacles, rng, client=client, exclude_body=drone)
-    out = np.empty(len(poses))
+    wall = np.empty(len(poses))
+    cpu = np.empty(len(poses))
     for i, (o, r) in enumerate(poses):
-        t0 = time.perf_counter()
+        c0, t0 = time.thread_time(), time.perf_counter()
         lidar.scan(o, r, obstacles, rng, client=client, exclude_body=drone)
-        out[i] = time.perf_counter() - t0
-    return out
+        wall[i] = time.perf_counter() - t0
+        cpu[i] = time.thread_time() - c0
+    return wall, cpu
 
 
 def run(repeats: int) -> list[dict]:
@@ -74,17 +78,20 @@ def run(repeats: int) -> list[dict]:
             row = {"scene": name, "obstacles": len(spec.obstacles), "rays": n}
             for backend in Backend:
                 lidar = Lidar(LidarConfig(n_rays=n, backend=backend))
-                t = time_scans(lidar, poses, spec.obstacles, client, drone)
+                wall, cpu = time_scans(lidar, poses, spec.obstacles, client, drone)
                 row[backend.value] = {
-                    "median_us": float(np.median(t) * 1e6),
-                    "p95_us": float(np.percentile(t, 95) * 1e6),
+                    "median_us": float(np.median(wall) * 1e6),
+                    "p95_us": float(np.percentile(wall, 95) * 1e6),
+                    "cpu_median_us": float(np.median(cpu) * 1e6),
+                    "cpu_p95_us": float(np.percentile(cpu, 95) * 1e6),
                 }
             rows.append(row)
         client.disconnect()
     return rows
 
 
-def markdown(rows: list[dict]) -> str:
+def markdown(rows: list[dict], prefix: str = "") -> str:
+    """Table of one clock: prefix "" = wall clock, "cpu_" = thread CPU time."""
     lines = [
         "| scene | obstacles | rays | numpy median (us) | numpy p95 (us) "
         "| rayTestBatch median (us) | rayTestBatch p95 (us) | speed-up (median) "
@@ -93,11 +100,11 @@ def markdown(rows: list[dict]) -> str:
     ]
     for r in rows:
         a, b = r["primitives"], r["pybullet"]
+        am, bm = a[prefix + "median_us"], b[prefix + "median_us"]
         lines.append(
-            f"| {r['scene']} | {r['obstacles']} | {r['rays']} | {a['median_us']:.0f} | "
-            f"{a['p95_us']:.0f} | {b['median_us']:.0f} | {b['p95_us']:.0f} | "
-            f"{b['median_us'] / a['median_us']:.1f}x | {r['rays'] / a['median_us']:.2f} | "
-            f"{r['rays'] / b['median_us']:.2f} |"
+            f"| {r['scene']} | {r['obstacles']} | {r['rays']} | {am:.0f} | "
+            f"{a[prefix + 'p95_us']:.0f} | {bm:.0f} | {b[prefix + 'p95_us']:.0f} | "
+            f"{bm / am:.1f}x | {r['rays'] / am:.2f} | {r['rays'] / bm:.2f} |"
         )
     return "\n".join(lines)
 
@@ -109,11 +116,20 @@ def main() -> None:
     args = ap.parse_args()
     rows = run(args.repeats)
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
-    print(f"Lidar scan time, one thread, {args.repeats} poses per cell ({machine})\n")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"Lidar scan time, one thread, {args.repeats} poses per cell ({machine}, "
+        f"load average {load:.1f})\n"
+    )
+    print("Wall clock:\n")
     print(markdown(rows))
+    print("\nThread CPU time (excludes time the scheduler gave to other processes):\n")
+    print(markdown(rows, "cpu_"))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"machine": machine, "rows": rows}, indent=2))
+        args.json.write_text(
+            json.dumps({"machine": machine, "load_average": load, "rows": rows}, indent=2)
+        )
 
 
 if __name__ == "__main__":
