@@ -12,6 +12,10 @@ register("sh-mpc", "planners.sh_mpc:make_sh_mpc")
 __all__ = ["make", "register", "registered"]
 
 register("goal-seeker", "planners.greedy:make_goal_seeker")
+register("ellipsoid-disjunctive", "planners.ellipsoid_mpc:make_ellipsoid_disjunctive")
+register("ellipsoid-mpc", "planners.ellipsoid_mpc:make_ellipsoid_mpc")
+register("ellipsoid-tangent", "planners.ellipsoid_mpc:make_ellipsoid_tangent")
+register("halfspace-mpc", "planners.ellipsoid_mpc:make_ellipsoid_tangent")  # the name
 
 register("ppo", "planners.rl.loading:make_ppo")
 register("sac", "planners.rl.loading:make_sac")

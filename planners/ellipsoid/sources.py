@@ -1,0 +1,151 @@
+"""Where the ellipsoids come from each step: the env's obstacle list or the lidar cloud.
+
+- `oracle`: every obstacle in `StepContext.interface.obstacles` (the env's plain
+  data, at their current poses) replaced by its inflated bounding ellipsoid. The
+  setting of the compared papers.
+- `lidar`: the same world-aligned cloud the SH-MPC sees, floor returns and no-hit
+  rays dropped, split into Euclidean clusters (connected components of the graph
+  linking points closer than `cluster_radius`, via scipy's cKDTree), each
+  replaced by the inflated ellipsoid of its fitted yawed box. Fair sensing: only
+  what the drone sees, and only its visible side.
+
+Both keep the `max_obstacles` nearest (by the distance from the drone to the
+ellipsoid surface along the ray from the centre) and return them as fixed-size
+arrays for the MPC parameters; unused slots are flagged inactive.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from planners.ellipsoid.geometry import Ellipsoid, Inflation, bounding_ellipsoid, box_ellipsoid
+
+
+class SourceKind(str, enum.Enum):
+    ORACLE = "oracle"
+    LIDAR = "lidar"
+
+
+@dataclass(frozen=True)
+class LidarClustering:
+    """Clustering of the lidar cloud.
+
+    cluster_radius: points closer than this (m) share a cluster (keep it below the
+    narrowest gap between obstacles that should stay apart). min_points: smaller
+    clusters are dropped as noise. floor_height: world-z (m) below which returns
+    count as floor (the floor is known, z = 0). min_half_extent: thickness (m) given
+    to flat clusters (a wall seen from one side).
+    """
+
+    cluster_radius: float = 0.3
+    min_points: int = 3
+    floor_height: float = 0.05
+    min_half_extent: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.cluster_radius) and self.cluster_radius > 0):
+            raise ValueError(f"cluster_radius must be > 0 m, got {self.cluster_radius!r}")
+        if int(self.min_points) != self.min_points or self.min_points < 1:
+            raise ValueError(f"min_points must be a positive integer, got {self.min_points!r}")
+        if not np.isfinite(self.floor_height):
+            raise ValueError(f"floor_height must be finite, got {self.floor_height!r}")
+        if not (np.isfinite(self.min_half_extent) and self.min_half_extent > 0):
+            raise ValueError(f"min_half_extent must be > 0 m, got {self.min_half_extent!r}")
+
+
+def euclidean_clusters(points: np.ndarray, radius: float, min_points: int = 1) -> list[np.ndarray]:
+    """Index arrays of the connected components of the `radius`-neighbour graph.
+
+    Components with fewer than `min_points` points are dropped. Sorted by size, largest first.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    n = len(pts)
+    if n == 0:
+        return []
+    pairs = cKDTree(pts).query_pairs(radius, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    n_comp, labels = connected_components(graph, directed=False)
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(n_comp + 1))
+    groups = [order[bounds[i] : bounds[i + 1]] for i in range(n_comp)]
+    groups = [g for g in groups if len(g) >= min_points]
+    return sorted(groups, key=len, reverse=True)
+
+
+def oracle_ellipsoids(obstacles, agent_radius: float, inflation="axes") -> list[Ellipsoid]:
+    """Inflated bounding ellipsoids of the env's obstacles (as given, current poses)."""
+    return [bounding_ellipsoid(ob, agent_radius, inflation) for ob in obstacles]
+
+
+def lidar_ellipsoids(
+    points: np.ndarray,
+    hits: np.ndarray,
+    position: np.ndarray,
+    agent_radius: float,
+    clustering: LidarClustering,
+    inflation="axes",
+) -> list[Ellipsoid]:
+    """Inflated ellipsoids of the clusters of the hit points (n, 3), drone-centred.
+
+    `position` (3,) is the drone's world position: it turns the drone-centred,
+    world-aligned points into world points and tells floor returns apart.
+    """
+    from planners.ellipsoid.geometry import fit_box
+
+    pts = np.asarray(points, dtype=float).reshape(-1, 3) + np.asarray(position, float)
+    pts = pts[np.asarray(hits, bool).reshape(-1)]
+    pts = pts[pts[:, 2] > clustering.floor_height]
+    out = []
+    for idx in euclidean_clusters(pts, clustering.cluster_radius, clustering.min_points):
+        c, h, yaw = fit_box(pts[idx], clustering.min_half_extent)
+        out.append(box_ellipsoid(c, h, yaw, agent_radius, inflation))
+    return out
+
+
+def nearest(ellipsoids: list[Ellipsoid], position: np.ndarray, k: int) -> list[Ellipsoid]:
+    """The `k` ellipsoids nearest to `position` (3,), nearest first."""
+    if not ellipsoids:
+        return []
+    p = np.asarray(position, dtype=float).reshape(1, 3)
+    d = np.array([e.radial_distance(p)[0] for e in ellipsoids])
+    return [ellipsoids[i] for i in np.argsort(d, kind="stable")[:k]]
+
+
+@dataclass(frozen=True)
+class EllipsoidSource:
+    """Turns a `StepContext` into at most `max_obstacles` inflated ellipsoids, nearest first.
+
+    kind: `SourceKind`. inflation: `Inflation` of the agent radius. clustering: the
+    lidar settings (ignored by the oracle).
+    """
+
+    kind: SourceKind = SourceKind.ORACLE
+    max_obstacles: int = 8
+    inflation: Inflation = Inflation.AXES
+    clustering: LidarClustering = LidarClustering()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", SourceKind(self.kind))
+        object.__setattr__(self, "inflation", Inflation(self.inflation))
+        if int(self.max_obstacles) != self.max_obstacles or self.max_obstacles < 1:
+            raise ValueError(
+                f"max_obstacles must be a positive integer, got {self.max_obstacles!r}"
+            )
+
+    def ellipsoids(self, context) -> list[Ellipsoid]:
+        it = context.interface
+        r = float(it.agent_radius)
+        x = np.asarray(context.x0, dtype=float)[0:3]
+        if self.kind is SourceKind.ORACLE:
+            all_e = oracle_ellipsoids(it.obstacles, r, self.inflation)
+        else:
+            all_e = lidar_ellipsoids(
+                context.points, context.hits, x, r, self.clustering, self.inflation
+            )
+        return nearest(all_e, x, self.max_obstacles)
