@@ -28,7 +28,7 @@ import numpy as np
 
 from sh_gym.contract import VEL, ClosedLoopModel
 
-IDENTIFIED = ClosedLoopModel(k=1.016, tau=0.437)
+IDENTIFIED = ClosedLoopModel(k=1.0075, tau=0.4233)
 
 
 @dataclass(frozen=True)

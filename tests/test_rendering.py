@@ -1,0 +1,64 @@
+"""rgb_array rendering (TinyRenderer, headless): chase and top-down views, RecordVideo."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sh_gym  # noqa: F401
+
+
+@pytest.mark.parametrize("camera", ["chase", "top_down"])
+def test_rgb_array_frames(camera):
+    env = gym.make("ShGym/NarrowGap-v0", render_mode="rgb_array", camera=camera)
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
+        assert frame.std() > 5  # an image with content, not a blank frame
+        env.step(np.array([1.0, 0, 0, 0], np.float32))
+        env.step(np.array([1.0, 0, 0, 0], np.float32))
+        assert not np.array_equal(env.render(), frame) or camera == "top_down"
+    finally:
+        env.close()
+
+
+def test_views_differ_and_no_render_mode_returns_none():
+    frames = {}
+    for camera in ("chase", "top_down"):
+        env = gym.make(
+            "ShGym/NarrowGap-v0", render_mode="rgb_array", camera=camera, render_size=(96, 64)
+        )
+        env.reset(seed=0)
+        frames[camera] = env.render()
+        env.close()
+    assert frames["chase"].shape == (64, 96, 3)
+    assert np.abs(frames["chase"].astype(int) - frames["top_down"]).mean() > 5
+    env = gym.make("ShGym/NarrowGap-v0")
+    env.reset(seed=0)
+    assert env.render() is None
+    env.close()
+
+
+@pytest.mark.filterwarnings("ignore:.*render_mode='ansi'")
+def test_bad_render_arguments_raise():
+    with pytest.raises(ValueError):
+        gym.make("ShGym/NarrowGap-v0", render_mode="ansi").unwrapped  # noqa: B018
+    with pytest.raises(ValueError):
+        gym.make("ShGym/NarrowGap-v0", camera="fisheye")
+
+
+def test_record_video(tmp_path):
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    env = gym.make("ShGym/NarrowGap-v0", render_mode="rgb_array", render_size=(96, 64))
+    folder = tmp_path / "videos"
+    env = RecordVideo(env, str(folder), episode_trigger=lambda i: True, disable_logger=True)
+    try:
+        env.reset(seed=0)
+        for _ in range(5):
+            env.step(np.array([0.5, 0, 0, 0], np.float32))
+    finally:
+        env.close()
+    videos = list(folder.glob("*.mp4"))
+    assert videos and videos[0].stat().st_size > 0
