@@ -81,16 +81,10 @@ class World:
         c.setTimeStep(self.dt)
         if self.gui:
             c.configureDebugVisualizer(p.COV_ENABLE_GUI, 0)
-        try:
-            from sh_gym.sim import bodies
-        except ImportError:  # TEMPORARY until ENV-A's bodies module lands
-            if obstacles:
-                raise
-            self.floor = c.createMultiBody(0, c.createCollisionShape(p.GEOM_PLANE))
-            self.obstacle_ids = []
-        else:
-            self.floor = bodies.create_floor(c)
-            self.obstacle_ids = list(bodies.create_obstacle_bodies(c, obstacles))
+        from sh_gym.sim import bodies
+
+        self.floor = bodies.create_floor(c)
+        self.obstacle_ids = list(bodies.create_obstacle_bodies(c, obstacles))
         self.drone = self._create_drone(position, yaw)
         self._set_bounding_balls(obstacles)
 
