@@ -42,6 +42,11 @@ class SHMPCConfig(MPCPlannerConfig):
     point (free distance x local_goal_scale) comes nearest the goal: the raw rays
     see a gap the order-L region smooths over. A
     departure from the paper's plain cost that avoids stalling in front of walls.
+    escape: when the fit reports INFEASIBLE (the centre is already within the eroded
+    radius of a measured point, so no region exists), skip the MPC and fly at
+    escape_speed (m/s) along the measured direction that moves away from every
+    intruding point and has the largest free distance once they are ignored
+    (`SHFreeSpace.escape_direction`); stop if there is none. escape=False: stop.
     """
 
     sh_order: int = 4
@@ -54,6 +59,8 @@ class SHMPCConfig(MPCPlannerConfig):
     constraint_margin: float = 0.05
     local_goal: bool = True
     local_goal_scale: float = 0.8
+    escape: bool = True
+    escape_speed: float = 0.3
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -67,6 +74,8 @@ class SHMPCConfig(MPCPlannerConfig):
             raise ValueError(f"safety_margin must be >= 0 m, got {self.safety_margin!r}")
         if not 0 < self.local_goal_scale <= 1:
             raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
+        if not (np.isfinite(self.escape_speed) and self.escape_speed > 0):
+            raise ValueError(f"escape_speed must be > 0 m/s, got {self.escape_speed!r}")
         opts = dict(self.fit_options)
         object.__setattr__(self, "fit_options", tuple(sorted(opts.items())))
 
@@ -93,13 +102,9 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             agent_radius=r_agent + config.safety_margin,
             **dict(config.fit_options),
         )
-        from planners.sh import fibonacci_sphere, real_sh
-
-        self._goal_dirs = fibonacci_sphere(600)
-        self._goal_basis = real_sh(config.sh_order, self._goal_dirs)
         self.sh_constraint = SHConstraint(
             config.sh_order,
-            lambda points, ctx: self.free_space.fit(points),
+            self._fit,
             eps=config.eps,
             shrink=config.constraint_margin,
         )
@@ -107,6 +112,30 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         if config.respect_bounds:
             factories.append(BoundsConstraint(config.bounds_margin))
         super().__init__(interface, config, factories)
+
+    def _fit(self, points: np.ndarray, ctx: Any):
+        """The region for this step: from the lidar's fixed body pattern when the context
+        has the raw scan (cached pattern work), else from the world-aligned cloud."""
+        if ctx is not None and ctx.ranges is not None and ctx.rotation is not None:
+            dirs = self.interface.lidar.directions
+            return self.free_space.fit_directions(dirs, ctx.ranges, ctx.rotation)
+        return self.free_space.fit(points)
+
+    def _escape(self, ctx, rec):
+        from planners.sh import FitStatus
+
+        region = self.sh_constraint.last_region
+        if region is None or region.status is not FitStatus.INFEASIBLE:
+            return None
+        rec.info["escape_direction"] = None
+        if not self.config.escape or region.scan is None:
+            return np.zeros(3)
+        direction, free = self.free_space.escape_direction(region.scan)
+        if direction is None:
+            return np.zeros(3)
+        rec.info["escape_direction"] = direction.tolist()
+        rec.info["escape_free"] = free
+        return self.config.escape_speed * direction
 
     def _local_goal(self, ctx):
         region = self.sh_constraint.last_region
@@ -120,13 +149,10 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         r_goal = float(np.asarray(region.radius((rel / dist)[None])).ravel()[0])
         if dist <= r_goal - self.config.constraint_margin:
             return ctx.goal  # the goal is inside the region
-        ranges = np.linalg.norm(ctx.points, axis=1)
-        ok = ranges > 1e-9
-        dirs = ctx.points[ok] / ranges[ok, None]
-        free = self.free_space.free_distances(dirs, ranges[ok])
-        cand = (self.config.local_goal_scale * np.maximum(free.free, 0.0))[
-            :, None
-        ] * free.directions
+        free = region.scan  # the fit's own erosion, reused (no second pass over the rays)
+        if free is None or free.directions.shape[0] == 0:
+            return ctx.goal
+        cand = (self.config.local_goal_scale * free.free)[:, None] * free.directions
         best = int(np.argmin(np.sum((cand - rel) ** 2, axis=1)))
         # Keep the goal's distance, turn it towards the best free ray: same pull, new heading.
         return p0 + dist * free.directions[best]

@@ -66,6 +66,10 @@ class StepContext:
     previous_positions: (M, 3) world positions of the last feasible plan's samples,
         shifted to start now (for linearising constraints), or None.
     time: seconds since episode start.
+    ranges: (n,) lidar ranges (m) along `interface.lidar.directions` (body frame), or None.
+    rotation: (3, 3) body -> world rotation at measurement time, or None; with `ranges`
+        it lets a factory work in the lidar's fixed body-frame pattern
+        (`points == (ranges[:, None] * directions) @ rotation.T`).
     """
 
     x0: np.ndarray
@@ -75,6 +79,8 @@ class StepContext:
     interface: Any
     previous_positions: np.ndarray | None = None
     time: float = 0.0
+    ranges: np.ndarray | None = None
+    rotation: np.ndarray | None = None
 
 
 @runtime_checkable

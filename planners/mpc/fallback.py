@@ -25,6 +25,7 @@ class Fallback(str, enum.Enum):
     IPOPT = "ipopt"  # the Ipopt fallback solver's solution
     PLAN_TAIL = "plan-tail"  # the remaining part of the last feasible plan
     STOP = "stop"  # zero velocity command
+    ESCAPE = "escape"  # no free region at the centre: back away (planner-specific, no solve)
 
 
 @dataclass(frozen=True)

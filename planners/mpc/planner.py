@@ -26,7 +26,7 @@ from planners.mpc.fallback import Fallback, Plan, replay
 from planners.mpc.model import INPUT_DIM, LinearModel
 from planners.mpc.problem import InputBound, MPCConfig, build_problem
 from planners.mpc.solvers import MPCSolver, SolverConfig, SolverKind
-from sh_gym.contract import POS, VEL, lidar_points
+from sh_gym.contract import POS, QUAT, VEL, quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -97,6 +97,9 @@ class StepRecord:
     fallback: `Fallback` value; violation: constraint violation of the used
     solution (or plan tail); plan: (M, 3) world positions of the plan used
     (None on stop); info: the factories' `describe()` (e.g. region status).
+    cpu_ms: the same stages ("preprocess", "fit", "solve", "total") in this
+    thread's CPU time (ms; `time.thread_time`), robust to other processes' load
+    where the wall-clock `*_ms` fields are not.
     """
 
     step: int
@@ -114,6 +117,7 @@ class StepRecord:
     total_ms: float = 0.0
     plan: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+    cpu_ms: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -182,6 +186,7 @@ class RecedingHorizonPlanner:
         mem = self._memories.setdefault(index, _Memory())
         t_now = mem.step * float(self.interface.decision_dt)
         t0 = time.perf_counter()
+        self._cpu0 = time.thread_time()
         rec = StepRecord(
             mem.step, t_now, self.config.solver.value, "", False, -1, "", np.inf, np.zeros(3)
         )
@@ -195,6 +200,7 @@ class RecedingHorizonPlanner:
             u, rec.fallback = np.zeros(INPUT_DIM), Fallback.STOP.value
         rec.command = np.asarray(u, dtype=float)
         rec.total_ms = 1e3 * (time.perf_counter() - t0)
+        rec.cpu_ms["total"] = 1e3 * (time.thread_time() - self._cpu0)
         mem.step += 1
         self.last_record = rec
         self.records.append(rec)
@@ -203,32 +209,48 @@ class RecedingHorizonPlanner:
         return self.interface.action_scaling.to_action(u, 0.0)
 
     def _plan(self, mem: _Memory, obs: dict, t_now: float, rec: StepRecord, t0: float):
-        pr, cfg = self.problem, self.config.mpc_config()
+        pr, cfg = self.problem, self.problem.config
+        c0 = self._cpu0
         # Preprocess: state, goal, cloud.
         s = np.asarray(obs["state"], dtype=float)
         x0 = np.concatenate([s[POS], s[VEL]])
         goal = np.asarray(obs["goal"], dtype=float) + x0[:3]
         lidar = self.interface.lidar
-        points = lidar_points(obs, lidar, frame="world-aligned")
-        hits = np.asarray(obs["lidar"], dtype=float) < lidar.max_range * (1.0 - 1e-6)
+        ranges = np.asarray(obs["lidar"], dtype=float)
+        rot = quat_to_matrix(s[QUAT])
+        points = (ranges[:, None] * lidar.directions) @ rot.T  # = lidar_points(world-aligned)
+        hits = ranges < lidar.max_range * (1.0 - 1e-6)
         guess = self._guess(mem, x0, goal, t_now)
         prev = self.model.sample_positions(x0, guess)
-        ctx = StepContext(x0, goal, points, hits, self.interface, prev, t_now)
-        t1 = time.perf_counter()
-        rec.preprocess_ms = 1e3 * (t1 - t0)
+        ctx = StepContext(x0, goal, points, hits, self.interface, prev, t_now, ranges, rot)
+        t1, c1 = time.perf_counter(), time.thread_time()
+        rec.preprocess_ms, rec.cpu_ms["preprocess"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
         # Fit: each factory's numbers for this step.
         thetas = [f.numeric_parameters(ctx) for f in self.factories]
         for f in self.factories:
             rec.info.update(f.describe())
+        escape = self._escape(ctx, rec)
+        if escape is not None:  # no admissible region: a planner-specific move, no solve
+            t2, c2 = time.perf_counter(), time.thread_time()
+            rec.fit_ms, rec.cpu_ms["fit"] = 1e3 * (t2 - t1), 1e3 * (c2 - c1)
+            rec.cpu_ms["solve"] = 0.0
+            mem.plan = None
+            mem.lam_x = mem.lam_g = None
+            rec.status, rec.success, rec.plan = "skipped", False, None
+            escape = np.asarray(escape, dtype=float)
+            rec.fallback = (Fallback.ESCAPE if np.any(escape) else Fallback.STOP).value
+            rec.violation = np.inf
+            return escape
         goal = self._local_goal(ctx)
         rec.info["local_goal"] = goal.tolist()
         p = pr.parameters(x0, goal, thetas)
-        t2 = time.perf_counter()
-        rec.fit_ms = 1e3 * (t2 - t1)
+        t2, c2 = time.perf_counter(), time.thread_time()
+        rec.fit_ms, rec.cpu_ms["fit"] = 1e3 * (t2 - t1), 1e3 * (c2 - c1)
         # Solve.
         w0 = pr.initial_guess(x0, guess)
         attempts = self.solver.solve(p, w0, mem.lam_x, mem.lam_g)
         rec.solve_ms = 1e3 * (time.perf_counter() - t2)
+        rec.cpu_ms["solve"] = 1e3 * (time.thread_time() - c2)
         rec.status = " | ".join(a.status for a in attempts)
         rec.iterations = attempts[0].iterations
         used = next((a for a in attempts if a.success), None)
@@ -263,6 +285,14 @@ class RecedingHorizonPlanner:
             rec.fallback, rec.violation, rec.plan = Fallback.PLAN_TAIL.value, float(viol), pos
             return mem.plan.input_at(t_now)
         return np.zeros(INPUT_DIM)
+
+    def _escape(self, ctx: StepContext, rec: StepRecord) -> np.ndarray | None:
+        """A command (3,) m/s that replaces the solve this step, or None (solve as usual).
+
+        A nonzero command is recorded as fallback "escape", a zero one as "stop".
+        Called after the fit; SH-MPC uses it to back out of an infeasible region.
+        """
+        return None
 
     def _local_goal(self, ctx: StepContext) -> np.ndarray:
         """The goal the MPC's cost pulls towards this step (world, m); subclasses may

@@ -50,6 +50,9 @@ class FreeDistances:
 
     ``blocked`` marks true intrusions (eroded distance ``<= 0`` *before* the angular margin);
     ``free`` is after the margin and clipped at 0 (a coarse pattern must not fake an intrusion).
+    ``directions`` are in the fit frame (rotated by ``rotation`` when one was given).
+    ``buckets``: each direction's coarse direction bucket (fit speed-up), or None.
+    ``ranges``: the ranges used (pulled in to ``R``), aligned with ``directions``.
     """
 
     directions: np.ndarray
@@ -57,6 +60,8 @@ class FreeDistances:
     blocked: np.ndarray
     sphere_upper: np.ndarray | None
     n_invalid: int
+    buckets: np.ndarray | None = None
+    ranges: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -151,29 +156,42 @@ class SHFreeSpace:
         self._cache["pattern"] = (index, spacing, direction_buckets(dirs))
         return self._cache["pattern"]
 
-    def free_distances(self, directions: np.ndarray, ranges: np.ndarray) -> FreeDistances:
-        """Preprocess one scan: validity, pull-in to ``R``, erosion, angular margin."""
+    def free_distances(
+        self, directions: np.ndarray, ranges: np.ndarray, rotation: np.ndarray | None = None
+    ) -> FreeDistances:
+        """Preprocess one scan: validity, pull-in to ``R``, erosion, angular margin.
+
+        ``directions`` ``(n, 3)`` are the rays in their own (sensor) frame and ``rotation``
+        ``(3, 3)`` (default identity) maps that frame to the fit frame (world-aligned).
+        Erosion is rotation invariant, so it runs in the sensor frame, where a fixed lidar
+        pattern keeps its cached KD-tree, spacing and buckets from step to step.
+        """
         u = np.asarray(directions, dtype=np.float64)
         rg = np.asarray(ranges, dtype=np.float64).ravel()
         if u.ndim != 2 or u.shape[1] != 3 or u.shape[0] != rg.size:
             raise ValueError(f"need directions (n, 3) and ranges (n,), got {u.shape}, {rg.shape}")
+        rot = None if rotation is None else np.asarray(rotation, dtype=np.float64)
+        if rot is not None and rot.shape != (3, 3):
+            raise ValueError(f"rotation must be (3, 3), got {rot.shape}")
         norm = np.linalg.norm(u, axis=1)
         valid = np.isfinite(norm) & (norm > 0.0) & np.isfinite(rg) & (rg >= 0.0)
         u = u[valid] / norm[valid, None]
         rg = np.minimum(rg[valid], self.radius)
         n_invalid = int((~valid).sum())
         _ = self.lsq
+        u_fit = u if rot is None else u @ rot.T
+        buckets = None
         if self.erosion is Erosion.RADIAL:
             free = erode_radial(rg, self.agent_radius, self.cap)
             spacing = self._pattern(u)[1] if self.angular_margin else None
             upper = None
         else:
-            index, spacing, _ = self._pattern(u)
+            index, spacing, buckets = self._pattern(u)
             free = erode_geometric(index, u, rg, self.agent_radius, self.cap)
             upper = None
             if self.erode_sphere_points:
                 upper = erode_geometric(
-                    self._cache["sphere_index"], u, rg, self.agent_radius, self.cap
+                    self._cache["sphere_index"], u_fit, rg, self.agent_radius, self.cap
                 )
         blocked = free <= 0.0
         if self.angular_margin and u.shape[0] > 0:
@@ -182,7 +200,36 @@ class SHFreeSpace:
                 upper = angular_margin(upper, np.median(spacing), self.margin_scale)
         if upper is not None:
             upper = np.clip(upper, 0.0, self.bound)
-        return FreeDistances(u, np.maximum(free, 0.0), blocked, upper, n_invalid)
+        return FreeDistances(
+            u_fit, np.maximum(free, 0.0), blocked, upper, n_invalid, buckets=buckets, ranges=rg
+        )
+
+    def escape_direction(self, pre: FreeDistances) -> tuple[np.ndarray | None, float]:
+        """Where to back away to when the centre is inside an inflated point (``INFEASIBLE``).
+
+        Candidates are the measured directions that do not approach any intruding point
+        (``u . p <= 0`` for every hit within ``agent_radius``); among them the one with the
+        largest free distance once the intruders are ignored. Returns ``(unit vector in the
+        fit frame, that free distance in m)``, or ``(None, 0.0)`` when no direction qualifies.
+        """
+        u, rg = pre.directions, pre.ranges
+        if rg is None or u.shape[0] == 0:
+            return None, 0.0
+        intruder = rg <= self.agent_radius
+        if not intruder.any():
+            return None, 0.0
+        p_in = u[intruder] * rg[intruder, None]
+        away = np.all(u @ p_in.T <= 0.0, axis=1)
+        if not away.any():
+            return None, 0.0
+        rest = np.where(intruder, np.inf, rg)  # ignored: at or beyond the erosion reach
+        index = DirectionIndex(u)  # rare path; keeps the pattern cache for the sensor frame
+        free = erode_geometric(index, u, rest, self.agent_radius, self.cap)
+        free = np.where(away, free, -np.inf)
+        best = int(np.argmax(free))
+        if not free[best] > 0.0:
+            return None, 0.0
+        return u[best].copy(), float(free[best])
 
     def fit(self, points: np.ndarray) -> SHRegion:
         """Fit an ``(n, 3)`` body-centred cloud (no-hit rays as points at max range)."""
@@ -194,20 +241,34 @@ class SHFreeSpace:
         u, rg, valid = split_cloud(p)
         return self._fit(u, rg, int((~valid).sum()))
 
-    def fit_directions(self, directions: np.ndarray, ranges: np.ndarray) -> SHRegion:
-        """Fit ranges (m) along unit directions ``(n, 3)``; NaN/inf/negative ranges are invalid."""
-        return self._fit(np.asarray(directions, dtype=np.float64), np.asarray(ranges), 0)
+    def fit_directions(
+        self, directions: np.ndarray, ranges: np.ndarray, rotation: np.ndarray | None = None
+    ) -> SHRegion:
+        """Fit ranges (m) along unit directions ``(n, 3)``; NaN/inf/negative ranges are invalid.
 
-    def _fit(self, directions: np.ndarray, ranges: np.ndarray, n_bad: int) -> SHRegion:
+        With ``rotation`` (3, 3), ``directions`` are in the sensor frame (e.g. the lidar's
+        fixed body-frame pattern) and the region is fitted in the rotated (world-aligned)
+        frame; the same region as ``fit_directions(directions @ rotation.T, ranges)`` up to
+        rounding, but the pattern-dependent work is cached across scans.
+        """
+        return self._fit(np.asarray(directions, dtype=np.float64), np.asarray(ranges), 0, rotation)
+
+    def _fit(
+        self,
+        directions: np.ndarray,
+        ranges: np.ndarray,
+        n_bad: int,
+        rotation: np.ndarray | None = None,
+    ) -> SHRegion:
         t0 = time.perf_counter()
-        pre = self.free_distances(directions, ranges)
+        pre = self.free_distances(directions, ranges, rotation)
         t1 = time.perf_counter()
         n_invalid = n_bad + pre.n_invalid
         info: dict[str, Any] = {"solver": self.solver.value, "method": self.method.value}
         if pre.directions.shape[0] == 0:
             info["preprocess_ms"] = (t1 - t0) * 1e3
             return SHRegion.sphere(
-                self.order, 0.0, FitStatus.DEGENERATE, n_invalid=n_invalid, info=info
+                self.order, 0.0, FitStatus.DEGENERATE, n_invalid=n_invalid, info=info, scan=pre
             )
         d = pre.free
         bad = pre.blocked
@@ -222,13 +283,28 @@ class SHFreeSpace:
         if bad.any():
             info["preprocess_ms"] = (t1 - t0) * 1e3
             return SHRegion.sphere(
-                self.order, 0.0, status, n_invalid=n_invalid, n_infeasible=int(bad.sum()), info=info
+                self.order,
+                0.0,
+                status,
+                n_invalid=n_invalid,
+                n_infeasible=int(bad.sum()),
+                info=info,
+                scan=pre,
             )
         C = real_sh(self.order, pre.directions)
-        x, rounds = self.lsq.solve(C, d, upper, self._pattern(pre.directions)[2])
+        buckets = pre.buckets
+        if buckets is None:
+            buckets = self._pattern(pre.directions)[2]
+        x, rounds = self.lsq.solve(C, d, upper, buckets)
         info["preprocess_ms"] = (t1 - t0) * 1e3
         info["fit_ms"] = (time.perf_counter() - t1) * 1e3
-        kw = dict(n_invalid=n_invalid, n_infeasible=int(bad.sum()), iterations=rounds, info=info)
+        kw = dict(
+            n_invalid=n_invalid,
+            n_infeasible=int(bad.sum()),
+            iterations=rounds,
+            info=info,
+            scan=pre,
+        )
         if x is None:
             bound = self.bound if upper is None else float(np.min(upper))
             rad = largest_sphere_radius(d, bound)

@@ -53,6 +53,9 @@ class SHRegion:
         objective: least-squares residual ``||A x - b||^2`` at the sphere points (m^2).
         iterations: working-set iterations (1 for the full QP).
         info: free-form diagnostics (solver name, timings), never needed for correctness.
+        scan: the :class:`~planners.sh.estimator.FreeDistances` the fit used (directions in
+            the region's frame, eroded free distances), or None; lets callers reuse the
+            erosion instead of recomputing it.
     """
 
     coefficients: np.ndarray
@@ -63,6 +66,7 @@ class SHRegion:
     objective: float = math.nan
     iterations: int = 0
     info: dict[str, Any] = field(default_factory=dict, compare=False)
+    scan: Any = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         c = np.asarray(self.coefficients, dtype=np.float64).ravel()
