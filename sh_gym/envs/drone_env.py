@@ -219,7 +219,9 @@ class DroneNavEnv(gym.Env):
 
             spec = make_scenario(self._scenario_arg, self.np_random, **self._scenario_params)
         self.spec_scenario = spec
-        self._moving = [i for i, o in enumerate(spec.obstacles) if o.motion is not None]
+        self._moving = [
+            (i, o.center, o.motion) for i, o in enumerate(spec.obstacles) if o.motion is not None
+        ]
         self._goal = np.asarray(spec.goal_position, dtype=float)
         self._bounds_min = np.asarray(spec.bounds_min, dtype=float)
         self._bounds_max = np.asarray(spec.bounds_max, dtype=float)
@@ -331,6 +333,7 @@ class DroneNavEnv(gym.Env):
             rates = (a[1] * mr[0], a[2] * mr[1], a[3] * mr[2])
         dt = 1.0 / self.physics_hz
         moving = self._moving
+        moving_idx = [i for i, _, _ in moving]
         collided = False
         for _ in range(self.substeps):
             _, quat, vel, ang = world.drone_state()
@@ -354,14 +357,19 @@ class DroneNavEnv(gym.Env):
             world.step()
             self._sim_time += dt
             if moving:
-                obs_all = self.spec_scenario.obstacles
-                world.move_obstacles_subset(
-                    moving, [at_time(obs_all[i], self._sim_time) for i in moving]
-                )
+                world.set_obstacle_centres(moving_idx, self._moving_centres(self._sim_time))
             if world.in_contact():
                 collided = True
                 break
         return collided
+
+    def _moving_centres(self, t: float) -> list[tuple[float, float, float]]:
+        """Centres (m) of the moving obstacles at time `t` (s), as `types.at_time` places them."""
+        out = []
+        for _, (cx, cy, cz), motion in self._moving:
+            dx, dy, dz = motion._offset(t)
+            out.append((cx + dx, cy + dy, cz + dz))
+        return out
 
     def _get_obs(self) -> dict[str, np.ndarray]:
         world = self._world

@@ -52,6 +52,10 @@ class World:
         self._f_force = functools.partial(p.applyExternalForce, physicsClientId=cid)
         self._f_torque = functools.partial(p.applyExternalTorque, physicsClientId=cid)
         self._f_contacts = functools.partial(p.getContactPoints, physicsClientId=cid)
+        self._f_reset_pose = functools.partial(
+            p.resetBasePositionAndOrientation, physicsClientId=cid
+        )
+        self._obstacle_quats: list = []
         self.matrix_from_quaternion = p.getMatrixFromQuaternion  # row-major 9-tuple
         self.drone = -1
         self.floor = -1
@@ -85,6 +89,7 @@ class World:
 
         self.floor = bodies.create_floor(c)
         self.obstacle_ids = list(bodies.create_obstacle_bodies(c, obstacles))
+        self._obstacle_quats = [c.getBasePositionAndOrientation(i)[1] for i in self.obstacle_ids]
         self.drone = self._create_drone(position, yaw)
         self._set_bounding_balls(obstacles)
 
@@ -95,13 +100,18 @@ class World:
         bodies.move_obstacle_bodies(self.client, self.obstacle_ids, obstacles)
         self._set_bounding_balls(obstacles)
 
-    def move_obstacles_subset(self, indices: Sequence[int], obstacles: Sequence[Obstacle]) -> None:
-        """Teleport the obstacles with the given indices (reset order) to `obstacles`' poses."""
-        from sh_gym.sim import bodies
+    def set_obstacle_centres(
+        self, indices: Sequence[int], centres: Sequence[Sequence[float]]
+    ) -> None:
+        """Teleport obstacles `indices` (reset order) to new centres (m), keeping orientation.
 
-        bodies.move_obstacle_bodies(self.client, [self.obstacle_ids[i] for i in indices], obstacles)
-        for i, o in zip(indices, obstacles, strict=True):
-            self._centers[i] = o.center
+        The per-physics-step path for moving obstacles (translation only, as
+        `Motion` defines): one bound `resetBasePositionAndOrientation` per body.
+        """
+        reset, ids, quats = self._f_reset_pose, self.obstacle_ids, self._obstacle_quats
+        for i, c in zip(indices, centres, strict=True):
+            reset(ids[i], c, quats[i])
+            self._centers[i] = c
 
     def _set_bounding_balls(self, obstacles: Sequence[Obstacle]) -> None:
         from sh_gym.scenarios.geometry import bounding_radius
