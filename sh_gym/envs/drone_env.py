@@ -23,6 +23,8 @@ from sh_gym.sim.quadrotor import GRAVITY, MotorModel, QuadrotorParams
 POS_LIMIT = 1000.0  # m
 VEL_LIMIT = 50.0  # m/s
 ANG_VEL_LIMIT = 100.0  # rad/s
+CHASE_FOV = 60.0  # deg, vertical field of view of the chase camera
+TOP_DOWN_FOV = 12.0  # deg
 
 
 class DroneNavEnv(gym.Env):
@@ -277,7 +279,8 @@ class DroneNavEnv(gym.Env):
         if self.spec_scenario is None:
             return np.zeros((h, w, 3), dtype=np.uint8)
         eye, target, up = self._camera_pose()
-        return world.render(w, h, eye, target, up)
+        fov = TOP_DOWN_FOV if self.camera is CameraView.TOP_DOWN else CHASE_FOV
+        return world.render(w, h, eye, target, up, fov=fov)
 
     def close(self) -> None:
         if getattr(self, "_world", None) is not None:
@@ -422,13 +425,15 @@ class DroneNavEnv(gym.Env):
             centre = 0.5 * (lo + hi)
             w, h = self.render_size
             half = 0.5 * max((hi[0] - lo[0]) / (w / h), hi[1] - lo[1])
-            height = half / math.tan(math.radians(30.0)) + hi[2]
+            # a narrow field of view from far away: nearly orthographic
+            height = 1.05 * half / math.tan(math.radians(0.5 * TOP_DOWN_FOV)) + hi[2]
             return (centre[0], centre[1], height), (centre[0], centre[1], 0.0), (0.0, 1.0, 0.0)
         _, quat, _, _ = self._world.drone_state()
         yaw = self._world.client.getEulerFromQuaternion(quat)[2]
         p = self._pos
-        eye = (p[0] - 2.5 * math.cos(yaw), p[1] - 2.5 * math.sin(yaw), p[2] + 1.2)
-        return eye, tuple(p), (0.0, 0.0, 1.0)
+        c, s = math.cos(yaw), math.sin(yaw)
+        eye = (p[0] - 1.6 * c, p[1] - 1.6 * s, p[2] + 0.7)
+        return eye, (p[0] + 1.0 * c, p[1] + 1.0 * s, p[2]), (0.0, 0.0, 1.0)
 
     def _render_human(self) -> None:
         client = self._world.client
