@@ -41,7 +41,7 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     source: "oracle" (env obstacles, current poses) or "lidar" (clustered cloud).
     max_obstacles: K nearest ellipsoids constrained per step. inflation: "axes"
     (semi-axes + r, the papers' choice) or "minkowski" (a provable outer bound).
-    cluster_radius (m), min_points, floor_height (m), min_half_extent (m): lidar
+    cluster_radius (m), spacing_factor, min_points, floor_height (m), min_half_extent (m): lidar
     clustering (`LidarClustering`). respect_bounds / bounds_margin (m): as SH-MPC.
     """
 
@@ -49,6 +49,7 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     max_obstacles: int = 8
     inflation: Inflation = Inflation.AXES
     cluster_radius: float = 0.3
+    spacing_factor: float = 1.3
     min_points: int = 3
     floor_height: float = 0.05
     min_half_extent: float = 0.05
@@ -61,7 +62,11 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
 
     def ellipsoid_source(self) -> EllipsoidSource:
         clustering = LidarClustering(
-            self.cluster_radius, self.min_points, self.floor_height, self.min_half_extent
+            cluster_radius=self.cluster_radius,
+            spacing_factor=self.spacing_factor,
+            min_points=self.min_points,
+            floor_height=self.floor_height,
+            min_half_extent=self.min_half_extent,
         )
         return EllipsoidSource(self.source, self.max_obstacles, self.inflation, clustering)
 

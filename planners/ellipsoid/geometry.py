@@ -20,9 +20,10 @@ Bounding ellipsoids (before inflation; then every semi-axis gets + r, the agent 
 Inflation by the agent radius r, `Inflation`:
 
 - AXES (default, as in the compared papers and the issue): every semi-axis + r.
-  Exact for spheres and along the principal axes, but not a true outer bound of
-  the Minkowski sum with the ball: in oblique directions the support function
-  falls short, measured here by up to 1.7 cm for the NarrowGap boxes (0.5, 0.5,
+  Exact for spheres, and it keeps r of clearance off a box's face centres (the
+  gap formula 2 r + w (sqrt(3) - 1)), but it is not an outer bound of the
+  Minkowski sum with the ball: in oblique directions the support function falls
+  short, measured here by up to 1.7 cm for the NarrowGap boxes (0.5, 0.5,
   2.0 m half extents, r = 0.2 m, towards the vertical edges) and up to 3.0 cm for
   the Forest trees (tests/ellipsoid pin these numbers).
 - MINKOWSKI: the Kurzhanski outer ellipsoid of E + B(r), shape Q = (1 + 1/p) Q_E +

@@ -36,14 +36,17 @@ class SourceKind(str, enum.Enum):
 class LidarClustering:
     """Clustering of the lidar cloud.
 
-    cluster_radius: points closer than this (m) share a cluster (keep it below the
-    narrowest gap between obstacles that should stay apart). min_points: smaller
+    cluster_radius, spacing_factor: two points share a cluster when closer than
+    max(cluster_radius, spacing_factor * angular ray spacing * the nearer range) (m), so
+    neighbouring returns on a far surface still link (keep both below what the
+    narrowest gap that should stay apart allows). min_points: smaller
     clusters are dropped as noise. floor_height: world-z (m) below which returns
     count as floor (the floor is known, z = 0). min_half_extent: thickness (m) given
     to flat clusters (a wall seen from one side).
     """
 
     cluster_radius: float = 0.3
+    spacing_factor: float = 1.3
     min_points: int = 3
     floor_height: float = 0.05
     min_half_extent: float = 0.05
@@ -55,20 +58,28 @@ class LidarClustering:
             raise ValueError(f"min_points must be a positive integer, got {self.min_points!r}")
         if not np.isfinite(self.floor_height):
             raise ValueError(f"floor_height must be finite, got {self.floor_height!r}")
+        if not (np.isfinite(self.spacing_factor) and self.spacing_factor >= 0):
+            raise ValueError(f"spacing_factor must be >= 0, got {self.spacing_factor!r}")
         if not (np.isfinite(self.min_half_extent) and self.min_half_extent > 0):
             raise ValueError(f"min_half_extent must be > 0 m, got {self.min_half_extent!r}")
 
 
-def euclidean_clusters(points: np.ndarray, radius: float, min_points: int = 1) -> list[np.ndarray]:
-    """Index arrays of the connected components of the `radius`-neighbour graph.
+def euclidean_clusters(points: np.ndarray, radius, min_points: int = 1) -> list[np.ndarray]:
+    """Index arrays of the connected components of the neighbour graph.
 
-    Components with fewer than `min_points` points are dropped. Sorted by size, largest first.
+    `radius`: a scalar (m) or one linking radius per point (n,); two points link when
+    closer than the smaller of their radii. Components with fewer than `min_points`
+    points are dropped. Sorted by size, largest first.
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     n = len(pts)
     if n == 0:
         return []
-    pairs = cKDTree(pts).query_pairs(radius, output_type="ndarray")
+    radii = np.broadcast_to(np.asarray(radius, dtype=float), (n,))
+    pairs = cKDTree(pts).query_pairs(float(radii.max()), output_type="ndarray")
+    if len(pairs):
+        d = np.linalg.norm(pts[pairs[:, 0]] - pts[pairs[:, 1]], axis=1)
+        pairs = pairs[d < np.minimum(radii[pairs[:, 0]], radii[pairs[:, 1]])]
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
     n_comp, labels = connected_components(graph, directed=False)
     order = np.argsort(labels, kind="stable")
@@ -90,22 +101,36 @@ def lidar_ellipsoids(
     agent_radius: float,
     clustering: LidarClustering,
     inflation="axes",
+    spacing: float = 0.0,
 ) -> list[Ellipsoid]:
     """Inflated ellipsoids of the clusters of the hit points (n, 3), drone-centred.
+
+    `spacing` (rad): the lidar's angular ray spacing (`ray_spacing`).
 
     `position` (3,) is the drone's world position: it turns the drone-centred,
     world-aligned points into world points and tells floor returns apart.
     """
     from planners.ellipsoid.geometry import fit_box
 
-    pts = np.asarray(points, dtype=float).reshape(-1, 3) + np.asarray(position, float)
-    pts = pts[np.asarray(hits, bool).reshape(-1)]
-    pts = pts[pts[:, 2] > clustering.floor_height]
+    rel = np.asarray(points, dtype=float).reshape(-1, 3)[np.asarray(hits, bool).reshape(-1)]
+    pts = rel + np.asarray(position, float)
+    keep = pts[:, 2] > clustering.floor_height
+    pts, ranges = pts[keep], np.linalg.norm(rel[keep], axis=1)
+    link = np.maximum(clustering.cluster_radius, clustering.spacing_factor * spacing * ranges)
     out = []
-    for idx in euclidean_clusters(pts, clustering.cluster_radius, clustering.min_points):
+    for idx in euclidean_clusters(pts, link, clustering.min_points):
         c, h, yaw = fit_box(pts[idx], clustering.min_half_extent)
         out.append(box_ellipsoid(c, h, yaw, agent_radius, inflation))
     return out
+
+
+def ray_spacing(directions: np.ndarray) -> float:
+    """Median angle (rad) between each lidar direction (n, 3) and its nearest neighbour."""
+    d = np.asarray(directions, dtype=float).reshape(-1, 3)
+    if len(d) < 2:
+        return 0.0
+    chord = cKDTree(d).query(d, k=2)[0][:, 1]
+    return float(np.median(2.0 * np.arcsin(np.clip(chord / 2.0, 0.0, 1.0))))
 
 
 def nearest(ellipsoids: list[Ellipsoid], position: np.ndarray, k: int) -> list[Ellipsoid]:
@@ -145,7 +170,8 @@ class EllipsoidSource:
         if self.kind is SourceKind.ORACLE:
             all_e = oracle_ellipsoids(it.obstacles, r, self.inflation)
         else:
+            spacing = ray_spacing(it.lidar.directions)
             all_e = lidar_ellipsoids(
-                context.points, context.hits, x, r, self.clustering, self.inflation
+                context.points, context.hits, x, r, self.clustering, self.inflation, spacing
             )
         return nearest(all_e, x, self.max_obstacles)
