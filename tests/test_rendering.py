@@ -62,3 +62,22 @@ def test_record_video(tmp_path):
         env.close()
     videos = list(folder.glob("*.mp4"))
     assert videos and videos[0].stat().st_size > 0
+
+
+def test_plot_episode_writes_a_png(tmp_path):
+    from sh_gym.plotting import plot_episode
+
+    env = gym.make("ShGym/Dynamic-v0")
+    obs, _ = env.reset(seed=0)
+    path = [obs["state"][:3].copy()]
+    for _ in range(10):
+        obs, *_ = env.step(np.array([0.5, 0, 0, 0], np.float32))
+        path.append(obs["state"][:3].copy())
+    spec = env.unwrapped.spec_scenario
+    env.close()
+    out = tmp_path / "episode.png"
+    fig = plot_episode(spec, np.array(path), out, end_time=1.0)
+    assert len(fig.axes) == 2 and out.stat().st_size > 10_000
+    top = fig.axes[0]
+    # one patch per obstacle (moving ones twice: start and end pose), plus bounds, agent, goal
+    assert len(top.patches) >= len(spec.obstacles) + 3
