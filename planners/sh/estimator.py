@@ -207,10 +207,12 @@ class SHFreeSpace:
     def escape_direction(self, pre: FreeDistances) -> tuple[np.ndarray | None, float]:
         """Where to back away to when the centre is inside an inflated point (``INFEASIBLE``).
 
-        Candidates are the measured directions that do not approach any intruding point
-        (``u . p <= 0`` for every hit within ``agent_radius``); among them the one with the
-        largest free distance once the intruders are ignored. Returns ``(unit vector in the
-        fit frame, that free distance in m)``, or ``(None, 0.0)`` when no direction qualifies.
+        Candidates are the measured directions ``u`` that do not approach any intruding
+        point (``u . p <= 0`` for every hit ``p`` within ``agent_radius``). Each scores
+        ``f(u) * min_p(-u . p / |p|)``: the free distance ``f`` once the intruders are ignored
+        (how far ``u`` can go) times how directly it leaves the nearest-facing intruder (the
+        distance gained from it). Returns ``(unit vector in the fit frame, f in m)`` of the
+        best, or ``(None, 0.0)`` when no direction qualifies (e.g. surrounded).
         """
         u, rg = pre.directions, pre.ranges
         if rg is None or u.shape[0] == 0:
@@ -218,16 +220,17 @@ class SHFreeSpace:
         intruder = rg <= self.agent_radius
         if not intruder.any():
             return None, 0.0
-        p_in = u[intruder] * rg[intruder, None]
-        away = np.all(u @ p_in.T <= 0.0, axis=1)
-        if not away.any():
+        cos = u @ u[intruder].T  # cosines to the intruders' directions
+        away = np.min(-cos, axis=1)
+        ok = away >= 0.0
+        if not ok.any():
             return None, 0.0
         rest = np.where(intruder, np.inf, rg)  # ignored: at or beyond the erosion reach
         index = DirectionIndex(u)  # rare path; keeps the pattern cache for the sensor frame
         free = erode_geometric(index, u, rest, self.agent_radius, self.cap)
-        free = np.where(away, free, -np.inf)
-        best = int(np.argmax(free))
-        if not free[best] > 0.0:
+        score = np.where(ok & (free > 0.0), np.maximum(free, 0.0) * away, -np.inf)
+        best = int(np.argmax(score))
+        if not np.isfinite(score[best]) or not free[best] > 0.0:
             return None, 0.0
         return u[best].copy(), float(free[best])
 
