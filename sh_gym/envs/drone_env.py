@@ -325,6 +325,7 @@ class DroneNavEnv(gym.Env):
         world = self._world
         matrix = world.matrix_from_quaternion
         ctrl, motors = self._velocity_ctrl, self._motors
+        a = a.tolist()  # Python floats: numpy scalars are slow in the scalar controller
         if self.action_type is ActionType.VELOCITY:
             v_max = self.action_scaling.v_max
             v_cmd = (a[0] * v_max, a[1] * v_max, a[2] * v_max)
