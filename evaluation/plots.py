@@ -260,8 +260,9 @@ def rates(out: Path, summary: list[dict[str, Any]], colors):
                 yerr=np.array(err).T if err else None,
                 capsize=3,
             )
+            ax.plot(xs, ys, "o", color=colors[p], mec="k", ms=5)  # visible at rate 0 too
         ax.set_xticks(range(len(scenarios)), scenarios, rotation=20, fontsize=8)
-        ax.set_ylim(0, 1.05)
+        ax.set_ylim(-0.03, 1.05)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3, axis="y")
     axes[0].legend(fontsize=8)
