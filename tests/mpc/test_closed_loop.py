@@ -56,3 +56,30 @@ def test_narrow_gap_ten_seeds(seed):
     info = rollout(env, planners.make("sh-mpc", env), obs)
     env.close()
     assert info["is_success"] and not info["collision"]
+
+
+WALL_START = {
+    "name": "wall_start",
+    "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 6.0, 3.0]},
+    "start": {"position": [0.0, 0.0, 1.5], "yaw": 0.0},
+    "goal": {"position": [0.0, 4.0, 1.5], "tolerance": 0.3},
+    "time_limit": 15.0,
+    # Face at x = 0.22: the centre starts 0.22 m off, inside the 0.25 m erosion radius.
+    "obstacles": [
+        {"type": "box", "center": [0.72, 1.0, 1.5], "half_extents": [0.5, 2.0, 1.5], "yaw": 0.0}
+    ],
+}
+
+
+def test_start_inside_the_erosion_radius_escapes_then_reaches_the_goal():
+    from sh_gym.sim.lidar import LidarConfig
+
+    env = gym.make("ShGym/Scenario-v0", scenario=WALL_START, lidar=LidarConfig(noise_std=0.02))
+    obs, _ = env.reset(seed=0)
+    planner = planners.make("sh-mpc", env)
+    info = rollout(env, planner, obs)
+    env.close()
+    first = planner.records[0]
+    assert first.fallback == "escape" and first.info["region_status"] == "infeasible"
+    assert first.command[0] < 0  # away from the wall
+    assert info["is_success"] and not info["collision"], info
