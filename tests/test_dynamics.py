@@ -85,6 +85,25 @@ def test_hover_for_10_s_drifts_less_than_5_cm():
         env.close()
 
 
+def test_hover_after_a_manoeuvre_drifts_less_than_5_cm_in_10_s():
+    # from exact trim the drift is 0; this starts the hover from a settled manoeuvre
+    # (tilted, rotated, motors off trim), so the controller has to bring it to rest
+    env = empty_env()
+    try:
+        env.reset(seed=0)
+        for _ in range(10):
+            env.step(np.array([0.5, 0.5, 0.2, 0.3], dtype=np.float32))
+        for _ in range(30):
+            obs, *_ = env.step(np.zeros(4, dtype=np.float32))
+        start = obs["state"][POS].copy()
+        for _ in range(int(10.0 / env.dt)):
+            obs, *_ = env.step(np.zeros(4, dtype=np.float32))
+        assert np.linalg.norm(obs["state"][POS] - start) < 0.05
+        assert np.linalg.norm(obs["state"][VEL]) < 0.01
+    finally:
+        env.close()
+
+
 def test_thrust_rates_action_hovers_at_zero():
     env = empty_env(action_type="thrust_rates")
     try:
