@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sh_gym
-from sh_gym.contract import POS, ClosedLoopModel, PlannerInterface
+from sh_gym.contract import POS, ClosedLoopModel, PlannerInterface, lidar_points
 from sh_gym.envs import DroneNavEnv
 from sh_gym.scenarios import scenario_names
 from sh_gym.scenarios.types import Box, Motion, ScenarioSpec
@@ -264,3 +264,21 @@ def test_async_vector_env_steps():
         assert not math.isnan(float(obs["state"].sum()))
     finally:
         envs.close()
+
+
+def test_lidar_observation_uses_the_body_frame():
+    # yawed by +90 deg, the body x axis points along world +y, towards the wall
+    wall = Box(center=(0.0, 3.0, 1.5), half_extents=(2.0, 0.1, 1.0))
+    env = DroneNavEnv(scenario=spec_with(obstacles=(wall,), start_yaw=math.pi / 2))
+    try:
+        obs, _ = env.reset(seed=0)
+        dirs = env.planner_interface().lidar.directions
+        forward = int(np.argmax(dirs[:, 0]))
+        backward = int(np.argmin(dirs[:, 0]))
+        expected = 2.9 / dirs[forward, 0]  # wall face at y = 2.9, ray slightly off axis
+        assert obs["lidar"][forward] == pytest.approx(expected, abs=1e-3)
+        assert obs["lidar"][backward] == pytest.approx(8.0)  # nothing behind: max range
+        world = lidar_points(obs, env.planner_interface().lidar, frame="world")
+        assert world[forward, 1] == pytest.approx(2.9, abs=2e-3)
+    finally:
+        env.close()
