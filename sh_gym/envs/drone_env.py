@@ -13,6 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sh_gym.contract import STATE_DIM, ActionScaling, ClosedLoopModel, PlannerInterface
+from sh_gym.envs.camera import camera_fov, camera_pose
 from sh_gym.envs.config import ActionType, CameraView, RewardConfig
 from sh_gym.identify import IDENTIFIED
 from sh_gym.scenarios.types import ScenarioSpec, at_time
@@ -23,8 +24,6 @@ from sh_gym.sim.quadrotor import GRAVITY, MotorModel, QuadrotorParams
 POS_LIMIT = 1000.0  # m
 VEL_LIMIT = 50.0  # m/s
 ANG_VEL_LIMIT = 100.0  # rad/s
-CHASE_FOV = 60.0  # deg, vertical field of view of the chase camera
-TOP_DOWN_FOV = 12.0  # deg
 
 
 class DroneNavEnv(gym.Env):
@@ -279,8 +278,7 @@ class DroneNavEnv(gym.Env):
         if self.spec_scenario is None:
             return np.zeros((h, w, 3), dtype=np.uint8)
         eye, target, up = self._camera_pose()
-        fov = TOP_DOWN_FOV if self.camera is CameraView.TOP_DOWN else CHASE_FOV
-        return world.render(w, h, eye, target, up, fov=fov)
+        return world.render(w, h, eye, target, up, fov=camera_fov(self.camera))
 
     def close(self) -> None:
         if getattr(self, "_world", None) is not None:
@@ -420,21 +418,9 @@ class DroneNavEnv(gym.Env):
 
     # ------------------------------------------------------------ rendering
     def _camera_pose(self):
-        spec = self.spec_scenario
-        if self.camera is CameraView.TOP_DOWN:
-            lo, hi = np.asarray(spec.bounds_min), np.asarray(spec.bounds_max)
-            centre = 0.5 * (lo + hi)
-            w, h = self.render_size
-            half = 0.5 * max((hi[0] - lo[0]) / (w / h), hi[1] - lo[1])
-            # a narrow field of view from far away: nearly orthographic
-            height = 1.05 * half / math.tan(math.radians(0.5 * TOP_DOWN_FOV)) + hi[2]
-            return (centre[0], centre[1], height), (centre[0], centre[1], 0.0), (0.0, 1.0, 0.0)
         _, quat, _, _ = self._world.drone_state()
         yaw = self._world.client.getEulerFromQuaternion(quat)[2]
-        p = self._pos
-        c, s = math.cos(yaw), math.sin(yaw)
-        eye = (p[0] - 1.6 * c, p[1] - 1.6 * s, p[2] + 0.7)
-        return eye, (p[0] + 1.0 * c, p[1] + 1.0 * s, p[2]), (0.0, 0.0, 1.0)
+        return camera_pose(self.camera, self.spec_scenario, self._pos, yaw, self.render_size)
 
     def _render_human(self) -> None:
         client = self._world.client
