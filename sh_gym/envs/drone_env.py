@@ -169,7 +169,10 @@ class DroneNavEnv(gym.Env):
         from sh_gym.sim.world import World
 
         self._world: World | None = World(
-            self.airframe, self.physics_hz, gui=render_mode == "human"
+            self.airframe,
+            self.physics_hz,
+            gui=render_mode == "human",
+            visual=render_mode is not None,
         )
         dt_phys = 1.0 / self.physics_hz
         self._velocity_ctrl = VelocityController(self.airframe, self.gains, dt_phys)

@@ -34,14 +34,18 @@ class World:
         params: airframe parameters.
         physics_hz: physics rate (Hz); one `step()` advances 1 / physics_hz seconds.
         gui: open the PyBullet GUI instead of a headless DIRECT client.
+        visual: give the drone a visual shape (needed for camera images; implied by gui).
     """
 
-    def __init__(self, params: QuadrotorParams, physics_hz: float, gui: bool = False) -> None:
+    def __init__(
+        self, params: QuadrotorParams, physics_hz: float, gui: bool = False, visual: bool = True
+    ) -> None:
         if not physics_hz > 0:
             raise ValueError(f"physics_hz must be positive, got {physics_hz}")
         self.params = params
         self.dt = 1.0 / physics_hz
         self.gui = gui
+        self.visual = visual or gui
         self._client: BulletClient | None = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
         # BulletClient.__getattr__ builds a functools.partial on every call; the
         # per-physics-step calls are bound once here instead (about 1 us each saved).
@@ -132,12 +136,14 @@ class World:
             lengths=[0.0] + [0.01] * (n - 1),
         )
         col = c.createCollisionShapeArray(collisionFramePositions=frames, **kw)
-        vis = c.createVisualShapeArray(
-            visualFramePositions=frames,
-            rgbaColors=[[0.15, 0.15, 0.15, 1.0]]
-            + [[0.9, 0.2, 0.2, 1.0], [0.2, 0.2, 0.9, 1.0]] * ((n - 1) // 2),
-            **kw,
-        )
+        vis = -1  # a visual shape costs about 1 ms per reset; only made when rendering
+        if self.visual:
+            vis = c.createVisualShapeArray(
+                visualFramePositions=frames,
+                rgbaColors=[[0.15, 0.15, 0.15, 1.0]]
+                + [[0.9, 0.2, 0.2, 1.0], [0.2, 0.2, 0.9, 1.0]] * ((n - 1) // 2),
+                **kw,
+            )
         quat = c.getQuaternionFromEuler((0.0, 0.0, yaw))
         body = c.createMultiBody(prm.mass, col, vis, list(position), quat)
         c.changeDynamics(
