@@ -69,7 +69,12 @@ def test_start_goal_free_and_obstacles_in_bounds(name, seed):
         for t in (0.0, 3.3, 17.0):
             assert signed_distance(at_time(ob, t), pts).min() >= CLEARANCE - 1e-9
         b_lo, b_hi = aabb(ob)
-        assert np.all(b_lo >= lo - 1e-9) and np.all(b_hi <= hi + 1e-9)
+        # the one explicit allowance: NarrowGap's pillars run on through floor and ceiling
+        axes = slice(0, 2) if spec.metadata.get("z_overhang") else slice(0, 3)
+        assert np.all(b_lo[axes] >= lo[axes] - 1e-9) and np.all(b_hi[axes] <= hi[axes] + 1e-9)
+        assert b_lo[2] < hi[2] and b_hi[2] > lo[2]  # it crosses the flight volume
+    if name != "NarrowGap":
+        assert not spec.metadata.get("z_overhang")
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -82,8 +87,10 @@ def test_narrow_gap_geometry(seed):
     assert 2 * a.half_extents[0] == pytest.approx(w) and 2 * a.half_extents[1] == pytest.approx(w)
     assert ellipsoid_required_width(w, r) == pytest.approx(2 * r + w * (math.sqrt(3) - 1))
     assert ellipsoid_required_width(w, r) > gap > 2 * r
-    # no way over (boxes reach the ceiling) or around (bounds touch the outer faces)
-    assert a.center[2] + a.half_extents[2] == pytest.approx(spec.bounds_max[2])
+    # no way over (pillars through floor and ceiling) or around (bounds touch the outer faces)
+    assert a.center[2] - a.half_extents[2] == pytest.approx(spec.bounds_min[2] - 2.0)
+    assert a.center[2] + a.half_extents[2] == pytest.approx(spec.bounds_max[2] + 2.0)
+    assert spec.metadata["z_overhang"] is True
     assert a.center[1] - a.half_extents[1] == pytest.approx(spec.bounds_min[1])
     assert b.center[1] + b.half_extents[1] == pytest.approx(spec.bounds_max[1])
     # start in line with one box, goal straight behind it (jitter a few cm)
@@ -99,8 +106,55 @@ def test_narrow_gap_params_are_exact():
     assert (b.center[1] - b.half_extents[1]) - (a.center[1] + a.half_extents[1]) == pytest.approx(
         0.6
     )
-    assert a.half_extents == (0.75, 0.75, 1.0)
+    assert a.half_extents == (0.75, 0.75, 2.0)  # from 2 m below the floor up to 2 m
+    assert a.center[2] + a.half_extents[2] == pytest.approx(2.0)
     assert spec.start_position == (0.0, a.center[1], 1.5)
+    flat = make("NarrowGap", 0, overhang=0.0, jitter=0.0)
+    assert flat.obstacles[0].center[2] == 2.0 and flat.obstacles[0].half_extents[2] == 2.0
+    assert "z_overhang" not in flat.metadata
+
+
+def _inflated_ellipsoid_levels(spec, points, r):
+    """min over boxes of (p - c)' E (p - c) for the issue's bounding ellipsoids: semi-axes
+    sqrt(3) h + r along the box axes (yaw 0 here); < 1 inside the union."""
+    levels = []
+    for ob in spec.obstacles:
+        a = math.sqrt(3.0) * np.asarray(ob.half_extents) + r
+        levels.append(np.sum(((points - np.asarray(ob.center)) / a) ** 2, axis=1))
+    return np.min(levels, axis=0)
+
+
+@pytest.mark.parametrize("overhang", [2.0, 0.0])
+def test_narrow_gap_closed_for_ellipsoids_at_every_flight_height(overhang):
+    """With pillars through floor and ceiling the r-inflated bounding ellipsoids cover the
+    whole crossing plane x = box centre inside the bounds shrunk by r (every path from the
+    start side to the goal side crosses it); boxes ending at the floor leave a slit there."""
+    r = 0.2
+    spec = make("NarrowGap", 0, overhang=overhang, jitter=0.0)
+    lo, hi = np.array(spec.bounds_min) + r, np.array(spec.bounds_max) - r
+    y, z = np.meshgrid(np.linspace(lo[1], hi[1], 121), np.linspace(lo[2], hi[2], 181))
+    plane = np.stack([np.full(y.size, spec.obstacles[0].center[0]), y.ravel(), z.ravel()], 1)
+    level = _inflated_ellipsoid_levels(spec, plane, r).reshape(z.shape)
+    if overhang > 0:
+        assert level.max() < 0.9  # closed with margin (radially ~4 % inside)
+    else:
+        open_z = z[:, 0][(level > 1.0).any(axis=1)]
+        assert open_z.size and open_z.min() == pytest.approx(lo[2])  # the floor-level slit
+        assert np.all((open_z < 0.35) | (open_z > 4.0 - 0.35))
+
+
+def test_narrow_gap_open_for_the_drone_at_every_flight_height():
+    """The real 0.9 m gap: the mid-line between the boxes keeps 0.45 m > r = 0.2 m from
+    both at every height the drone may fly."""
+    r = 0.2
+    spec = make("NarrowGap", 0, jitter=0.0)
+    z = np.linspace(spec.bounds_min[2] + r, spec.bounds_max[2] - r, 50)
+    x = np.linspace(4.0, 8.0, 41)
+    X, Z = np.meshgrid(x, z)
+    line = np.stack([X.ravel(), np.zeros(X.size), Z.ravel()], 1)
+    clear = np.min([signed_distance(ob, line) for ob in spec.obstacles], axis=0)
+    assert clear.min() == pytest.approx(0.45, abs=1e-9)
+    assert clear.min() > r
 
 
 @pytest.mark.parametrize("name,param", [("Forest", "density"), ("Clutter", "density")])

@@ -58,6 +58,11 @@ class NarrowGapParams(_Params):
 
     gap_width: free lateral width between the boxes (m), exact. box_width: lateral and
     depth size of each box (m). box_height: None = up to `ceiling` (no way over).
+    overhang: how far the boxes run on below the floor and, with box_height None, above
+    the ceiling (m), outside the bounds. Pillars through floor and ceiling keep each
+    box's bounding ellipsoid near its widest at every flight height; boxes that end at
+    the floor and ceiling have ellipsoids that taper there and open a floor-level slit
+    between them (below z ~ 0.34 m for the defaults and overhang 0).
     distance: start x to the boxes' centre x (m); goal_behind: boxes' centre x to goal x.
     altitude: start/goal height (m). jitter: start/goal jitter per seed (m, uniform).
     """
@@ -65,6 +70,7 @@ class NarrowGapParams(_Params):
     gap_width: float = 0.9
     box_width: float = 1.0
     box_height: float | None = None
+    overhang: float = 2.0
     distance: float = 6.0
     goal_behind: float = 6.0
     altitude: float = 1.5
@@ -74,6 +80,7 @@ class NarrowGapParams(_Params):
 
     def _check(self) -> None:
         self._positive("gap_width", "box_width", "ceiling", "time_limit", "altitude")
+        self._require(self.overhang >= 0, "overhang", "must be >= 0")
         if self.box_height is not None:
             self._require(
                 0 < self.box_height <= self.ceiling, "box_height", "must be in (0, ceiling]"

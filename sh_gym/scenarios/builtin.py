@@ -7,7 +7,9 @@ start near x = 0. Bounds are explicit per scenario; leaving them ends an episode
 
 Every generated scenario has start and goal at least `CLEARANCE` (1.0 m) from every
 obstacle (by `geometry.signed_distance`; for moving obstacles over their whole path),
-and every obstacle's initial bounding box inside the bounds. A draw that breaks this is
+and every obstacle's initial bounding box inside the bounds (NarrowGap's pillars alone may
+run on below the floor and above the ceiling, `_finish(..., z_overhang=True)`; they still
+cross the whole flight volume and stay inside its x and y range). A draw that breaks this is
 drawn again from the same rng (deterministic); parameters that fail `MAX_ATTEMPTS`
 draws raise `ScenarioError`. Forest and Clutter instead drop the offending candidates.
 
@@ -17,6 +19,10 @@ the goal straight behind it. The lateral bounds touch the boxes' outer faces, so
 around the outside of the pair leaves the bounds, and the boxes reach the ceiling, so the
 gap is the only way. A bounding-ellipsoid planner needs 2 r + w (sqrt(3) - 1) = 1.132 m
 for r = 0.2 m, so the default gap is closed for it but open for the drone (2 r = 0.4 m).
+The boxes are pillars through floor and ceiling (`overhang`, default 2 m beyond each): a
+box that ended at the floor would have a bounding ellipsoid centred at mid-height that
+tapers towards the floor, and the two ellipsoids would part below z ~ 0.34 m, leaving an
+ellipsoid planner a floor-level slit the scenario does not mean to offer.
 """
 
 from __future__ import annotations
@@ -73,16 +79,29 @@ def _jitter(rng: np.random.Generator, j: float, n: int = 3) -> np.ndarray:
     return rng.uniform(-j, j, size=n) if j > 0 else np.zeros(n)
 
 
-def _finish(name, params, start, goal, obstacles, bounds_min, bounds_max, **meta) -> ScenarioSpec:
-    """Assemble the spec and check the guarantees (a failure makes the caller draw again)."""
+def _finish(
+    name, params, start, goal, obstacles, bounds_min, bounds_max, *, z_overhang=False, **meta
+) -> ScenarioSpec:
+    """Assemble the spec and check the guarantees (a failure makes the caller draw again).
+
+    Every obstacle's bounding box must lie inside the bounds; with `z_overhang` (the
+    scenario's explicit allowance, recorded as metadata["z_overhang"]) it may extend
+    beyond the bounds' z range but must still intersect it.
+    """
     pts = np.array([start, goal], dtype=float)
+    b_lo, b_hi = np.asarray(bounds_min, dtype=float), np.asarray(bounds_max, dtype=float)
+    checked = slice(0, 2) if z_overhang else slice(0, 3)
     for i, ob in enumerate(obstacles):
         d = geometry.swept_signed_distance(ob, pts)
         if d.min() < CLEARANCE - 1e-9:
             raise _Retry(f"obstacle {i} is {d.min():.3f} m from start/goal")
         lo, hi = geometry.aabb(ob)
-        if np.any(lo < np.asarray(bounds_min) - 1e-6) or np.any(hi > np.asarray(bounds_max) + 1e-6):
+        if np.any(lo[checked] < b_lo[checked] - 1e-6) or np.any(hi[checked] > b_hi[checked] + 1e-6):
             raise _Retry(f"obstacle {i} is outside the bounds")
+        if not (lo[2] < b_hi[2] and hi[2] > b_lo[2]):
+            raise _Retry(f"obstacle {i} misses the bounds' z range")
+    if z_overhang:
+        meta["z_overhang"] = True
     return ScenarioSpec(
         name=name,
         start_position=_v(*start),
@@ -98,9 +117,11 @@ def _finish(name, params, start, goal, obstacles, bounds_min, bounds_max, **meta
 def narrow_gap(rng: np.random.Generator, p: NarrowGapParams) -> ScenarioSpec:
     """Two boxes with an exact gap; start in line with one box (see module docstring)."""
     w, g = p.box_width, p.gap_width
-    h = p.ceiling if p.box_height is None else p.box_height
+    z_lo = -p.overhang
+    z_hi = p.ceiling + p.overhang if p.box_height is None else p.box_height
+    zc, hz = (z_lo + z_hi) / 2, (z_hi - z_lo) / 2
     y_box = g / 2 + w / 2
-    boxes = [Box(_v(p.distance, s * y_box, h / 2), _v(w / 2, w / 2, h / 2)) for s in (-1.0, 1.0)]
+    boxes = [Box(_v(p.distance, s * y_box, zc), _v(w / 2, w / 2, hz)) for s in (-1.0, 1.0)]
     start = np.array([0.0, -y_box, p.altitude]) + _jitter(rng, p.jitter)
     goal = np.array([p.distance + p.goal_behind, -y_box, p.altitude]) + _jitter(rng, p.jitter)
     half = g / 2 + w
@@ -112,6 +133,7 @@ def narrow_gap(rng: np.random.Generator, p: NarrowGapParams) -> ScenarioSpec:
         boxes,
         (-2.0, -half, 0.0),
         (p.distance + p.goal_behind + 2.0, half, p.ceiling),
+        z_overhang=p.overhang > 0,
         gap_width=g,
         ellipsoid_required_width=ellipsoid_required_width(w),
     )
