@@ -282,3 +282,29 @@ def test_lidar_observation_uses_the_body_frame():
         assert world[forward, 1] == pytest.approx(2.9, abs=2e-3)
     finally:
         env.close()
+
+
+def test_scenario_v0_takes_a_dict_and_rejects_a_malformed_one():
+    from sh_gym.scenarios.types import ScenarioError
+
+    scenario = {
+        "name": "one_box",
+        "bounds": {"min": [-2, -4, 0], "max": [10, 4, 4]},
+        "start": {"position": [0, 0, 1.5]},
+        "goal": {"position": [8, 0, 1.5], "tolerance": 0.4},
+        "time_limit": 2.0,
+        "obstacles": [{"type": "box", "center": [4, 2, 1.5], "half_extents": [0.5, 0.5, 1.5]}],
+    }
+    env = gym.make("ShGym/Scenario-v0", scenario=scenario)
+    try:
+        env.reset(seed=0)
+        pi = env.unwrapped.planner_interface()
+        assert pi.goal_tolerance == 0.4 and pi.bounds_max == (10.0, 4.0, 4.0)
+        assert pi.obstacles[0].center == (4.0, 2.0, 1.5)
+        ends = [env.step(np.zeros(4, np.float32))[3] for _ in range(20)]
+        assert ends == [False] * 19 + [True]  # time_limit 2 s at 10 Hz
+    finally:
+        env.close()
+    bad = dict(scenario, goal={"tolerance": 0.3})
+    with pytest.raises(ScenarioError, match="goal"):
+        gym.make("ShGym/Scenario-v0", scenario=bad)
