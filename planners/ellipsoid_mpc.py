@@ -31,6 +31,7 @@ from planners.ellipsoid.constraints import (
 from planners.ellipsoid.geometry import FACE_SETS, Inflation
 from planners.ellipsoid.sources import EllipsoidSource, LidarClustering, SourceKind
 from planners.mpc.constraints import BoundsConstraint
+from planners.mpc.local_goal import LocalGoalConfig, ScanFreeDistances, local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 
 
@@ -43,6 +44,11 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     (semi-axes + r, the papers' choice) or "minkowski" (a provable outer bound).
     cluster_radius (m), spacing_factor, min_points, floor_height (m), min_half_extent (m): lidar
     clustering (`LidarClustering`). respect_bounds / bounds_margin (m): as SH-MPC.
+    local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`, the
+    rule SH-MPC uses, on by default like SH-MPC's, so only the constraint differs);
+    local_goal_scale, local_goal_margin (m), local_goal_clearance (m, extra erosion
+    beyond the agent radius), local_goal_margin_scale (angular margin), local_goal_radius
+    (m, None: v_max * horizon + r): `LocalGoalConfig`'s fields, at SH-MPC's values.
     """
 
     source: SourceKind = SourceKind.ORACLE
@@ -55,10 +61,26 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     min_half_extent: float = 0.05
     respect_bounds: bool = True
     bounds_margin: float = 0.05
+    local_goal: bool = True
+    local_goal_scale: float = 0.8
+    local_goal_margin: float = 0.05
+    local_goal_clearance: float = 0.05
+    local_goal_margin_scale: float = 2.0
+    local_goal_radius: float | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.ellipsoid_source()  # validates the source fields
+        self.local_goal_config()
+
+    def local_goal_config(self) -> LocalGoalConfig:
+        return LocalGoalConfig(
+            scale=self.local_goal_scale,
+            margin=self.local_goal_margin,
+            clearance=self.local_goal_clearance,
+            margin_scale=self.local_goal_margin_scale,
+            radius=self.local_goal_radius,
+        )
 
     def ellipsoid_source(self) -> EllipsoidSource:
         clustering = LidarClustering(
@@ -121,6 +143,28 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         if config.respect_bounds:
             factories.append(BoundsConstraint(config.bounds_margin))
         super().__init__(interface, config, factories)
+        self._goal_rule = config.local_goal_config()
+        self._scan_free = None
+        if config.local_goal:
+            r = float(interface.agent_radius)
+            radius = self._goal_rule.radius
+            if radius is None:
+                radius = self.v_max * config.horizon + r
+            self._scan_free = ScanFreeDistances(
+                interface.lidar.directions,
+                r + self._goal_rule.clearance,
+                radius,
+                self._goal_rule.margin_scale,
+            )
+
+    def _local_goal(self, ctx) -> np.ndarray:
+        """SH-MPC's lidar local goal (`planners.mpc.local_goal`), or the goal when off or
+        when the step has no raw scan."""
+        if self._scan_free is None or ctx.ranges is None:
+            return ctx.goal
+        dirs, free = self._scan_free(ctx.ranges, ctx.rotation)
+        rule = self._goal_rule
+        return local_goal(ctx.x0[:3], ctx.goal, dirs, free, rule.scale, rule.margin)
 
     @property
     def last_ellipsoids(self):
