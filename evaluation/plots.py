@@ -250,7 +250,7 @@ def rates(out: Path, summary: list[dict[str, Any]], colors):
                 rate = k / n
                 xs.append(i + (j - (len(planners) - 1) / 2) * width)
                 ys.append(rate)
-                err.append((rate - lo, hi - rate))
+                err.append((max(0.0, rate - lo), max(0.0, hi - rate)))
             ax.bar(
                 xs,
                 ys,
