@@ -188,3 +188,13 @@ def test_mixed_env_is_seeded_and_eval_cycle_restarts():
     assert 11 < TRAIN_SEED_LOW
     with pytest.raises(ValueError, match="not in the list"):
         MixedScenarioEnv([SCENARIO], env_kwargs={"Forest": {}})
+
+
+def test_missing_rl_extra_says_how_to_install(monkeypatch):
+    import sys
+
+    import planners
+
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # import now fails
+    with pytest.raises(ImportError, match=r'pip install -e "\.\[rl\]"'):
+        planners.make("sac", PointMassEnv())
