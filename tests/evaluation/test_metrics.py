@@ -117,3 +117,11 @@ def test_trajectory_npz_roundtrip(tmp_path):
     np.testing.assert_array_equal(back["pos"], arrays["pos"])
     assert str(back["obstacles_json"]) == "[]"
     assert not list((tmp_path / "a").glob(".*tmp"))
+
+
+def test_wilson_contains_the_rate_exactly_at_the_ends():
+    for n in range(1, 80):
+        for k in range(n + 1):
+            lo, hi = wilson_interval(k, n)
+            assert 0.0 <= lo <= k / n <= hi <= 1.0
+        assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0
