@@ -224,10 +224,17 @@ class World:
         return np.ascontiguousarray(rgba[:, :, :3])
 
     def close(self) -> None:
-        """Disconnect the client; safe to call more than once."""
-        if self._client is not None:
-            try:
-                self._client.disconnect()
-            except p.error:
-                pass
-            self._client = None
+        """Disconnect the client; safe to call more than once (and from `__del__`)."""
+        client, self._client = self._client, None
+        if client is None:
+            return
+        try:
+            client.disconnect()
+        except Exception:  # already gone, or pybullet half torn down at interpreter exit
+            pass
+        # BulletClient.__del__ would disconnect again and, at interpreter exit, fail
+        # noisily ("catching classes that do not inherit from BaseException")
+        client._client = -1
+
+    def __del__(self) -> None:
+        self.close()
