@@ -43,6 +43,7 @@ SUMMARY_COLUMNS = (
     "collision_rate",
     "timeout_rate",
     "stuck_rate",
+    "other_rate",
     *(f"{c}_median" for c in MEDIAN_COLUMNS),
 )
 
@@ -50,6 +51,14 @@ SUMMARY_COLUMNS = (
 def _median(values: list[float]) -> float:
     v = np.asarray([x for x in values if x is not None and math.isfinite(x)], dtype=float)
     return float(np.median(v)) if v.size else math.nan
+
+
+def _other(row: dict[str, Any]) -> bool:
+    """Ended without success, collision, timeout, stuck or error: the env ended it
+    otherwise (in sh_gym, by leaving the flight volume)."""
+    return not (
+        row["error"] or row["success"] or row["collision"] or row["timeout"] or row["stuck"]
+    )
 
 
 def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -81,6 +90,7 @@ def summarize(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "collision_rate": sum(r["collision"] for r in group) / n,
                 "timeout_rate": sum(r["timeout"] for r in group) / n,
                 "stuck_rate": sum(r["stuck"] for r in group) / n,
+                "other_rate": sum(_other(r) for r in group) / n,
             }
             for c in MEDIAN_COLUMNS:
                 src = [r for r in ok if r["success"]] if c == "time_to_goal_s" else ok
@@ -108,7 +118,7 @@ def summary_markdown(summary: list[dict[str, Any]], title: str = "Benchmark summ
     """A compact markdown table (rates in %, the Wilson interval in brackets)."""
     head = (
         "| scenario | planner | n | success % [95% CI] | collision % | timeout % | stuck % "
-        "| errors | time to goal s | path m | min clearance m | speed m/s "
+        "| other % | errors | time to goal s | path m | min clearance m | speed m/s "
         "| plan ms p50 | plan ms p95 | plan ms max | solver fails | fallbacks |"
     )
     lines = [f"# {title}", "", head, "|" + "---|" * (head.count("|") - 1)]
@@ -121,14 +131,16 @@ def summary_markdown(summary: list[dict[str, Any]], title: str = "Benchmark summ
             f"| {s['scenario']} | {s['planner']} | {s['episodes']} "
             f"| {pct(s['success_rate'])} [{pct(s['success_ci95_low'])}, "
             f"{pct(s['success_ci95_high'])}] | {pct(s['collision_rate'])} "
-            f"| {pct(s['timeout_rate'])} | {pct(s['stuck_rate'])} | {s['errors']} | "
+            f"| {pct(s['timeout_rate'])} | {pct(s['stuck_rate'])} | {pct(s['other_rate'])} "
+            f"| {s['errors']} | "
             + " | ".join(_fmt(s[f"{c}_median"]) for c in MEDIAN_COLUMNS)
             + " |"
         )
     lines += [
         "",
-        "Rates over all episodes (errors count as failures); other columns are medians over "
-        "episodes without an error (time to goal: successful episodes only).",
+        "Rates over all episodes (errors count as failures); other %: episodes the env ended "
+        "without success or collision (left the flight volume). The remaining columns are "
+        "medians over episodes without an error (time to goal: successful episodes only).",
         "",
     ]
     return "\n".join(lines)

@@ -43,6 +43,7 @@ def test_summarize_rates_intervals_medians():
     assert a["time_to_goal_s_median"] == 2.0  # successes only: 1, 2, 5
     assert a["path_length_m_median"] == 1.5  # no error rows: 0, 1, 2, 4
     assert b["success_rate"] == 0 and b["collision_rate"] == 1
+    assert a["other_rate"] == 0.0
     assert math.isnan(b["time_to_goal_s_median"])
 
 
@@ -54,7 +55,7 @@ def test_write_report_tables(tmp_path):
     lines = (tmp_path / "summary.csv").read_text().splitlines()
     assert lines[0].split(",") == list(SUMMARY_COLUMNS) and len(lines) == 2
     md = (tmp_path / "summary.md").read_text()
-    assert "| X | a | 2 | 50 [9, 91] | 50 |" in md
+    assert "| X | a | 2 | 50 [9, 91] | 50 | 0 | 0 | 0 | 0 |" in md
 
 
 def test_gap_threshold_and_analysis():
