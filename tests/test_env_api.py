@@ -308,3 +308,16 @@ def test_scenario_v0_takes_a_dict_and_rejects_a_malformed_one():
     bad = dict(scenario, goal={"tolerance": 0.3})
     with pytest.raises(ScenarioError, match="goal"):
         gym.make("ShGym/Scenario-v0", scenario=bad)
+
+
+def test_import_sh_gym_loads_no_simulator():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, sh_gym, sh_gym.envs, gymnasium as gym; "
+        "assert 'ShGym/NarrowGap-v0' in gym.registry; "
+        "print('pybullet' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
