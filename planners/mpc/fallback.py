@@ -23,6 +23,7 @@ class Fallback(str, enum.Enum):
 
     NONE = "none"  # the primary solver's solution
     IPOPT = "ipopt"  # the Ipopt fallback solver's solution
+    RETRY = "retry"  # the primary solver again, without the dual warm start
     PLAN_TAIL = "plan-tail"  # the remaining part of the last feasible plan
     STOP = "stop"  # zero velocity command
     ESCAPE = "escape"  # no free region at the centre: back away (planner-specific, no solve)

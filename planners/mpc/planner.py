@@ -39,6 +39,8 @@ class MPCPlannerConfig:
     solver: "sqp-qpoases" (default; sqpmethod + qpOASES), "sqp" (sqpmethod + qrqp),
         "ipopt" or "fatrop" (multiple-shooting layout; does not build with CasADi 3.8.2).
     fallback_ipopt: retry failed solves with Ipopt. max_iter: primary solver iterations.
+    max_iter_ls, retry_cold: SQP line-search iterations and the cold retry before
+    Ipopt (see `SolverConfig`).
     tol: feasibility tolerance for accepting a solution or a plan tail.
     keep_records: keep at most this many step records (oldest dropped).
     """
@@ -55,6 +57,8 @@ class MPCPlannerConfig:
     fallback_ipopt: bool = True
     max_iter: int = 30
     tol: float = 1e-4
+    max_iter_ls: int = 20
+    retry_cold: bool = True
     keep_records: int = 100_000
 
     def __post_init__(self) -> None:
@@ -84,6 +88,8 @@ class MPCPlannerConfig:
             kind=self.solver,
             fallback_ipopt=self.fallback_ipopt,
             max_iter=self.max_iter,
+            max_iter_ls=self.max_iter_ls,
+            retry_cold=self.retry_cold,
             tol=self.tol,
         )
 
@@ -260,6 +266,9 @@ class RecedingHorizonPlanner:
             if used is attempts[0]:
                 mem.lam_x, mem.lam_g = used.lam_x, used.lam_g
                 rec.fallback = Fallback.NONE.value
+            elif used.solver.endswith("-retry"):
+                mem.lam_x, mem.lam_g = used.lam_x, used.lam_g
+                rec.fallback = Fallback.RETRY.value
             else:
                 mem.lam_x = mem.lam_g = None
                 rec.fallback = Fallback.IPOPT.value

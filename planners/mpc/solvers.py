@@ -39,6 +39,12 @@ class SolverConfig:
     max_iter: iteration cap of the primary solver (SQP iterations / IP iterations).
     fallback_max_iter: Ipopt's cap when used as fallback. tol: feasibility tolerance
     (constraint units, m or m^2) for accepting a returned point.
+    max_iter_ls: SQP line-search iterations per step (CasADi's default 3 halts the
+    backtracking at 0.8^3 of a step; with the SH constraint's indefinite Hessian that
+    left 2-17 % of steps stuck at max_iter, 20 cut it to under 4 %).
+    retry_cold: when a warm-started SQP solve fails, retry it once without the dual
+    warm start (stale multipliers from the previous region can make the QP steps
+    ascent directions), with `retry_max_iter` iterations, before Ipopt.
     """
 
     kind: SolverKind = SolverKind.SQP
@@ -46,6 +52,9 @@ class SolverConfig:
     max_iter: int = 30
     fallback_max_iter: int = 100
     tol: float = 1e-4
+    max_iter_ls: int = 20
+    retry_cold: bool = True
+    retry_max_iter: int = 20
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", SolverKind(self.kind))
@@ -55,6 +64,10 @@ class SolverConfig:
             raise ValueError(
                 f"fallback_max_iter must be a positive integer, got {self.fallback_max_iter!r}"
             )
+        for name in ("max_iter_ls", "retry_max_iter"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
         if not (np.isfinite(self.tol) and self.tol > 0):
             raise ValueError(f"tol must be > 0, got {self.tol!r}")
 
@@ -70,8 +83,11 @@ def available_kinds() -> list[SolverKind]:
     return [k for k, n in names.items() if ca.has_nlpsol(n)]
 
 
-def make_nlpsol(problem: MPCProblem, kind: SolverKind, max_iter: int) -> ca.Function:
-    """A CasADi nlpsol for `problem`, quiet, with `max_iter` iterations."""
+def make_nlpsol(
+    problem: MPCProblem, kind: SolverKind, max_iter: int, max_iter_ls: int = 20
+) -> ca.Function:
+    """A CasADi nlpsol for `problem`, quiet, with `max_iter` iterations (and, for the SQP
+    kinds, `max_iter_ls` line-search iterations)."""
     kind = SolverKind(kind)
     if kind is SolverKind.SQP:
         opts = {
@@ -80,6 +96,7 @@ def make_nlpsol(problem: MPCProblem, kind: SolverKind, max_iter: int) -> ca.Func
             "hessian_approximation": "exact",
             "convexify_strategy": "regularize",
             "max_iter": int(max_iter),
+            "max_iter_ls": int(max_iter_ls),
             "print_header": False,
             "print_iteration": False,
             "print_status": False,
@@ -93,6 +110,7 @@ def make_nlpsol(problem: MPCProblem, kind: SolverKind, max_iter: int) -> ca.Func
             "qpsol_options": {"printLevel": "none", "error_on_fail": False},
             "hessian_approximation": "exact",
             "max_iter": int(max_iter),
+            "max_iter_ls": int(max_iter_ls),
             "print_header": False,
             "print_iteration": False,
             "print_status": False,
@@ -149,7 +167,12 @@ class MPCSolver:
     def __init__(self, problem: MPCProblem, config: SolverConfig) -> None:
         self.problem = problem
         self.config = config
-        self.primary = make_nlpsol(problem, config.kind, config.max_iter)
+        self.primary = make_nlpsol(problem, config.kind, config.max_iter, config.max_iter_ls)
+        self.retry = None
+        if config.retry_cold and config.kind in (SolverKind.SQP, SolverKind.SQP_QPOASES):
+            self.retry = make_nlpsol(
+                problem, config.kind, config.retry_max_iter, config.max_iter_ls
+            )
         self.fallback = None
         if config.fallback_ipopt:
             self.fallback = make_nlpsol(problem, SolverKind.IPOPT, config.fallback_max_iter)
@@ -191,8 +214,12 @@ class MPCSolver:
         return SolveResult(w, lam_x, lam_g, status, success, iters, viol, name, ms)
 
     def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
-        """Primary solve, then the Ipopt fallback if that failed. Returns the attempts in order."""
-        attempts = [self._run(self.primary, self.config.kind.value, p, w0, lam_x0, lam_g0)]
+        """Primary solve; if it failed, a cold retry (when it had duals), then the Ipopt
+        fallback. Returns the attempts in order (the retry's `solver` ends in "-retry")."""
+        kind = self.config.kind.value
+        attempts = [self._run(self.primary, kind, p, w0, lam_x0, lam_g0)]
+        if not attempts[-1].success and self.retry is not None and lam_x0 is not None:
+            attempts.append(self._run(self.retry, f"{kind}-retry", p, w0, None, None))
         if not attempts[-1].success and self.fallback is not None:
             attempts.append(self._run(self.fallback, SolverKind.IPOPT.value, p, w0, None, None))
         return attempts

@@ -29,6 +29,7 @@ evaluates exactly the polynomial the fit used, without ``atan2``/``acos`` singul
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import Any
@@ -186,3 +187,31 @@ def directions_from_angles(theta: Sequence[float] | np.ndarray, phi: Sequence[fl
     ph = np.asarray(phi, dtype=np.float64).ravel()
     st = np.sin(th)
     return np.stack([st * np.cos(ph), st * np.sin(ph), np.cos(th)], axis=1)
+
+
+def sh_rotation(order: int, rotation: np.ndarray) -> np.ndarray:
+    """``((L+1)^2, (L+1)^2)`` matrix ``M`` with ``r'(u) = r(R^T u)`` for ``c' = M c``.
+
+    ``rotation`` ``R`` (3, 3) maps frame A to frame B; a radius function with coefficients
+    ``c`` in A has coefficients ``M c`` in B. Real SH of degree ``l`` rotate among themselves,
+    so ``M`` is the projection ``Y(S)^T W Y(S R)`` with a product quadrature that integrates
+    degree-``2L`` polynomials exactly (exact up to rounding, block diagonal in ``l``).
+    """
+    order = _check_order(order)
+    R = np.asarray(rotation, dtype=np.float64)
+    if R.shape != (3, 3):
+        raise ValueError(f"rotation must be (3, 3), got {R.shape}")
+    S, YW = _rotation_quadrature(order)
+    return YW @ real_sh(order, S @ R)
+
+
+@functools.lru_cache(maxsize=8)
+def _rotation_quadrature(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Quadrature nodes ``S`` and ``(Y(S) * w)^T`` for :func:`sh_rotation` (built once)."""
+    from planners.sh.sampling import gauss_sphere_quadrature
+
+    S, w = gauss_sphere_quadrature(order + 1, 2 * order + 1)
+    YW = np.ascontiguousarray((real_sh(order, S) * w[:, None]).T)
+    S.setflags(write=False)
+    YW.setflags(write=False)
+    return S, YW

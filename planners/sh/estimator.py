@@ -9,13 +9,14 @@ documented fallback. Wrong array *shapes* are programming errors and raise ``Val
 from __future__ import annotations
 
 import enum
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from planners.sh.basis import n_coefficients, real_sh
+from planners.sh.basis import n_coefficients, real_sh, sh_rotation
 from planners.sh.fit import (
     FitMethod,
     QPSolver,
@@ -25,6 +26,7 @@ from planners.sh.fit import (
 )
 from planners.sh.preprocess import (
     DirectionIndex,
+    NeighbourTable,
     angular_margin,
     erode_geometric,
     erode_radial,
@@ -62,6 +64,25 @@ class FreeDistances:
     n_invalid: int
     buckets: np.ndarray | None = None
     ranges: np.ndarray | None = None
+
+
+TABLE_ALPHA_MAX = math.radians(45.0)  # pair tables cover hits beyond r / sin(45 deg)
+
+
+@dataclass
+class _Pattern:
+    """Per-pattern cache: KD-tree, spacing, buckets; pair tables and basis once it repeats."""
+
+    index: DirectionIndex
+    spacing: np.ndarray
+    buckets: np.ndarray
+    uses: int = 0
+    ray_table: NeighbourTable | None = None
+    sphere_table: NeighbourTable | None = None
+    basis: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        self.median_spacing = float(np.median(self.spacing)) if self.spacing.size else 0.0
 
 
 @dataclass(frozen=True)
@@ -145,16 +166,35 @@ class SHFreeSpace:
             self._cache["sphere_index"] = DirectionIndex(self._cache["lsq"].sphere_dirs)
         return self._cache["lsq"]
 
-    def _pattern(self, dirs: np.ndarray) -> tuple[DirectionIndex, np.ndarray, np.ndarray]:
+    def _pattern(self, dirs: np.ndarray) -> _Pattern:
         """KD-tree, angular spacing and row buckets of a ray pattern, cached while it repeats."""
         cached = self._cache.get("pattern")
-        if cached is not None and cached[0].directions.shape == dirs.shape:
-            if np.array_equal(cached[0].directions, dirs):
+        if cached is not None and cached.index.directions.shape == dirs.shape:
+            if np.array_equal(cached.index.directions, dirs):
+                cached.uses += 1
                 return cached
         index = DirectionIndex(dirs)
         spacing = angular_spacing(dirs, k=self.margin_neighbours)
-        self._cache["pattern"] = (index, spacing, direction_buckets(dirs))
+        self._cache["pattern"] = _Pattern(index, spacing, direction_buckets(dirs))
         return self._cache["pattern"]
+
+    def _erode(self, pat: _Pattern, rg: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Geometric erosion at the rays and (optionally) at the sphere points, both in the
+        pattern's frame; from pair tables once the pattern has repeated (a fixed lidar)."""
+        r, cap, u = self.agent_radius, self.cap, pat.index.directions
+        if pat.uses >= 1 and r > 0.0 and pat.ray_table is None:
+            pat.ray_table = NeighbourTable(pat.index, u, TABLE_ALPHA_MAX)
+            pat.sphere_table = NeighbourTable(self._cache["sphere_index"], u, TABLE_ALPHA_MAX)
+        upper = None
+        if pat.ray_table is not None:
+            free = pat.ray_table.erode(rg, r, cap)
+            if self.erode_sphere_points:
+                upper = pat.sphere_table.erode(rg, r, cap)
+            return free, upper
+        free = erode_geometric(pat.index, u, rg, r, cap)
+        if self.erode_sphere_points:
+            upper = erode_geometric(self._cache["sphere_index"], u, rg, r, cap)
+        return free, upper
 
     def free_distances(
         self, directions: np.ndarray, ranges: np.ndarray, rotation: np.ndarray | None = None
@@ -163,8 +203,10 @@ class SHFreeSpace:
 
         ``directions`` ``(n, 3)`` are the rays in their own (sensor) frame and ``rotation``
         ``(3, 3)`` (default identity) maps that frame to the fit frame (world-aligned).
-        Erosion is rotation invariant, so it runs in the sensor frame, where a fixed lidar
-        pattern keeps its cached KD-tree, spacing and buckets from step to step.
+        Everything here runs in the sensor frame, the sphere points included (erosion is
+        rotation invariant), so a fixed lidar pattern keeps its cached KD-tree, spacing,
+        buckets and pair tables from scan to scan; ``directions`` of the result are rotated
+        to the fit frame, ``sphere_upper`` stays at the sensor-frame sphere points.
         """
         u = np.asarray(directions, dtype=np.float64)
         rg = np.asarray(ranges, dtype=np.float64).ravel()
@@ -179,27 +221,21 @@ class SHFreeSpace:
         rg = np.minimum(rg[valid], self.radius)
         n_invalid = int((~valid).sum())
         _ = self.lsq
-        u_fit = u if rot is None else u @ rot.T
-        buckets = None
+        buckets, upper = None, None
+        pat = self._pattern(u)
         if self.erosion is Erosion.RADIAL:
             free = erode_radial(rg, self.agent_radius, self.cap)
-            spacing = self._pattern(u)[1] if self.angular_margin else None
-            upper = None
         else:
-            index, spacing, buckets = self._pattern(u)
-            free = erode_geometric(index, u, rg, self.agent_radius, self.cap)
-            upper = None
-            if self.erode_sphere_points:
-                upper = erode_geometric(
-                    self._cache["sphere_index"], u_fit, rg, self.agent_radius, self.cap
-                )
+            buckets = pat.buckets
+            free, upper = self._erode(pat, rg)
         blocked = free <= 0.0
         if self.angular_margin and u.shape[0] > 0:
-            free = angular_margin(free, spacing, self.margin_scale)
+            free = angular_margin(free, pat.spacing, self.margin_scale)
             if upper is not None:
-                upper = angular_margin(upper, np.median(spacing), self.margin_scale)
+                upper = angular_margin(upper, pat.median_spacing, self.margin_scale)
         if upper is not None:
             upper = np.clip(upper, 0.0, self.bound)
+        u_fit = u if rot is None else u @ rot.T
         return FreeDistances(
             u_fit, np.maximum(free, 0.0), blocked, upper, n_invalid, buckets=buckets, ranges=rg
         )
@@ -294,11 +330,14 @@ class SHFreeSpace:
                 info=info,
                 scan=pre,
             )
-        C = real_sh(self.order, pre.directions)
-        buckets = pre.buckets
-        if buckets is None:
-            buckets = self._pattern(pre.directions)[2]
-        x, rounds = self.lsq.solve(C, d, upper, buckets)
+        # The QP runs in the sensor frame (fixed pattern: cached basis, sphere points as
+        # eroded there); the solution is then rotated exactly to the fit frame.
+        pat = self._cache["pattern"]  # set by free_distances for this scan's valid rays
+        if pat.basis is None:
+            pat.basis = real_sh(self.order, pat.index.directions)
+        x, rounds = self.lsq.solve(pat.basis, d, upper, pat.buckets)
+        if x is not None and rotation is not None:
+            x = sh_rotation(self.order, rotation) @ x
         info["preprocess_ms"] = (t1 - t0) * 1e3
         info["fit_ms"] = (time.perf_counter() - t1) * 1e3
         kw = dict(

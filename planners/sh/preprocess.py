@@ -126,3 +126,69 @@ def angular_margin(free: np.ndarray, spacing: np.ndarray, scale: float = 1.0) ->
     :func:`planners.sh.sampling.angular_spacing`). Never increases the free distance.
     """
     return free - scale * np.maximum(free, 0.0) * spacing
+
+
+class NeighbourTable:
+    """Pairs (obstacle direction j, query direction i) within ``alpha_max`` rad, built once.
+
+    For a *fixed* lidar pattern (obstacle directions) and *fixed* query directions, the pairs
+    a ray can meet are known in advance; each scan then only picks, per hit ``j``, the prefix
+    of its angle-sorted neighbours inside ``asin(r / |p_j|)``, with no KD-tree query and no
+    Python lists. Hits closer than ``r / sin(alpha_max)`` (wider cones) go through
+    :func:`erode_geometric`. Same result as :func:`erode_geometric` (see :meth:`erode`).
+    """
+
+    def __init__(
+        self, query: np.ndarray | DirectionIndex, obstacle_dirs: np.ndarray, alpha_max: float
+    ) -> None:
+        if not 0.0 < alpha_max < math.pi / 2:
+            raise ValueError(f"alpha_max must be in (0, pi/2) rad, got {alpha_max}")
+        self.index = query if isinstance(query, DirectionIndex) else DirectionIndex(query)
+        self.obstacle_dirs = np.ascontiguousarray(obstacle_dirs, dtype=np.float64)
+        self.alpha_max = float(alpha_max)
+        k = self.obstacle_dirs.shape[0]
+        chord = 2.0 * math.sin(alpha_max / 2.0)
+        lists = self.index.tree.query_ball_point(self.obstacle_dirs, chord, return_sorted=False)
+        counts = np.fromiter(map(len, lists), dtype=np.intp, count=k)
+        qi = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.intp, count=counts.sum())
+        pj = np.repeat(np.arange(k), counts)
+        cos = np.einsum("ij,ij->i", self.index.directions[qi], self.obstacle_dirs[pj])
+        ang = np.arccos(np.clip(cos, -1.0, 1.0))
+        order = np.lexsort((ang, pj))
+        self.query_of = qi[order]
+        self.cos = cos[order]
+        # Monotone key (obstacle, angle): a prefix search per obstacle is one searchsorted.
+        self._key = pj[order] * 4.0 + ang[order]
+        self._start = np.concatenate([[0], np.cumsum(counts)])
+
+    def erode(self, ranges: np.ndarray, agent_radius: float, cap: float) -> np.ndarray:
+        """Geometric free distances ``(m,)`` at the query directions for hits ``ranges (k,)``
+        along the table's obstacle directions; as ``erode_geometric(query, dirs, ranges, ...)``."""
+        r = float(agent_radius)
+        rg = np.asarray(ranges, dtype=np.float64)
+        out = np.full(len(self.index), float(cap))
+        near = np.flatnonzero(rg < cap + r)
+        if near.size == 0:
+            return out
+        pr = rg[near]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            alpha = np.where(pr > r, np.arcsin(np.clip(r / pr, 0.0, 1.0)), math.pi)
+        wide = alpha > self.alpha_max
+        if r == 0.0 or wide.all():
+            return erode_geometric(self.index, self.obstacle_dirs, rg, r, cap)
+        j, pr, alpha = near[~wide], pr[~wide], alpha[~wide]
+        starts = self._start[j]
+        ends = np.searchsorted(self._key, j * 4.0 + alpha, side="right")
+        counts = ends - starts
+        total = int(counts.sum())
+        if total:
+            offsets = np.repeat(starts - (np.cumsum(counts) - counts), counts)
+            idx = offsets + np.arange(total)
+            prj = np.repeat(pr, counts)
+            along = self.cos[idx] * prj
+            disc = np.maximum(r * r - prj * prj + along * along, 0.0)
+            np.minimum.at(out, self.query_of[idx], along - np.sqrt(disc))
+        if wide.any():
+            w = near[wide]
+            out = np.minimum(out, erode_geometric(self.index, self.obstacle_dirs[w], rg[w], r, cap))
+        return out
