@@ -102,6 +102,7 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             agent_radius=r_agent + config.safety_margin,
             **dict(config.fit_options),
         )
+        self.free_space.prepare(interface.lidar.directions)  # pattern tables, off the loop
         self.sh_constraint = SHConstraint(
             config.sh_order,
             self._fit,

@@ -178,6 +178,20 @@ class SHFreeSpace:
         self._cache["pattern"] = _Pattern(index, spacing, direction_buckets(dirs))
         return self._cache["pattern"]
 
+    def prepare(self, directions: np.ndarray) -> None:
+        """Build everything that depends only on a fixed ray pattern (unit directions
+        ``(n, 3)`` in the sensor frame) now: KD-tree, spacing, buckets, pair tables and basis
+        (about 0.1 s), so that the first scans of a control loop do not pay for it."""
+        u = np.asarray(directions, dtype=np.float64)
+        u = u / np.linalg.norm(u, axis=1, keepdims=True)
+        _ = self.lsq
+        pat = self._pattern(u)
+        pat.uses = max(pat.uses, 1)
+        if self.erosion is Erosion.GEOMETRIC:
+            self._erode(pat, np.full(u.shape[0], self.radius))
+        if pat.basis is None:
+            pat.basis = real_sh(self.order, pat.index.directions)
+
     def _erode(self, pat: _Pattern, rg: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Geometric erosion at the rays and (optionally) at the sphere points, both in the
         pattern's frame; from pair tables once the pattern has repeated (a fixed lidar)."""
