@@ -66,6 +66,7 @@ def run_episode(seed: int, noise: float):
     obs, _ = env.reset(seed=seed)
     iface = env.unwrapped.planner_interface()
     planner = planners.make("sh-mpc", env)
+    goal = np.asarray(obs["goal"], dtype=float) + obs["state"][:3]  # obs goal is relative
     path, regions, done, info = [obs["state"][:3].copy()], [], False, {}
     while not done:
         action, _ = planner.predict(obs)
@@ -74,7 +75,7 @@ def run_episode(seed: int, noise: float):
         path.append(obs["state"][:3].copy())
         done = term or trunc
     env.close()
-    return iface, np.array(path), regions, list(planner.records), info, planner
+    return iface, np.array(path), regions, list(planner.records), info, planner, goal
 
 
 def main(argv=None) -> int:
@@ -84,7 +85,7 @@ def main(argv=None) -> int:
     ap.add_argument("--noise", type=float, default=0.02, help="lidar range noise std (m)")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    iface, path, regions, recs, info, planner = run_episode(args.seed, args.noise)
+    iface, path, regions, recs, info, planner, goal = run_episode(args.seed, args.noise)
     lo, hi = np.asarray(iface.bounds_min), np.asarray(iface.bounds_max)
     outcome = (
         "reached goal"
@@ -101,7 +102,13 @@ def main(argv=None) -> int:
         _draw_obstacles(ax, iface.obstacles, plane)
         ax.plot(path[:, i], path[:, j], "-", color="tab:blue", lw=2, label="SH-MPC path")
         ax.plot(path[0, i], path[0, j], "o", color="tab:green", label="start")
-        ax.plot(path[-1, i], path[-1, j], "*", color="tab:red", ms=12, label="end")
+        ax.plot(path[-1, i], path[-1, j], "s", color="tab:red", ms=6, label="end")
+        ax.add_patch(
+            mpatches.Circle(
+                goal[[i, j]], iface.goal_tolerance, fill=False, ls="--", color="goldenrod"
+            )
+        )
+        ax.plot(goal[i], goal[j], "*", color="goldenrod", mec="k", ms=14, label="goal")
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[j], hi[j])
         ax.set_aspect("equal")
@@ -160,16 +167,19 @@ def main(argv=None) -> int:
     steps = np.arange(len(recs))
     for name, key in (("fit", "fit_ms"), ("solve", "solve_ms"), ("total", "total_ms")):
         v = np.array([getattr(r, key) for r in recs])
-        ax.plot(steps, v, label=f"{name} (median {np.median(v):.1f} ms)")
+        ax.plot(steps, v, label=f"{name} wall (median {np.median(v):.1f} ms)")
+    cpu = np.array([r.cpu_ms.get("total", np.nan) for r in recs])
+    ax.plot(steps, cpu, "k:", label=f"total CPU (median {np.nanmedian(cpu):.1f} ms)")
     fb = [k for k, r in enumerate(recs) if r.fallback != "none"]
     if fb:
-        ax.plot(fb, [recs[k].total_ms for k in fb], "rx", label="fallback used")
+        kinds = ", ".join(sorted({recs[k].fallback for k in fb}))
+        ax.plot(fb, [recs[k].total_ms for k in fb], "rx", label=f"fallback used ({kinds})")
     ax.set_xlabel("decision step (0.1 s)")
     ax.set_ylabel("ms")
     ax.set_yscale("log")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title("SH-MPC per-step latency (this machine, shared cores)")
+    ax.set_title("SH-MPC per-step latency (wall clock on shared cores; CPU time is load-robust)")
     fig.tight_layout()
     fig.savefig(args.out / "sh_mpc_timing.png", dpi=120)
     plt.close(fig)
@@ -189,6 +199,7 @@ def main(argv=None) -> int:
         if recs[k].plan is not None:
             ax.plot(recs[k].plan[:, 0], recs[k].plan[:, 1], ".-", color="tab:orange", ms=3)
         ax.add_patch(mpatches.Circle(p0[:2], iface.agent_radius, color="tab:blue"))
+        ax.plot(goal[0], goal[1], "*", color="goldenrod", mec="k", ms=12)
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal")
