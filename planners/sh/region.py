@@ -27,7 +27,8 @@ class FitStatus(enum.Enum):
       no star-shaped region around the centre is clear. The region is radius 0 everywhere
       ("stop"); ``n_infeasible`` counts the blocked directions. (An "escape" region is not
       representable: the blocked directions form a hemisphere, and a degree-``L`` polynomial
-      that vanishes on a hemisphere vanishes everywhere.)
+      that vanishes on a hemisphere vanishes everywhere.) Use
+      ``SHFreeSpace.escape_direction(region.scan)`` to back away instead (SH-MPC does).
     * ``DEGENERATE``: empty cloud, or some rays with non-finite / non-positive ranges. Invalid
       rays are dropped; with no valid ray at all the region is radius 0 everywhere ("stop").
     * ``SOLVER_FAILED``: the QP solver did not converge; the region is the largest sphere
