@@ -60,6 +60,9 @@ def test_solver_is_built_once_and_resolved(monkeypatch):
         raise AssertionError("nlpsol called after construction")
 
     monkeypatch.setattr(casadi, "nlpsol", no_build)
+    monkeypatch.setattr(casadi, "Function", no_build)  # no per-step CasADi Function either
+    lsq = planner.free_space.lsq
+    fixed = (lsq.A, lsq.P, planner.free_space._cache["pattern"].basis)
     pos, vel = np.array([0.0, 0.0, 1.0]), np.zeros(3)
     for _ in range(5):
         obs = observation(pos, vel, [6.0, 0.0, 1.0], wall_ranges(pos, 20.0))
@@ -67,6 +70,10 @@ def test_solver_is_built_once_and_resolved(monkeypatch):
         assert planner.last_record.fallback == Fallback.NONE.value, planner.last_record.status
         pos = pos + 0.1 * action[:3] * 2.0
     assert len(planner.records) == 5 and planner.solver.n_builds == 1
+    # The fit's fixed matrices (sphere rows, normal matrix, ray basis) are built once too.
+    pat = planner.free_space._cache["pattern"]
+    assert all(a is b for a, b in zip(fixed, (lsq.A, lsq.P, pat.basis), strict=True))
+    assert pat.ray_table is not None and all(len(r.cpu_ms) == 4 for r in planner.records)
     rec = planner.last_record
     assert rec.total_ms >= rec.solve_ms > 0 and rec.fit_ms > 0 and rec.preprocess_ms > 0
     assert rec.info["region_status"] == "ok"
