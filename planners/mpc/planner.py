@@ -39,8 +39,8 @@ class MPCPlannerConfig:
     solver: "sqp-qpoases" (default; sqpmethod + qpOASES), "sqp" (sqpmethod + qrqp),
         "ipopt" or "fatrop" (multiple-shooting layout; does not build with CasADi 3.8.2).
     fallback_ipopt: retry failed solves with Ipopt. max_iter: primary solver iterations.
-    max_iter_ls, retry_cold: SQP line-search iterations and the cold retry before
-    Ipopt (see `SolverConfig`).
+    max_iter_ls, retry_cold, rebuild_after: SQP line-search iterations, the cold retry
+    before Ipopt, and the rebuild of a primary solver stuck failing (see `SolverConfig`).
     tol: feasibility tolerance for accepting a solution or a plan tail.
     keep_records: keep at most this many step records (oldest dropped).
     """
@@ -59,6 +59,7 @@ class MPCPlannerConfig:
     tol: float = 1e-4
     max_iter_ls: int = 20
     retry_cold: bool = True
+    rebuild_after: int = 3
     keep_records: int = 100_000
 
     def __post_init__(self) -> None:
@@ -90,6 +91,7 @@ class MPCPlannerConfig:
             max_iter=self.max_iter,
             max_iter_ls=self.max_iter_ls,
             retry_cold=self.retry_cold,
+            rebuild_after=self.rebuild_after,
             tol=self.tol,
         )
 

@@ -45,6 +45,12 @@ class SolverConfig:
     retry_cold: when a warm-started SQP solve fails, retry it once without the dual
     warm start (stale multipliers from the previous region can make the QP steps
     ascent directions), with `retry_max_iter` iterations, before Ipopt.
+    rebuild_after: rebuild the primary (and retry) solver after this many consecutive
+    primary failures (0 = never). qpOASES hot-starts each QP from the last one, and after
+    an infeasible QP it can stay broken for every later call ("unable to perform
+    homotopy as previous QP is not solved"): seen on Forest seed 43, where the primary
+    then failed on every step of the following episodes while a freshly built copy
+    solved them. A rebuild costs about 0.06 s, once.
     """
 
     kind: SolverKind = SolverKind.SQP
@@ -55,6 +61,7 @@ class SolverConfig:
     max_iter_ls: int = 20
     retry_cold: bool = True
     retry_max_iter: int = 20
+    rebuild_after: int = 3
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", SolverKind(self.kind))
@@ -68,6 +75,8 @@ class SolverConfig:
             v = getattr(self, name)
             if int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if int(self.rebuild_after) != self.rebuild_after or self.rebuild_after < 0:
+            raise ValueError(f"rebuild_after must be an integer >= 0, got {self.rebuild_after!r}")
         if not (np.isfinite(self.tol) and self.tol > 0):
             raise ValueError(f"tol must be > 0, got {self.tol!r}")
 
@@ -167,17 +176,22 @@ class MPCSolver:
     def __init__(self, problem: MPCProblem, config: SolverConfig) -> None:
         self.problem = problem
         self.config = config
+        self._build_primary()
+        self.fallback = None
+        if config.fallback_ipopt:
+            self.fallback = make_nlpsol(problem, SolverKind.IPOPT, config.fallback_max_iter)
+        self._g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
+        self.n_builds = 1  # primary builds; more only after `rebuild_after` failures in a row
+        self._failures = 0
+
+    def _build_primary(self) -> None:
+        config, problem = self.config, self.problem
         self.primary = make_nlpsol(problem, config.kind, config.max_iter, config.max_iter_ls)
         self.retry = None
         if config.retry_cold and config.kind in (SolverKind.SQP, SolverKind.SQP_QPOASES):
             self.retry = make_nlpsol(
                 problem, config.kind, config.retry_max_iter, config.max_iter_ls
             )
-        self.fallback = None
-        if config.fallback_ipopt:
-            self.fallback = make_nlpsol(problem, SolverKind.IPOPT, config.fallback_max_iter)
-        self._g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
-        self.n_builds = 1  # solvers are built here only; tests assert this stays 1
 
     def _violation(self, w: np.ndarray, p: np.ndarray) -> float:
         pr = self.problem
@@ -218,6 +232,12 @@ class MPCSolver:
         fallback. Returns the attempts in order (the retry's `solver` ends in "-retry")."""
         kind = self.config.kind.value
         attempts = [self._run(self.primary, kind, p, w0, lam_x0, lam_g0)]
+        self._failures = 0 if attempts[0].success else self._failures + 1
+        if self.config.rebuild_after and self._failures >= self.config.rebuild_after:
+            self._build_primary()  # drop a solver stuck in a broken hot-start state
+            self.n_builds += 1
+            self._failures = 0
+            attempts[0].status += " (primary rebuilt)"
         if not attempts[-1].success and self.retry is not None and lam_x0 is not None:
             attempts.append(self._run(self.retry, f"{kind}-retry", p, w0, None, None))
         if not attempts[-1].success and self.fallback is not None:
