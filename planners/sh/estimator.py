@@ -167,16 +167,25 @@ class SHFreeSpace:
         return self._cache["lsq"]
 
     def _pattern(self, dirs: np.ndarray) -> _Pattern:
-        """KD-tree, angular spacing and row buckets of a ray pattern, cached while it repeats."""
-        cached = self._cache.get("pattern")
-        if cached is not None and cached.index.directions.shape == dirs.shape:
-            if np.array_equal(cached.index.directions, dirs):
-                cached.uses += 1
-                return cached
+        """KD-tree, angular spacing and row buckets of a ray pattern, cached while it repeats.
+
+        Two slots: the prepared (or first) pattern stays while an odd scan (e.g. one with
+        invalid rays dropped) goes through the second, so it does not evict the tables.
+        ``self._cache["pattern"]`` is the pattern of the latest call.
+        """
+        for slot in ("main", "other"):
+            cached = self._cache.get(slot)
+            if cached is not None and cached.index.directions.shape == dirs.shape:
+                if np.array_equal(cached.index.directions, dirs):
+                    cached.uses += 1
+                    self._cache["pattern"] = cached
+                    return cached
         index = DirectionIndex(dirs)
         spacing = angular_spacing(dirs, k=self.margin_neighbours)
-        self._cache["pattern"] = _Pattern(index, spacing, direction_buckets(dirs))
-        return self._cache["pattern"]
+        pat = _Pattern(index, spacing, direction_buckets(dirs))
+        self._cache["other" if "main" in self._cache else "main"] = pat
+        self._cache["pattern"] = pat
+        return pat
 
     def prepare(self, directions: np.ndarray) -> None:
         """Build everything that depends only on a fixed ray pattern (unit directions

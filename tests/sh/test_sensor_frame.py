@@ -70,3 +70,16 @@ def test_prepared_fit_matches_the_unprepared_fit():
     ra, rb = a.fit_directions(dirs, ranges), b.fit_directions(dirs, ranges)
     np.testing.assert_allclose(ra.coefficients, rb.coefficients, atol=1e-8)
     np.testing.assert_allclose(ra.scan.free, rb.scan.free, atol=1e-12)
+
+
+def test_a_scan_with_invalid_rays_keeps_the_prepared_tables():
+    dirs, ranges = scan(8, 500)
+    est = SHFreeSpace(order=4, radius=4.2, agent_radius=0.25)
+    est.prepare(dirs)
+    main = est._cache["main"]
+    bad = ranges.copy()
+    bad[3] = np.nan
+    assert est.fit_directions(dirs, bad).status is FitStatus.DEGENERATE
+    assert est.fit_directions(dirs, ranges).status is FitStatus.OK
+    assert est._cache["main"] is main and main.ray_table is not None
+    assert est._cache["pattern"] is main
