@@ -1,12 +1,15 @@
 """SH-MPC: receding-horizon MPC inside the spherical-harmonic free space (Patrick & Bakolas).
 
-Each decision step: lidar cloud (drone-centred, world-aligned axes) -> SH
-free-space fit (`planners.sh.SHFreeSpace`, default order 4, radius of concern
-v_max * horizon + agent radius, geometric erosion by the agent radius plus the
-angular margin) -> MPC with the star-convex constraint at knots and
-intermediate samples (`planners.mpc.sh_constraint`) -> first input as action.
+Each decision step: lidar scan -> SH free-space fit (`planners.sh.SHFreeSpace`,
+default order 4, radius of concern v_max * horizon + agent radius, geometric
+erosion by the agent radius plus the angular margin), computed in the lidar's
+fixed body-frame pattern and rotated exactly to world-aligned axes -> MPC with
+the star-convex constraint at knots and intermediate samples
+(`planners.mpc.sh_constraint`) -> first input as action. If the fit is
+INFEASIBLE (the drone is already within the eroded radius of a point), the MPC
+is skipped and the drone backs away (`escape`).
 
-    planner = planners.make("sh-mpc", env, horizon=2.0, steps=4, solver="sqp")
+    planner = planners.make("sh-mpc", env, horizon=2.0, steps=4, solver="sqp-qpoases")
     action, _ = planner.predict(obs)
     planner.last_record.solve_ms, planner.last_record.fallback
 """
