@@ -92,7 +92,7 @@ class World:
         from sh_gym.sim import bodies
 
         self.floor = bodies.create_floor(c)
-        self.obstacle_ids = list(bodies.create_obstacle_bodies(c, obstacles))
+        self.obstacle_ids = list(bodies.create_obstacle_bodies(c, obstacles, visual=self.visual))
         self._obstacle_quats = [c.getBasePositionAndOrientation(i)[1] for i in self.obstacle_ids]
         self.drone = self._create_drone(position, yaw)
         self._set_bounding_balls(obstacles)
