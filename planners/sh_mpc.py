@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from planners.mpc.constraints import BoundsConstraint
+from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.mpc.sh_constraint import SHConstraint
 
@@ -142,8 +143,12 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         return self.config.escape_speed * direction
 
     def _local_goal(self, ctx):
+        """The shared lidar local-goal rule (`planners.mpc.local_goal`) on the fit's own
+        erosion (`region.scan`, no second pass over the rays), with the region's radius as
+        the free distance towards the goal."""
         region = self.sh_constraint.last_region
-        if not self.config.local_goal or region is None:
+        free = None if region is None else region.scan
+        if not self.config.local_goal or free is None or free.directions.shape[0] == 0:
             return ctx.goal
         p0 = np.asarray(ctx.x0[:3], dtype=float)
         rel = ctx.goal - p0
@@ -151,15 +156,15 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         if dist < 1e-9:
             return ctx.goal
         r_goal = float(np.asarray(region.radius((rel / dist)[None])).ravel()[0])
-        if dist <= r_goal - self.config.constraint_margin:
-            return ctx.goal  # the goal is inside the region
-        free = region.scan  # the fit's own erosion, reused (no second pass over the rays)
-        if free is None or free.directions.shape[0] == 0:
-            return ctx.goal
-        cand = (self.config.local_goal_scale * free.free)[:, None] * free.directions
-        best = int(np.argmin(np.sum((cand - rel) ** 2, axis=1)))
-        # Keep the goal's distance, turn it towards the best free ray: same pull, new heading.
-        return p0 + dist * free.directions[best]
+        return local_goal(
+            p0,
+            ctx.goal,
+            free.directions,
+            free.free,
+            scale=self.config.local_goal_scale,
+            margin=self.config.constraint_margin,
+            goal_free=r_goal,
+        )
 
     @property
     def last_region(self):
