@@ -1,7 +1,8 @@
 """The ellipsoid baselines' acceptance runs and per-step latency, beside SH-MPC.
 
 Cases (issue 5): NarrowGap defaults (must fail safely), NarrowGap with the gap 20%
-wider than 2 r + w (sqrt(3) - 1) (must pass), Forest at low density (>= 90%).
+wider than 2 r + w (sqrt(3) - 1) (must pass), Forest at low density (>= 90%); then the
+same three with the lidar ellipsoid source on a few seeds (baselines only).
 Reuses `plan_latency.run_episode` / `summarise`, so the per-step stage timings are
 the same numbers that benchmark reports (pinned to one core).
 
@@ -26,15 +27,19 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from plan_latency import STAGES, run_episode, summarise  # noqa: E402
+from plan_latency import CPU_STAGES, STAGES, run_episode, summarise  # noqa: E402
 
 BASELINES = ("ellipsoid-disjunctive", "ellipsoid-mpc", "ellipsoid-tangent")
 R_NOMINAL, W_DEFAULT = 0.2, 1.0
 WIDE_GAP = 1.2 * (2 * R_NOMINAL + W_DEFAULT * (math.sqrt(3.0) - 1.0))
-CASES = {
-    "default-gap": ("NarrowGap", {}, 10),
-    "wide-gap": ("NarrowGap", {"gap_width": WIDE_GAP}, 10),
-    "forest-low": ("Forest", {"density": 0.1}, 20),
+CASES = {  # name: (scenario, env kwargs, seeds, baseline planner kwargs)
+    "default-gap": ("NarrowGap", {}, 10, {}),
+    "wide-gap": ("NarrowGap", {"gap_width": WIDE_GAP}, 10, {}),
+    "forest-low": ("Forest", {"density": 0.1}, 20, {}),
+    # the lidar source (clustered point cloud) on a few seeds; SH-MPC is lidar-only anyway
+    "default-gap-lidar": ("NarrowGap", {}, 3, {"source": "lidar"}),
+    "wide-gap-lidar": ("NarrowGap", {"gap_width": WIDE_GAP}, 5, {"source": "lidar"}),
+    "forest-low-lidar": ("Forest", {"density": 0.1}, 5, {"source": "lidar"}),
 }
 
 
@@ -66,16 +71,21 @@ def main(argv=None) -> int:
 
     results, lines = (
         [],
-        ["| case | planner | success | collision | stuck | oob | total ms median | p95 |"],
+        [
+            "| case | planner | success | collision | stuck | oob | total ms median | p95 "
+            "| CPU ms median | p95 |"
+        ],
     )
-    lines.append("|---|---|---|---|---|---|---|---|")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|")
     for case in args.cases:
-        scen, kwargs, n = CASES[case]
+        scen, kwargs, n, planner_kwargs = CASES[case]
         n = args.seeds or n
         env = gym.make(f"ShGym/{scen}-v0", **kwargs)
         env.reset(seed=0)
         for name in args.planners:
-            planner = planners.make(name, env)
+            if planner_kwargs and name not in BASELINES:
+                continue  # lidar-source cases: the baselines only
+            planner = planners.make(name, env, **(planner_kwargs if name in BASELINES else {}))
             outs, recs = [], []
             for seed in range(n):
                 o, r = run_episode(env, planner, seed)
@@ -88,6 +98,9 @@ def main(argv=None) -> int:
                     flush=True,
                 )
             stages = {s: summarise(np.array([getattr(r, s) for r in recs])) for s in STAGES}
+            cpu = {  # this thread's CPU time per stage (robust to the other processes' load)
+                s: summarise(np.array([r.cpu_ms.get(s, np.nan) for r in recs])) for s in CPU_STAGES
+            }
             counts = {
                 k: sum(o["label"] == k for o in outs)
                 for k in ("success", "collision", "stuck", "out-of-bounds")
@@ -98,16 +111,18 @@ def main(argv=None) -> int:
                     "scenario": scen,
                     "env_kwargs": kwargs,
                     "planner": name,
+                    "planner_kwargs": planner_kwargs if name in BASELINES else {},
                     "episodes": outs,
                     "counts": counts,
                     "stages_ms": stages,
+                    "cpu_ms": cpu,
                 }
             )
-            t = stages["total_ms"]
+            t, c = stages["total_ms"], cpu["total"]
             lines.append(
                 f"| {case} | {name} | {counts['success']}/{n} | {counts['collision']} | "
                 f"{counts['stuck']} | {counts['out-of-bounds']} | {t['median']:.2f} | "
-                f"{t['p95']:.2f} |"
+                f"{t['p95']:.2f} | {c['median']:.2f} | {c['p95']:.2f} |"
             )
             print(lines[-1], flush=True)
         env.close()

@@ -23,9 +23,9 @@ Inflation by the agent radius r, `Inflation`:
   Exact for spheres, and it keeps r of clearance off a box's face centres (the
   gap formula 2 r + w (sqrt(3) - 1)), but it is not an outer bound of the
   Minkowski sum with the ball: in oblique directions the support function falls
-  short, measured here by up to 1.7 cm for the NarrowGap boxes (0.5, 0.5,
-  2.0 m half extents, r = 0.2 m, towards the vertical edges) and up to 3.0 cm for
-  the Forest trees (tests/ellipsoid pin these numbers).
+  short, measured here by up to 1.7 cm for boxes of 0.5, 0.5, 2.0 m half extents
+  and 2.6 cm for NarrowGap's pillars (0.5, 0.5, 4.0 m; r = 0.2 m, towards the
+  vertical edges) and up to 3.0 cm for the Forest trees (tests/ellipsoid pin these).
 - MINKOWSKI: the Kurzhanski outer ellipsoid of E + B(r), shape Q = (1 + 1/p) Q_E +
   (1 + p) r^2 I with p = |a| / (sqrt(3) r) (trace-minimal), which provably contains
   every point within r of the ellipsoid (so of the obstacle).

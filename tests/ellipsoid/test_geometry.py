@@ -91,8 +91,9 @@ def _support_deficit(h, r):
 
 def test_axes_inflation_deficit_is_what_the_docstring_says():
     """Semi-axes + r is not a Minkowski outer bound; pin how far off it is here."""
-    gap_box = _support_deficit(np.array([0.5, 0.5, 2.0]), 0.2)
-    assert 0.0 < gap_box < 0.02
+    assert 0.0 < _support_deficit(np.array([0.5, 0.5, 2.0]), 0.2) < 0.02
+    pillar = _support_deficit(np.array([0.5, 0.5, 4.0]), 0.2)  # NarrowGap's pillars
+    assert 0.02 < pillar < 0.03
     assert _support_deficit(np.array([0.5, 0.5, 0.5]), 0.2) < 1e-3  # cube: exact
 
 
@@ -141,3 +142,24 @@ def test_clusters_floor_and_nearest():
     far = Ellipsoid([10, 0, 0], np.eye(3), np.ones(3))
     near = Ellipsoid([2, 0, 0], np.eye(3), np.ones(3))
     assert nearest([far, near], np.zeros(3), 1)[0] is near
+
+
+def test_narrow_gap_default_is_closed_and_wide_gap_open_for_the_oracle_ellipsoids():
+    """The planners' own inflated ellipsoids (oracle source, r = 0.2 m) cover the crossing
+    plane x = 6 m inside the bounds shrunk by r at the default gap (every height the
+    planner may fly), and leave a channel at the gap 20 % wider than 2 r + w (sqrt(3) - 1)."""
+    from planners.ellipsoid.sources import oracle_ellipsoids
+    from sh_gym.scenarios import make_scenario
+
+    r = 0.2
+    for gap, closed in ((0.9, True), (1.2 * (2 * r + np.sqrt(3) - 1), False)):
+        spec = make_scenario("NarrowGap", np.random.default_rng(0), gap_width=gap, jitter=0.0)
+        ells = oracle_ellipsoids(spec.obstacles, r)
+        lo, hi = np.array(spec.bounds_min) + r, np.array(spec.bounds_max) - r
+        y, z = np.meshgrid(np.linspace(lo[1], hi[1], 101), np.linspace(lo[2], hi[2], 151))
+        plane = np.stack([np.full(y.size, 6.0), y.ravel(), z.ravel()], 1)
+        level = np.min([e.level(plane) for e in ells], axis=0).reshape(z.shape)
+        if closed:
+            assert level.max() < 1.0
+        else:  # open at every flight height, around y = 0
+            assert np.all((level > 1.0).any(axis=1))

@@ -74,32 +74,68 @@ def test_lidar_source_sees_the_two_boxes(narrow_gap):
 
 
 @pytest.mark.parametrize("name", BASELINES)
-def test_default_gap_is_not_passed_and_nothing_collides(narrow_gap, name):
-    """Seed 1: every baseline ends stuck in front of the boxes (timeout), no collision."""
-    info, timeout, obs = _episode(narrow_gap, planners.make(name, narrow_gap), seed=1)
+def test_default_gap_is_not_passed_and_nothing_collides(name):
+    """Seed 1, 12 s: every baseline ends stuck at the mouth of the gap (timeout), where
+    the two inflated ellipsoids overlap (their lens at y = 0 starts at x ~ 5.52 m), no
+    collision. (The full 30 s episodes on 10 seeds are the slow test below.)"""
+    env = gym.make("ShGym/NarrowGap-v0", time_limit=12.0)
+    env.reset(seed=0)
+    info, timeout, obs = _episode(env, planners.make(name, env), seed=1)
+    env.close()
     assert not info["collision"] and not info["is_success"] and timeout
-    assert obs["state"][0] < 6.0 - 0.5  # still in front of the boxes
+    assert obs["state"][0] < 6.0 - 0.45  # not into the gap between the boxes
 
 
-@pytest.mark.parametrize("name", ["ellipsoid-mpc", "ellipsoid-tangent"])
+@pytest.mark.parametrize("name", BASELINES)
 def test_wide_gap_passed_on_a_seed(name):
+    """Seed 3 (start in line with a box, goal straight behind it): passes with the shared
+    lidar local goal."""
     env = gym.make("ShGym/NarrowGap-v0", gap_width=WIDE_GAP)
     env.reset(seed=0)
-    info, _, _ = _episode(env, planners.make(name, env), seed=0)
+    info, _, _ = _episode(env, planners.make(name, env), seed=3)
     env.close()
     assert info["is_success"] and not info["collision"]
+
+
+def test_local_goal_turns_the_blocked_goal_and_can_be_switched_off(narrow_gap):
+    """In line with a box, the goal straight behind it: once the box is within the radius
+    of concern the cost pulls towards a local goal whose line of sight crosses the boxes'
+    plane x = 6 m inside the gap, at the goal's distance; local_goal=False keeps the goal."""
+    obs, _ = narrow_gap.reset(seed=0)
+    goal = np.asarray(obs["goal"], float) + np.asarray(obs["state"][0:3], float)
+    on = planners.make("ellipsoid-mpc", narrow_gap)
+    for _ in range(16):  # about 2.4 m flown: the box face is ~3 m ahead
+        obs, *_ = narrow_gap.step(on.predict(obs)[0])
+    on.predict(obs)
+    lg = np.array(on.last_record.info["local_goal"])
+    p = np.asarray(obs["state"][0:3], float)
+    assert np.linalg.norm(lg - p) == pytest.approx(np.linalg.norm(goal - p), rel=1e-6)
+    y_at_boxes = p[1] + (6.0 - p[0]) / (lg[0] - p[0]) * (lg[1] - p[1])
+    assert abs(y_at_boxes) < 0.45  # through the gap, not at the box in line with the goal
+    assert abs(goal[1] - (-0.95)) < 0.06  # while the goal itself is behind that box
+    off = planners.make("ellipsoid-mpc", narrow_gap, local_goal=False)
+    off.predict(obs)
+    np.testing.assert_allclose(off.last_record.info["local_goal"], goal, atol=1e-9)
+    with pytest.raises(ValueError, match="scale"):
+        EllipsoidMPCConfig(local_goal_scale=1.5)
 
 
 # ---- the issue's acceptance runs (slow; numbers in the report) -------------------------
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    reason="measured 0/10 (disjunctive), 4/10 (ellipsoid), 6/10 (tangent): half the seeds "
-    "slide to the outer side of the box in line with the start and stall at the bounds; the "
-    "disjunctive stalls in front of the flat polytope face",
-    strict=False,
-)
+@pytest.mark.parametrize("name", BASELINES)
+def test_default_gap_ten_seeds_fail_safely(name):
+    env = gym.make("ShGym/NarrowGap-v0")
+    env.reset(seed=0)
+    planner = planners.make(name, env)
+    runs = [_episode(env, planner, seed) for seed in range(10)]
+    env.close()
+    assert not any(info["collision"] or info["is_success"] for info, _, _ in runs)
+    assert all(timeout for _, timeout, _ in runs)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("name", BASELINES)
 def test_wide_gap_ten_of_ten(name):
     env = gym.make("ShGym/NarrowGap-v0", gap_width=WIDE_GAP)
