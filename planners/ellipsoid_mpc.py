@@ -10,6 +10,13 @@ default) or from clusters of the lidar cloud (`source="lidar"`); the nearest
     planners.make("ellipsoid-mpc", env)           # (p - c)' E (p - c) >= 1
     planners.make("ellipsoid-tangent", env)       # tangent half-spaces (also "halfspace-mpc")
 
+The cost pulls towards SH-MPC's lidar local goal (`planners.mpc.local_goal`, config
+`local_goal`, on by default): when the goal is beyond the eroded free space measured
+towards it, it is turned, at the same distance, towards the ray whose free point comes
+nearest it. Without it the baselines stall in front of a box that sits in line with
+the goal (NarrowGap) even where the gap is open for them; with it the comparison
+differs only in the constraint.
+
 `predict`, `reset`, `records` and `last_record` come from `RecedingHorizonPlanner`.
 Built from an env, the planner re-reads `env.unwrapped.planner_interface()` (plain
 data) every step, so the oracle sees each episode's obstacles at their current poses.
