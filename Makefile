@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-stamp
 TORCH := torch==2.13.0
 EXTRAS := rl,test,notebooks,ray
 
-.PHONY: demo test install lint bench clean
+.PHONY: demo demo-env test install lint bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -29,7 +29,11 @@ test: install lint
 	$(PY) -m pytest -q -m "not slow"
 
 demo: install
-	$(PY) -m evaluation.demo --out results
+	$(PY) -m evaluation.demo_sh_mpc --out results
+	$(PY) -m evaluation.demo --out results/bench --seeds 0-1
+
+demo-env: install
+	$(PY) -m evaluation.demo_env --out results
 
 bench: install
 	$(PY) benchmarks/env_speed.py
