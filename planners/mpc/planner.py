@@ -225,6 +225,9 @@ class RecedingHorizonPlanner:
         goal = np.asarray(obs["goal"], dtype=float) + x0[:3]
         lidar = self.interface.lidar
         ranges = np.asarray(obs["lidar"], dtype=float)
+        # A faulty sensor's NaN/inf rays: counted here for every planner's record (the
+        # factories then treat them as no-hit or invalid, each in its own way).
+        rec.info["lidar_n_nonfinite"] = int(np.count_nonzero(~np.isfinite(ranges)))
         rot = quat_to_matrix(s[QUAT])
         points = (ranges[:, None] * lidar.directions) @ rot.T  # = lidar_points(world-aligned)
         hits = ranges < lidar.max_range * (1.0 - 1e-6)

@@ -1,0 +1,1 @@
+"""Robustness under faults and bad input (issue 9)."""
