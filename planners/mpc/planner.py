@@ -285,8 +285,9 @@ class RecedingHorizonPlanner:
 
     def _fallback(self, mem: _Memory, x0, p, t_now: float, rec: StepRecord) -> np.ndarray:
         rec.fallback = Fallback.STOP.value
-        if mem.plan is None:
-            return np.zeros(INPUT_DIM)
+        plan = mem.plan
+        if plan is None or t_now >= plan.t_plan + len(plan.inputs) * plan.dt - 1e-9:
+            return np.zeros(INPUT_DIM)  # no plan, or its tail has run out: a stop
         cl = self.interface.closed_loop
         pos = replay(mem.plan, cl.k, cl.tau, x0, t_now, self.problem.sample_times)
         g = np.asarray(self.problem.check(pos.T, p), dtype=float).ravel()
