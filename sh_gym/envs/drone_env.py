@@ -26,6 +26,14 @@ VEL_LIMIT = 50.0  # m/s
 ANG_VEL_LIMIT = 100.0  # rad/s
 
 
+class ResetNeededError(gym.error.ResetNeeded, RuntimeError):
+    """`step` before `reset` (a `gymnasium.error.ResetNeeded` and a `RuntimeError`)."""
+
+
+class EnvClosedError(gym.error.ClosedEnvironmentError, RuntimeError):
+    """Any call after `close` (a `gymnasium.error.ClosedEnvironmentError`, `RuntimeError`)."""
+
+
 class DroneNavEnv(gym.Env):
     """Quadrotor navigation to a goal through obstacles, sensed with a 3D lidar.
 
@@ -215,6 +223,8 @@ class DroneNavEnv(gym.Env):
 
     # ------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if isinstance(seed, np.integer):  # e.g. from np.arange: the same integer
+            seed = int(seed)
         super().reset(seed=seed)
         if self._fixed_spec is not None:
             spec = self._fixed_spec
@@ -248,9 +258,9 @@ class DroneNavEnv(gym.Env):
         return obs, info
 
     def step(self, action):
-        if self._needs_reset:
-            raise RuntimeError("DroneNavEnv: call reset() before step()")
         world = self._require_world()
+        if self._needs_reset:
+            raise ResetNeededError("DroneNavEnv: call reset() before step()")
         a = self._check_action(action)
         collided = self._simulate(a)
         self._steps += 1
@@ -310,11 +320,14 @@ class DroneNavEnv(gym.Env):
     # ------------------------------------------------------------ internals
     def _require_world(self):
         if self._world is None:
-            raise RuntimeError("DroneNavEnv is closed")
+            raise EnvClosedError("DroneNavEnv is closed; make a new env")
         return self._world
 
     def _check_action(self, action) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(f"action must be 4 numbers, got {action!r}: {exc}") from None
         if a.shape != (4,):
             raise ValueError(f"action must have shape (4,), got {a.shape}: {action!r}")
         if not np.all(np.isfinite(a)):
