@@ -10,8 +10,9 @@ state) accumulates. Reports RSS (psutil) and open file descriptors at start (aft
 rounds of the scenarios, so every env and planner has been built) and end, PyBullet clients still
 connected at the end, per-step planning latency drift (median of the first 10 % of steps
 vs the last 10 %, wall clock and planner CPU time), and the outcomes. Exits 1 if a check
-fails: RSS growth over --max-rss-growth-mb, any fd growth, more clients than the rollout
-cache holds, or a CPU-time median drift over --max-drift (ratio), or any episode error.
+fails: RSS growth over the second half above --max-rss-growth-mb, any fd growth, more
+clients than the rollout cache holds, a CPU-time median drift over --max-drift (ratio),
+or any episode error.
 Not part of CI (minutes to hours); the README's reliability section quotes it.
 """
 
@@ -67,7 +68,7 @@ def main() -> int:
     errors: list[str] = []
     wall_ms: list[np.ndarray] = []
     cpu_ms: list[np.ndarray] = []
-    start = None
+    start = mid = None
     t0 = time.perf_counter()
     for i in range(args.episodes):
         scenario = args.scenarios[i % len(args.scenarios)]
@@ -85,6 +86,8 @@ def main() -> int:
         cpu_ms.append(np.asarray(r.trajectory.get("stage_total_ms", []), dtype=float))
         if i + 1 == n_warm:  # every env/planner built (and, cache of 4, rebuilt) once
             start = {**snapshot(proc), "after_episodes": n_warm}
+        if i + 1 == max(n_warm, args.episodes // 2):
+            mid = {**snapshot(proc), "after_episodes": i + 1}
         if (i + 1) % max(1, args.episodes // 20) == 0:
             s = snapshot(proc)
             trace.append({**s, "episodes": i + 1})
@@ -111,7 +114,7 @@ def main() -> int:
             "p95_ms": float(np.percentile(steps, 95)),
         }
 
-    start = start or end
+    start, mid = start or end, mid or end
     res = {
         "planner": args.planner,
         "episodes": args.episodes,
@@ -120,7 +123,9 @@ def main() -> int:
         "wall_s": time.perf_counter() - t0,
         "start": start,
         "end": end,
+        "mid": mid,
         "rss_growth_mb": end["rss_mb"] - start["rss_mb"],
+        "rss_growth_second_half_mb": end["rss_mb"] - mid["rss_mb"],
         "fd_growth": end["open_fds"] - start["open_fds"],
         "pybullet_clients_connected_end": clients_cached,
         "pybullet_clients_after_clear_cache": clients_after_clear,
@@ -137,7 +142,9 @@ def main() -> int:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(res, indent=2))
     checks = {
-        "rss": res["rss_growth_mb"] <= args.max_rss_growth_mb,
+        # warm-up (allocator pools, CasADi/solver caches) settles within ~100 episodes:
+        # a leak shows as growth over the second half
+        "rss": res["rss_growth_second_half_mb"] <= args.max_rss_growth_mb,
         "fds": res["fd_growth"] <= 0,
         "clients": clients_cached <= _CACHE_SIZE and clients_after_clear == 0,
         "drift": res["latency_cpu"]["ratio"] <= args.max_drift,
