@@ -7,12 +7,12 @@ the drone's centre of mass.
 
 Observation (a `gymnasium.spaces.Dict` of float32 Boxes):
 
-| key     | shape   | meaning                                                         | unit        |
-|---------|---------|-----------------------------------------------------------------|-------------|
-| state   | (13,)   | position (0-2), velocity (3-5), quaternion x,y,z,w (6-9),       | m, m/s, -,  |
-|         |         | angular velocity (10-12); all in the world frame                | rad/s       |
-| goal    | (3,)    | goal position minus drone position, world frame                 | m           |
-| lidar   | (n,)    | range along each fixed body-frame ray; no hit = `max_range`     | m           |
+| key   | shape | meaning                                                     | unit       |
+|-------|-------|-------------------------------------------------------------|------------|
+| state | (13,) | position (0-2), velocity (3-5), quaternion x,y,z,w (6-9),   | m, m/s, -, |
+|       |       | angular velocity (10-12); all in the world frame            | rad/s      |
+| goal  | (3,)  | goal position minus drone position, world frame             | m          |
+| lidar | (n,)  | range along each fixed body-frame ray; no hit = `max_range` | m          |
 """
 
 from __future__ import annotations
@@ -42,7 +42,9 @@ class ClosedLoopModel:
 
     def __post_init__(self) -> None:
         if not (self.k > 0 and self.tau > 0):
-            raise ValueError(f"ClosedLoopModel needs k > 0 and tau > 0, got k={self.k}, tau={self.tau}")
+            raise ValueError(
+                f"ClosedLoopModel needs k > 0 and tau > 0, got k={self.k}, tau={self.tau}"
+            )
 
 
 @dataclass(frozen=True)
