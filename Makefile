@@ -35,9 +35,13 @@ demo: install
 demo-env: install
 	$(PY) -m evaluation.demo_env --out results
 
+# Speed benchmarks (median and p95; minutes, not seconds). Others in benchmarks/:
+# ellipsoid_baselines.py (acceptance + latency), sh_certificate.py, rl_throughput.py, soak.py.
 bench: install
 	$(PY) benchmarks/env_speed.py
+	$(PY) benchmarks/lidar_speed.py
 	$(PY) benchmarks/sh_fit.py
+	$(PY) benchmarks/plan_latency.py --scenarios NarrowGap Clutter --seeds 10 --solvers sqp-qpoases
 
 clean:
 	rm -rf $(VENV) results .pytest_cache
