@@ -65,7 +65,9 @@ def main(n_frames: int = 60) -> str:
             for m in ("working_set", "full")
         }
         ref = est[("daqp", "working_set")]
-        index, _, buckets = ref._pattern(frames[0][0])
+        ref.prepare(frames[0][0])  # as the planner does: pair tables built once per pattern
+        pattern = ref._pattern(frames[0][0])
+        index, buckets = pattern.index, pattern.buckets
         t_er, t_pre = [], []
         timings: dict[str, list[float]] = {k: [] for k in ("fd", "fdc", "fp", "Fd", "Fp")}
         rounds, hits, worst = [], [], 0.0
