@@ -18,20 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from evaluation.metrics import wilson_interval
+from evaluation.metrics import METRIC_COLUMNS, wilson_interval
 from evaluation.results_io import atomic_write_text, read_episodes
 
-MEDIAN_COLUMNS = (
-    "time_to_goal_s",
-    "path_length_m",
-    "min_clearance_m",
-    "mean_speed_mps",
-    "plan_ms_p50",
-    "plan_ms_p95",
-    "plan_ms_max",
-    "solver_failures",
-    "fallbacks",
-)
+# Everything after the outcome flags and the step count is summarised by its median.
+MEDIAN_COLUMNS = METRIC_COLUMNS[METRIC_COLUMNS.index("time_to_goal_s") :]
 SUMMARY_COLUMNS = (
     "planner",
     "scenario",

@@ -98,25 +98,8 @@ def make_nlpsol(
     """A CasADi nlpsol for `problem`, quiet, with `max_iter` iterations (and, for the SQP
     kinds, `max_iter_ls` line-search iterations)."""
     kind = SolverKind(kind)
-    if kind is SolverKind.SQP:
-        opts = {
-            "qpsol": "qrqp",
-            "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
-            "hessian_approximation": "exact",
-            "convexify_strategy": "regularize",
-            "max_iter": int(max_iter),
-            "max_iter_ls": int(max_iter_ls),
-            "print_header": False,
-            "print_iteration": False,
-            "print_status": False,
-            "print_time": False,
-            "error_on_fail": False,
-        }
-        return ca.nlpsol("mpc_sqp", "sqpmethod", problem.nlp, opts)
-    if kind is SolverKind.SQP_QPOASES:
-        opts = {
-            "qpsol": "qpoases",
-            "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+    if kind in (SolverKind.SQP, SolverKind.SQP_QPOASES):
+        sqp = {
             "hessian_approximation": "exact",
             "max_iter": int(max_iter),
             "max_iter_ls": int(max_iter_ls),
@@ -126,7 +109,19 @@ def make_nlpsol(
             "print_time": False,
             "error_on_fail": False,
         }
-        return ca.nlpsol("mpc_sqp_qpoases", "sqpmethod", problem.nlp, opts)
+        if kind is SolverKind.SQP:
+            qp = {
+                "qpsol": "qrqp",
+                "qpsol_options": {
+                    "print_iter": False,
+                    "print_header": False,
+                    "error_on_fail": False,
+                },
+                "convexify_strategy": "regularize",
+            }
+            return ca.nlpsol("mpc_sqp", "sqpmethod", problem.nlp, {**sqp, **qp})
+        qp = {"qpsol": "qpoases", "qpsol_options": {"printLevel": "none", "error_on_fail": False}}
+        return ca.nlpsol("mpc_sqp_qpoases", "sqpmethod", problem.nlp, {**sqp, **qp})
     if kind is SolverKind.IPOPT:
         opts = {
             "ipopt": {
