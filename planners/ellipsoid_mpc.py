@@ -66,10 +66,6 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     min_points: int = 3
     floor_height: float = 0.05
     min_half_extent: float = 0.05
-    respect_bounds: bool = True
-    bounds_margin: float = 0.05
-    local_goal: bool = True
-    local_goal_scale: float = 0.8
     local_goal_margin: float = 0.05
     local_goal_clearance: float = 0.05
     local_goal_margin_scale: float = 2.0

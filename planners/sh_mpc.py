@@ -57,12 +57,8 @@ class SHMPCConfig(MPCPlannerConfig):
     region_radius: float | None = None
     eps: float = 1e-3
     fit_options: Any = ()
-    respect_bounds: bool = True
-    bounds_margin: float = 0.05
     safety_margin: float = 0.05
     constraint_margin: float = 0.05
-    local_goal: bool = True
-    local_goal_scale: float = 0.8
     escape: bool = True
     escape_speed: float = 0.3
 
@@ -76,8 +72,6 @@ class SHMPCConfig(MPCPlannerConfig):
             raise ValueError(f"eps must be > 0 m, got {self.eps!r}")
         if not (np.isfinite(self.safety_margin) and self.safety_margin >= 0):
             raise ValueError(f"safety_margin must be >= 0 m, got {self.safety_margin!r}")
-        if not 0 < self.local_goal_scale <= 1:
-            raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
         if not (np.isfinite(self.escape_speed) and self.escape_speed > 0):
             raise ValueError(f"escape_speed must be > 0 m/s, got {self.escape_speed!r}")
         opts = dict(self.fit_options)

@@ -43,6 +43,10 @@ class MPCPlannerConfig:
     before Ipopt, and the rebuild of a primary solver stuck failing (see `SolverConfig`).
     tol: feasibility tolerance for accepting a solution or a plan tail.
     keep_records: keep at most this many step records (oldest dropped).
+    respect_bounds: also keep every sample inside the env's bounds shrunk by the agent
+        radius plus bounds_margin (m) (`BoundsConstraint`).
+    local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`);
+        local_goal_scale in (0, 1] is the fraction of each ray's free distance it may use.
     """
 
     horizon: float = 2.0
@@ -61,8 +65,14 @@ class MPCPlannerConfig:
     retry_cold: bool = True
     rebuild_after: int = 3
     keep_records: int = 100_000
+    respect_bounds: bool = True
+    bounds_margin: float = 0.05
+    local_goal: bool = True
+    local_goal_scale: float = 0.8
 
     def __post_init__(self) -> None:
+        if not 0 < self.local_goal_scale <= 1:
+            raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
         object.__setattr__(self, "solver", SolverKind(self.solver))
         object.__setattr__(self, "input_bound", InputBound(self.input_bound))
         self.mpc_config()  # validates the MPC fields, naming the bad one
