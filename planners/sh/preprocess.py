@@ -97,6 +97,14 @@ def erode_geometric(
         return out
     sin_a = np.clip(r / pr, 0.0, 1.0)
     alpha = np.where(pr > r, np.arcsin(sin_a), math.pi)
+    wide = alpha > _DENSE_CONE
+    if wide.any():
+        # A wide cone (a hit near or inside the agent's ball) meets a large share of all
+        # query directions: a dense product beats a KD-tree query that returns long lists.
+        _erode_dense(index.directions, pd[wide] * pr[wide, None], r, out)
+        pd, pr, alpha = pd[~wide], pr[~wide], alpha[~wide]
+        if pd.shape[0] == 0:
+            return out
     chord = 2.0 * np.sin(alpha / 2.0) + 1e-12
     lists = index.tree.query_ball_point(pd, chord, return_sorted=False)
     counts = np.fromiter(map(len, lists), dtype=np.intp, count=len(lists))
@@ -112,6 +120,33 @@ def erode_geometric(
     t = along[meets] - np.sqrt(disc[meets])
     np.minimum.at(out, qi[meets], t)
     return out
+
+
+# Cone half-angle (rad) above which a hit is eroded densely against every query direction:
+# such a cone covers (1 - cos a) / 2 > 15% of the sphere.
+_DENSE_CONE = math.pi / 4
+# Query-by-point pairs per dense block (bounds the temporary arrays to a few MB).
+_DENSE_BLOCK = 1 << 18
+
+
+def _erode_dense(directions: np.ndarray, points: np.ndarray, r: float, out: np.ndarray) -> None:
+    """``out = min(out, first entry of each query ray into each point's r-ball)``, in place.
+
+    ``directions (m, 3)`` unit query vectors, ``points (k, 3)`` hits (m). Exact, as the sparse
+    path of :func:`erode_geometric`: a ray that misses a ball, or a ball behind the ray
+    (``u.p <= 0`` with the origin outside it), does not constrain that ray.
+    """
+    step = max(1, _DENSE_BLOCK // max(1, directions.shape[0]))
+    for s in range(0, points.shape[0], step):
+        p = points[s : s + step]
+        along = directions @ p.T  # (m, b)
+        p2 = np.einsum("ij,ij->i", p, p)
+        disc = r * r - p2[None, :] + along * along
+        inside = p2 <= r * r
+        # Outside a ball, the KD-tree cone only admits points in front of the ray.
+        meets = (disc >= 0.0) & ((along > 0.0) | inside[None, :])
+        t = np.where(meets, along - np.sqrt(np.maximum(disc, 0.0)), np.inf)
+        np.minimum(out, t.min(axis=1), out=out)
 
 
 def erode_radial(ranges: np.ndarray, agent_radius: float, cap: float) -> np.ndarray:

@@ -12,8 +12,11 @@ from planners.sh.synthetic import lidar_pattern
 def _brute(query, dirs, ranges, r, cap):
     p = dirs * ranges[:, None]
     along = query @ p.T
-    disc = r * r - (np.sum(p * p, axis=1)[None, :] - along**2)
-    t = np.where((disc >= 0) & (along > 0), along - np.sqrt(np.maximum(disc, 0)), np.inf)
+    p2 = np.sum(p * p, axis=1)
+    disc = r * r - (p2[None, :] - along**2)
+    # A ball the origin is inside blocks every ray (behind it too); others only rays ahead.
+    ahead = (along > 0) | (p2 <= r * r)[None, :]
+    t = np.where((disc >= 0) & ahead, along - np.sqrt(np.maximum(disc, 0)), np.inf)
     return np.minimum(t.min(axis=1), cap)
 
 
@@ -24,6 +27,18 @@ def test_geometric_matches_brute_force():
     ranges = rng.uniform(0.4, 6.0, 500)
     got = erode_geometric(q, dirs, ranges, 0.25, 4.0)
     np.testing.assert_allclose(got, _brute(q, dirs, ranges, 0.25, 4.0), atol=1e-12)
+
+
+def test_geometric_matches_brute_force_with_hits_near_and_inside_the_agent():
+    # Hits within ~1.4 r take the dense path, hits within r give negative distances.
+    rng = np.random.default_rng(3)
+    q = fibonacci_sphere(600)
+    dirs = fibonacci_sphere(400) @ np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    r = 0.25
+    ranges = np.concatenate([rng.uniform(0.05, 0.4, 200), rng.uniform(0.4, 5.0, 200)])
+    got = erode_geometric(q, dirs, ranges, r, 4.0)
+    np.testing.assert_allclose(got, _brute(q, dirs, ranges, r, 4.0), atol=1e-12)
+    assert got.max() < 0  # some hit is inside the agent's ball: every ray starts blocked
 
 
 def _wall_scan(y_wall=0.6, n_az=360):
