@@ -9,7 +9,9 @@ anything that leaks per episode (memory, file descriptors, PyBullet clients, sol
 state) accumulates. Reports RSS (psutil) and open file descriptors at start (after two
 rounds of the scenarios, so every env and planner has been built) and end, PyBullet clients still
 connected at the end, per-step planning latency drift (median of the first 10 % of steps
-vs the last 10 %, wall clock and planner CPU time), and the outcomes. Exits 1 if a check
+vs the last 10 %, wall clock and planner CPU time), and the outcomes, overall and per
+scenario, with the scenario and seed of every collision (replay one with
+``evaluation.rollout.run_episode(scenario, planner, seed)``). Exits 1 if a check
 fails: RSS growth over the second half above --max-rss-growth-mb, any fd growth, more
 clients than the rollout cache holds, a CPU-time median drift over --max-drift (ratio),
 or any episode error.
@@ -65,6 +67,8 @@ def main() -> int:
     n_warm = min(2 * len(args.scenarios), args.episodes)  # warm-up: two rounds
     trace: list[dict] = []
     outcomes: Counter[str] = Counter()
+    by_scenario: dict[str, Counter[str]] = {s: Counter() for s in args.scenarios}
+    collisions: list[dict] = []
     errors: list[str] = []
     wall_ms: list[np.ndarray] = []
     cpu_ms: list[np.ndarray] = []
@@ -82,6 +86,11 @@ def main() -> int:
             (k for k in ("success", "collision", "stuck", "timeout") if getattr(r, k)), "other"
         )
         outcomes[outcome] += 1
+        by_scenario[scenario][outcome] += 1
+        if r.collision:
+            collisions.append(
+                {"scenario": scenario, "seed": i, "steps": r.steps, "fallbacks": r.fallbacks}
+            )
         wall_ms.append(np.asarray(r.trajectory["plan_ms"], dtype=float))
         cpu_ms.append(np.asarray(r.trajectory.get("stage_total_ms", []), dtype=float))
         if i + 1 == n_warm:  # every env/planner built (and, cache of 4, rebuilt) once
@@ -133,6 +142,8 @@ def main() -> int:
         "latency_wall": drift(wall_ms),
         "latency_cpu": drift(cpu_ms),
         "outcomes": dict(outcomes),
+        "outcomes_by_scenario": {k: dict(v) for k, v in by_scenario.items()},
+        "collisions": collisions,
         "errors": errors,
         "trace": trace,
         "machine": f"{os.cpu_count()} cores (shared)",

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from evaluation.heap import release_free_heap
 from evaluation.metrics import (
     EpisodeResult,
     StuckRule,
@@ -172,6 +173,10 @@ def _close_pair(pair: tuple[Any, Any]) -> None:
     if callable(close):
         close()
     env.close()
+    del env, planner, pair
+    # Else glibc keeps the freed world and solvers as RSS (evaluation/heap.py). What the
+    # caller still references is released at the next close.
+    release_free_heap()
 
 
 def clear_cache() -> None:
