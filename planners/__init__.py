@@ -8,6 +8,7 @@ deterministic=True) -> (action, state)` signature.
 from planners.registry import make, register, registered
 
 register("sh-mpc", "planners.sh_mpc:make_sh_mpc")
+register("sh-mpc-moving", "planners.sh_mpc:make_sh_mpc_moving")
 
 __all__ = ["make", "register", "registered"]
 

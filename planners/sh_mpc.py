@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.mpc.constraints import BoundsConstraint
+from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.mpc.sh_constraint import SHConstraint
@@ -50,7 +50,18 @@ class SHMPCConfig(MPCPlannerConfig):
     radius of a measured point, so no region exists), skip the MPC and fly at
     escape_speed (m/s) along the measured direction that moves away from every
     intruding point and has the largest free distance once they are ignored
-    (`SHFreeSpace.escape_direction`); stop if there is none. escape=False: stop.
+    (`SHFreeSpace.escape_direction`), among those that leave room to stop inside the bounds
+    when respect_bounds; stop if there is none. escape=False: stop.
+    obstacle_speed (m/s): an assumed bound on how fast obstacles move (0, the default, is the
+    paper's static world). When > 0, three things guard against an obstacle that moved since
+    the scan: (1) the erosion grows by obstacle_speed * obstacle_lead_time (s), so every
+    planned position keeps that much more (Euclidean) clearance from every measured point,
+    even a drone holding still; (2) a plan sample t s ahead must keep obstacle_speed *
+    min(t, obstacle_growth_horizon) (s) more radial margin inside the region
+    (`SHConstraint`'s growth), so plans do not count on space an obstacle may take by then;
+    (3) the escape flies at escape_speed + obstacle_speed, to outrun such an obstacle.
+    Replanning every decision step keeps all of it current; it is a margin, not a
+    prediction (no obstacle velocities are estimated).
     """
 
     sh_order: int = 4
@@ -61,6 +72,9 @@ class SHMPCConfig(MPCPlannerConfig):
     constraint_margin: float = 0.05
     escape: bool = True
     escape_speed: float = 0.3
+    obstacle_speed: float = 0.0
+    obstacle_lead_time: float = 0.25
+    obstacle_growth_horizon: float = 0.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -74,8 +88,19 @@ class SHMPCConfig(MPCPlannerConfig):
             raise ValueError(f"safety_margin must be >= 0 m, got {self.safety_margin!r}")
         if not (np.isfinite(self.escape_speed) and self.escape_speed > 0):
             raise ValueError(f"escape_speed must be > 0 m/s, got {self.escape_speed!r}")
+        if not (np.isfinite(self.obstacle_speed) and self.obstacle_speed >= 0):
+            raise ValueError(f"obstacle_speed must be >= 0 m/s, got {self.obstacle_speed!r}")
+        for name in ("obstacle_lead_time", "obstacle_growth_horizon"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be >= 0 s, got {value!r}")
         opts = dict(self.fit_options)
         object.__setattr__(self, "fit_options", tuple(sorted(opts.items())))
+
+    @property
+    def moving_obstacle_margin(self) -> float:
+        """Extra erosion (m) for obstacles moving up to obstacle_speed: speed x lead time."""
+        return self.obstacle_speed * self.obstacle_lead_time
 
 
 class SHMPCPlanner(RecedingHorizonPlanner):
@@ -97,7 +122,7 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         self.free_space = SHFreeSpace(
             order=config.sh_order,
             radius=radius,
-            agent_radius=r_agent + config.safety_margin,
+            agent_radius=r_agent + config.safety_margin + config.moving_obstacle_margin,
             **dict(config.fit_options),
         )
         self.free_space.prepare(interface.lidar.directions)  # pattern tables, off the loop
@@ -106,10 +131,13 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             self._fit,
             eps=config.eps,
             shrink=config.constraint_margin,
+            growth=config.obstacle_speed,
+            growth_horizon=config.obstacle_growth_horizon,
         )
         factories = [self.sh_constraint]
-        if config.respect_bounds:
-            factories.append(BoundsConstraint(config.bounds_margin))
+        self.bounds = BoundsConstraint(config.bounds_margin) if config.respect_bounds else None
+        if self.bounds is not None:
+            factories.append(self.bounds)
         super().__init__(interface, config, factories)
 
     def _fit(self, points: np.ndarray, ctx: Any):
@@ -129,12 +157,20 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         rec.info["escape_direction"] = None
         if not self.config.escape or region.scan is None:
             return np.zeros(3)
-        direction, free = self.free_space.escape_direction(region.scan)
+        speed = self.config.escape_speed + self.config.obstacle_speed
+        limit = None
+        if self.bounds is not None:
+            # Never escape out of the flight bounds: a direction must leave room to stop
+            # (the closed loop's first-order lag runs on about speed x tau).
+            lo, hi = self.bounds.box(self.interface)
+            room = box_exit_distance(ctx.x0[:3], region.scan.directions, lo, hi)
+            limit = room - speed * float(self.interface.closed_loop.tau)
+        direction, free = self.free_space.escape_direction(region.scan, limit)
         if direction is None:
             return np.zeros(3)
         rec.info["escape_direction"] = direction.tolist()
         rec.info["escape_free"] = free
-        return self.config.escape_speed * direction
+        return speed * direction
 
     def _local_goal(self, ctx):
         """The shared lidar local-goal rule (`planners.mpc.local_goal`) on the fit's own
@@ -168,3 +204,14 @@ class SHMPCPlanner(RecedingHorizonPlanner):
 def make_sh_mpc(env: Any, **config: Any) -> SHMPCPlanner:
     """Factory registered as "sh-mpc": reads `env.unwrapped.planner_interface()` only."""
     return SHMPCPlanner(env.unwrapped.planner_interface(), SHMPCConfig(**config))
+
+
+# The built-in Dynamic scenario's default top obstacle speed (`DynamicParams.speed_max`).
+MOVING_OBSTACLE_SPEED = 0.8  # m/s
+
+
+def make_sh_mpc_moving(env: Any, **config: Any) -> SHMPCPlanner:
+    """Factory registered as "sh-mpc-moving": SH-MPC with the moving-obstacle margins for
+    obstacles up to 0.8 m/s (`SHMPCConfig.obstacle_speed`; override it like any field)."""
+    config.setdefault("obstacle_speed", MOVING_OBSTACLE_SPEED)
+    return make_sh_mpc(env, **config)

@@ -152,12 +152,28 @@ class BoundsConstraint:
         g = ca.vertcat(below, above)
         return ConstraintBlock(g, np.zeros(6 * m), np.full(6 * m, np.inf))
 
+    def box(self, interface: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The box (lo, hi) (m, world frame) that the agent's centre must stay in."""
+        pad = float(interface.agent_radius) + self.margin
+        lo = np.asarray(interface.bounds_min, dtype=float) + pad
+        hi = np.asarray(interface.bounds_max, dtype=float) - pad
+        return lo, hi
+
     def numeric_parameters(self, context: StepContext) -> np.ndarray:
-        it = context.interface
-        pad = float(it.agent_radius) + self.margin
-        lo = np.asarray(it.bounds_min, dtype=float) + pad
-        hi = np.asarray(it.bounds_max, dtype=float) - pad
-        return np.concatenate([lo, hi])
+        return np.concatenate(self.box(context.interface))
 
     def describe(self) -> dict:
         return {}
+
+
+def box_exit_distance(
+    position: np.ndarray, directions: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
+    """How far (m) from ``position`` each unit direction ``(n, 3)`` runs before it leaves the
+    box ``[lo, hi]``; 0 for a direction that moves further out of a side the position is
+    already beyond."""
+    p = np.asarray(position, dtype=float)[None, :]
+    u = np.asarray(directions, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(u > 0, (hi - p) / u, np.where(u < 0, (lo - p) / u, np.inf))
+    return np.maximum(t.min(axis=1), 0.0)

@@ -41,7 +41,10 @@ class SHConstraint:
     order: SH degree L. eps: smoothing length (m). fit: a callable
     (points (n, 3), StepContext) -> region with `.coefficients` ((L+1)^2,), e.g. a
     bound `SHFreeSpace.fit`. shrink (m): require r_SH - rho >= shrink, so plans stop
-    short of the region's boundary. The last region is kept in `last_region`.
+    short of the region's boundary. growth (m/s), growth_horizon (s): a sample t s ahead
+    must keep growth * min(t, growth_horizon) more (radially), so that an obstacle moving
+    towards the plan at up to `growth` since the scan has not reached it there (0, the
+    default: a static world). The last region is kept in `last_region`.
     """
 
     name = "sh"
@@ -52,6 +55,8 @@ class SHConstraint:
         fit: Callable[[np.ndarray, StepContext], Any],
         eps: float = 1e-3,
         shrink: float = 0.0,
+        growth: float = 0.0,
+        growth_horizon: float = 0.5,
     ) -> None:
         from planners.sh import n_coefficients
 
@@ -62,6 +67,10 @@ class SHConstraint:
         if not (np.isfinite(shrink) and shrink >= 0):
             raise ValueError(f"shrink must be >= 0 m, got {shrink!r}")
         self.shrink = float(shrink)
+        for name, value in (("growth", growth), ("growth_horizon", growth_horizon)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be >= 0, got {value!r}")
+        self.growth, self.growth_horizon = float(growth), float(growth_horizon)
         self.n_coefficients = n_coefficients(self.order)
         self.n_parameters = self.n_coefficients + 3
         self._fit = fit
@@ -73,7 +82,8 @@ class SHConstraint:
         margin = sh_radius_function(self.order, self.eps).map(m)
         d = positions - ca.repmat(p0, 1, m)
         g = margin(d, ca.repmat(c, 1, m))[0].T
-        return ConstraintBlock(g, np.full(m, self.shrink), np.full(m, np.inf))
+        ahead = np.minimum(np.asarray(times, dtype=float), self.growth_horizon)
+        return ConstraintBlock(g, self.shrink + self.growth * ahead, np.full(m, np.inf))
 
     def numeric_parameters(self, context: StepContext) -> np.ndarray:
         region = self._fit(context.points, context)

@@ -263,15 +263,19 @@ class SHFreeSpace:
             u_fit, np.maximum(free, 0.0), blocked, upper, n_invalid, buckets=buckets, ranges=rg
         )
 
-    def escape_direction(self, pre: FreeDistances) -> tuple[np.ndarray | None, float]:
+    def escape_direction(
+        self, pre: FreeDistances, limit: np.ndarray | None = None
+    ) -> tuple[np.ndarray | None, float]:
         """Where to back away to when the centre is inside an inflated point (``INFEASIBLE``).
 
         Candidates are the measured directions ``u`` that do not approach any intruding
         point (``u . p <= 0`` for every hit ``p`` within ``agent_radius``). Each scores
         ``f(u) * min_p(-u . p / |p|)``: the free distance ``f`` once the intruders are ignored
         (how far ``u`` can go) times how directly it leaves the nearest-facing intruder (the
-        distance gained from it). Returns ``(unit vector in the fit frame, f in m)`` of the
-        best, or ``(None, 0.0)`` when no direction qualifies (e.g. surrounded).
+        distance gained from it). ``limit`` (m, one per direction of ``pre``) caps ``f``, e.g.
+        at the distance to the flight bounds, so that a direction that leaves them at once
+        does not qualify. Returns ``(unit vector in the fit frame, f in m)`` of the best, or
+        ``(None, 0.0)`` when no direction qualifies (e.g. surrounded).
         """
         u, rg = pre.directions, pre.ranges
         if rg is None or u.shape[0] == 0:
@@ -287,6 +291,8 @@ class SHFreeSpace:
         rest = np.where(intruder, np.inf, rg)  # ignored: at or beyond the erosion reach
         index = DirectionIndex(u)  # rare path; keeps the pattern cache for the sensor frame
         free = erode_geometric(index, u, rest, self.agent_radius, self.cap)
+        if limit is not None:
+            free = np.minimum(free, np.asarray(limit, dtype=np.float64).reshape(free.shape))
         score = np.where(ok & (free > 0.0), np.maximum(free, 0.0) * away, -np.inf)
         best = int(np.argmax(score))
         if not np.isfinite(score[best]) or not free[best] > 0.0:

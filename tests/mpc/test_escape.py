@@ -1,9 +1,12 @@
 """Escape from an INFEASIBLE region: a drone already within the eroded radius of a
 measured point backs away instead of stopping forever (issue 9's documented escape)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from planners.mpc.constraints import box_exit_distance
 from planners.mpc.fallback import Fallback
 from planners.mpc.model import transition
 from planners.sh import FitStatus, SHFreeSpace
@@ -74,3 +77,33 @@ def test_escape_unsticks_the_drone_and_it_reaches_the_goal(escape):
         assert reached
     else:  # the old behaviour: stop, and stay stopped
         assert set(fallbacks) == {Fallback.STOP.value} and not reached
+
+
+def test_escape_stays_inside_the_flight_bounds():
+    # Backing straight away from the wall (-x) runs into the bounds 0.25 m behind the drone
+    # (bounds_min x = -0.5 m, less the 0.2 m body and the 0.05 m bounds margin).
+    boxed = SHMPCPlanner(dataclasses.replace(interface(), bounds_min=(-0.5, -20.0, 0.0)))
+    lo, hi = boxed.bounds.box(boxed.interface)
+    xs, fallbacks = fly(boxed)
+    assert fallbacks[0] == Fallback.ESCAPE.value
+    assert np.all(xs[:, :3] >= lo - 1e-6) and np.all(xs[:, :3] <= hi + 1e-6)
+    assert np.all(X_WALL - xs[:, 0] > 0.2)  # and never touches the wall
+    # Boxed in on every side but the wall's (5 cm of room less than the stopping distance):
+    # no qualifying direction, so it stops rather than leave.
+    box = {"bounds_min": (-0.3, -0.3, 0.7), "bounds_max": (20.0, 0.3, 1.3)}
+    tight = SHMPCPlanner(dataclasses.replace(interface(), **box))
+    obs = observation(START, np.zeros(3), [6.0, 0.0, 1.0], wall_ranges(START, X_WALL))
+    tight.predict(obs)
+    assert tight.last_record.info["escape_direction"] is None
+    assert np.allclose(tight.last_record.command, 0.0)
+
+
+def test_box_exit_distance():
+    lo, hi = np.array([-1.0, -2.0, 0.0]), np.array([1.0, 2.0, 4.0])
+    dirs = np.array([[1.0, 0, 0], [0, -1.0, 0], [0, 0, 1.0], [np.sqrt(0.5), np.sqrt(0.5), 0]])
+    np.testing.assert_allclose(
+        box_exit_distance([0.0, 0.0, 1.0], dirs, lo, hi), [1.0, 2.0, 3.0, np.sqrt(2.0)]
+    )
+    # Already beyond hi in x: further out gives 0, back in is measured to the far side.
+    out = box_exit_distance([1.5, 0.0, 1.0], np.array([[1.0, 0, 0], [-1.0, 0, 0]]), lo, hi)
+    np.testing.assert_allclose(out, [0.0, 2.5])
