@@ -6,13 +6,15 @@
 Episodes cycle through the built-in scenarios (seed = episode index) with
 `evaluation.rollout.run_episode` in this process, the normal cached env/planner mode, so
 anything that leaks per episode (memory, file descriptors, PyBullet clients, solver
-state) accumulates. Reports RSS (psutil) and open file descriptors at start (after two
-rounds of the scenarios, so every env and planner has been built) and end, PyBullet clients still
+state) accumulates. Seven scenarios cycling through the 4-entry cache miss every time, so
+each episode also builds one env and planner and closes another: the hardest case.
+Reports RSS (psutil) and open file descriptors at start (after two rounds of the
+scenarios, so every env and planner has been built) and end, PyBullet clients still
 connected at the end, per-step planning latency drift (median of the first 10 % of steps
 vs the last 10 %, wall clock and planner CPU time), and the outcomes, overall and per
 scenario, with the scenario and seed of every collision (replay one with
 ``evaluation.rollout.run_episode(scenario, planner, seed)``). Exits 1 if a check
-fails: RSS growth over the second half above --max-rss-growth-mb, any fd growth, more
+fails: RSS growth after the warm-up above --max-rss-growth-mb, any fd growth, more
 clients than the rollout cache holds, a CPU-time median drift over --max-drift (ratio),
 or any episode error.
 Not part of CI (minutes to hours); the README's reliability section quotes it.
@@ -153,9 +155,10 @@ def main() -> int:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(res, indent=2))
     checks = {
-        # warm-up (allocator pools, CasADi/solver caches) settles within ~100 episodes:
-        # a leak shows as growth over the second half
-        "rss": res["rss_growth_second_half_mb"] <= args.max_rss_growth_mb,
+        # after the warm-up rounds (every env and planner built once); the rollout cache
+        # trims the heap when it closes a pair (evaluation/heap.py), else glibc holds ~1 GB
+        # of freed memory and RSS climbs for ~100 episodes before it plateaus
+        "rss": res["rss_growth_mb"] <= args.max_rss_growth_mb,
         "fds": res["fd_growth"] <= 0,
         "clients": clients_cached <= _CACHE_SIZE and clients_after_clear == 0,
         "drift": res["latency_cpu"]["ratio"] <= args.max_drift,
