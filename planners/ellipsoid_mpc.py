@@ -129,8 +129,7 @@ class DisjunctiveMPCConfig(EllipsoidMPCConfig):
 class EllipsoidPlanner(RecedingHorizonPlanner):
     """An ellipsoid baseline; `constraint` is its factory (`last_ellipsoids` for plots).
 
-    interface_provider: a callable returning the env's current `PlannerInterface`,
-    re-read before every step (None: keep the one given).
+    interface_provider: see `RecedingHorizonPlanner`.
     """
 
     def __init__(
@@ -141,11 +140,10 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         interface_provider: Callable[[], Any] | None = None,
     ) -> None:
         self.constraint = constraint
-        self._provider = interface_provider
         factories = [constraint]
         if config.respect_bounds:
             factories.append(BoundsConstraint(config.bounds_margin))
-        super().__init__(interface, config, factories)
+        super().__init__(interface, config, factories, interface_provider)
         self._goal_rule = config.local_goal_config()
         self._scan_free = None
         if config.local_goal:
@@ -172,11 +170,6 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
     @property
     def last_ellipsoids(self):
         return self.constraint.last_ellipsoids
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        if self._provider is not None:
-            self.interface = self._provider()
-        return super().predict(observation, state, episode_start, deterministic)
 
 
 def _n_samples(config: MPCPlannerConfig) -> int:

@@ -16,6 +16,7 @@ is skipped and the drone backs away (`escape`).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -110,7 +111,12 @@ class SHMPCPlanner(RecedingHorizonPlanner):
     (drone-centred, world-aligned), fitted at the position in `last_record.plan`'s step.
     """
 
-    def __init__(self, interface: Any, config: SHMPCConfig | None = None) -> None:
+    def __init__(
+        self,
+        interface: Any,
+        config: SHMPCConfig | None = None,
+        interface_provider: Callable[[], Any] | None = None,
+    ) -> None:
         from planners.sh import SHFreeSpace, radius_of_concern
 
         config = SHMPCConfig() if config is None else config
@@ -138,7 +144,7 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         self.bounds = BoundsConstraint(config.bounds_margin) if config.respect_bounds else None
         if self.bounds is not None:
             factories.append(self.bounds)
-        super().__init__(interface, config, factories)
+        super().__init__(interface, config, factories, interface_provider)
 
     def _fit(self, points: np.ndarray, ctx: Any):
         """The region for this step: from the lidar's fixed body pattern when the context
@@ -202,8 +208,12 @@ class SHMPCPlanner(RecedingHorizonPlanner):
 
 
 def make_sh_mpc(env: Any, **config: Any) -> SHMPCPlanner:
-    """Factory registered as "sh-mpc": reads `env.unwrapped.planner_interface()` only."""
-    return SHMPCPlanner(env.unwrapped.planner_interface(), SHMPCConfig(**config))
+    """Factory registered as "sh-mpc": reads `env.unwrapped.planner_interface()` only (again
+    before every step: the bounds can change between episodes)."""
+    unwrapped = env.unwrapped
+    return SHMPCPlanner(
+        unwrapped.planner_interface(), SHMPCConfig(**config), unwrapped.planner_interface
+    )
 
 
 # The built-in Dynamic scenario's default top obstacle speed (`DynamicParams.speed_max`).

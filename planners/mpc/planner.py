@@ -15,7 +15,7 @@ the loop raises: any error turns into a stop command, written in the record.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -155,15 +155,24 @@ class _Memory:
 
 
 class RecedingHorizonPlanner:
-    """An MPC policy over the env's `PlannerInterface` with the given constraint factories."""
+    """An MPC policy over the env's `PlannerInterface` with the given constraint factories.
+
+    interface_provider: a callable returning the env's current `PlannerInterface` (e.g.
+    `env.unwrapped.planner_interface`), re-read before every step, so per-episode data (the
+    flight bounds, which differ between Corridor seeds; the oracle's obstacles, which move)
+    is never that of the episode the planner was built in. None: keep `interface`. The
+    lidar pattern, agent radius and closed-loop model the problem was built for are fixed.
+    """
 
     def __init__(
         self,
         interface: Any,
         config: MPCPlannerConfig,
         factories: Sequence[ConstraintFactory],
+        interface_provider: Callable[[], Any] | None = None,
     ) -> None:
         self.interface = interface
+        self._provider = interface_provider
         self.config = config
         self.factories = tuple(factories)
         mpc = config.mpc_config()
@@ -185,6 +194,8 @@ class RecedingHorizonPlanner:
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
         """Action(s) in [-1, 1]^4 for one observation dict or a batch of them."""
+        if self._provider is not None:
+            self.interface = self._provider()
         batched = np.asarray(observation["state"]).ndim == 2
         if not batched:
             if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
