@@ -52,7 +52,9 @@ class SHMPCConfig(MPCPlannerConfig):
     escape_speed (m/s) along the measured direction that moves away from every
     intruding point and has the largest free distance once they are ignored
     (`SHFreeSpace.escape_direction`), among those that leave room to stop inside the bounds
-    when respect_bounds; stop if there is none. escape=False: stop.
+    when respect_bounds; stop if there is none (with obstacle_speed > 0, where stopping is
+    not safe, take the best direction out of the bounds first: `escape_leaves_bounds` in
+    the record). escape=False: stop.
     obstacle_speed (m/s): an assumed bound on how fast obstacles move (0, the default, is the
     paper's static world). When > 0, three things guard against an obstacle that moved since
     the scan: (1) the erosion grows by obstacle_speed * obstacle_lead_time (s), so every
@@ -172,6 +174,12 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             room = box_exit_distance(ctx.x0[:3], region.scan.directions, lo, hi)
             limit = room - speed * float(self.interface.closed_loop.tau)
         direction, free = self.free_space.escape_direction(region.scan, limit)
+        rec.info["escape_leaves_bounds"] = False
+        if direction is None and limit is not None and self.config.obstacle_speed > 0:
+            # Cornered against the bounds: stopping is safe only if nothing moves, so with
+            # moving obstacles assumed, crossing the (virtual) bounds beats being hit.
+            direction, free = self.free_space.escape_direction(region.scan)
+            rec.info["escape_leaves_bounds"] = direction is not None
         if direction is None:
             return np.zeros(3)
         rec.info["escape_direction"] = direction.tolist()

@@ -96,6 +96,12 @@ def test_escape_stays_inside_the_flight_bounds():
     tight.predict(obs)
     assert tight.last_record.info["escape_direction"] is None
     assert np.allclose(tight.last_record.command, 0.0)
+    # With moving obstacles assumed, stopping is not safe: it leaves the bounds instead.
+    moving = SHMPCPlanner(dataclasses.replace(interface(), **box), SHMPCConfig(obstacle_speed=0.8))
+    moving.predict(obs)
+    rec = moving.last_record
+    assert rec.info["escape_leaves_bounds"] is True
+    assert rec.command[0] < 0  # still away from the wall
 
 
 def test_box_exit_distance():
