@@ -21,3 +21,17 @@ def test_fragmented_free_memory_goes_back_to_the_os():
     after = proc.memory_info().rss
     assert before - after > 100 * 2**20, (before / 2**20, after / 2**20)
     assert len(kept) == 3125
+
+
+def test_closing_a_cached_pair_trims_the_heap(monkeypatch):
+    import evaluation.rollout as rollout
+
+    calls, closed = [], []
+
+    class Closable:
+        def close(self):
+            closed.append(self)
+
+    monkeypatch.setattr(rollout, "release_free_heap", lambda: calls.append(1) or True)
+    rollout._close_pair((Closable(), Closable()))
+    assert len(closed) == 2 and calls == [1]
