@@ -115,7 +115,10 @@ def summary_markdown(summary: list[dict[str, Any]], title: str = "Benchmark summ
     lines = [f"# {title}", "", head, "|" + "---|" * (head.count("|") - 1)]
 
     def pct(x: float) -> str:
-        return f"{100 * x:.0f}"
+        # Whole percentages as integers, others to one decimal: 1 collision in 300 episodes
+        # must not print as 0 %.
+        v = 100 * x
+        return f"{v:.0f}" if abs(v - round(v)) < 1e-9 else f"{v:.1f}"
 
     for s in summary:
         lines.append(

@@ -55,7 +55,7 @@ def test_write_report_tables(tmp_path):
     lines = (tmp_path / "summary.csv").read_text().splitlines()
     assert lines[0].split(",") == list(SUMMARY_COLUMNS) and len(lines) == 2
     md = (tmp_path / "summary.md").read_text()
-    assert "| X | a | 2 | 50 [9, 91] | 50 | 0 | 0 | 0 | 0 |" in md
+    assert "| X | a | 2 | 50 [9.5, 90.5] | 50 | 0 | 0 | 0 | 0 |" in md
 
 
 def test_gap_threshold_and_analysis():
@@ -81,3 +81,14 @@ def test_gap_episodes_and_widths():
     assert len(eps) == 8
     assert eps[0].scenario.kwargs == {"gap_width": 0.6, "box_width": 1.0}
     assert ellipsoid_bound(1.0, 0.2) == pytest.approx(0.4 + 0.7320508)
+
+
+def test_markdown_never_rounds_a_rare_collision_to_zero():
+    from evaluation.report import summary_markdown
+
+    rows = _rows("a", "X", ["c"] + ["s"] * 299)
+    line = next(ln for ln in summary_markdown(summarize(rows)).splitlines() if "| X | a |" in ln)
+    cells = [c.strip() for c in line.split("|")]
+    assert cells[5] == "0.3"  # collision %: 1 of 300
+    assert cells[4].startswith("99.7 [")  # success %
+    assert cells[6] == "0"  # timeout %: exactly none

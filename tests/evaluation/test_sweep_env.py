@@ -88,7 +88,7 @@ def test_cli_bench_end_to_end_and_resume(tmp_path, capsys):
         "plots/portrait_NarrowGap.png",
     ):
         assert (out / name).is_file(), name
-    assert "| NarrowGap | goal-seeker | 2 | 0 [0, 66] | 100 |" in (out / "summary.md").read_text()
+    assert "| NarrowGap | goal-seeker | 2 | 0 [0, 65.8] | 100 |" in (out / "summary.md").read_text()
     capsys.readouterr()
     assert cli_main(argv) == 0
     assert "ran 0 (skipped 4" in capsys.readouterr().err
