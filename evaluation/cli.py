@@ -36,7 +36,7 @@ def _planners(text: str) -> list[str]:
     import planners
 
     names = (
-        planners.registered()
+        planners.distinct()  # aliases once
         if text.strip() == "all"
         else [p.strip() for p in text.split(",") if p.strip()]
     )

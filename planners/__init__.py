@@ -5,12 +5,12 @@ has the stable-baselines3 `predict(obs, state=None, episode_start=None,
 deterministic=True) -> (action, state)` signature.
 """
 
-from planners.registry import make, register, registered
+from planners.registry import distinct, make, register, registered
 
 register("sh-mpc", "planners.sh_mpc:make_sh_mpc")
 register("sh-mpc-moving", "planners.sh_mpc:make_sh_mpc_moving")
 
-__all__ = ["make", "register", "registered"]
+__all__ = ["distinct", "make", "register", "registered"]
 
 register("goal-seeker", "planners.greedy:make_goal_seeker")
 register("ellipsoid-disjunctive", "planners.ellipsoid_mpc:make_ellipsoid_disjunctive")

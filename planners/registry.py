@@ -27,6 +27,19 @@ def registered() -> list[str]:
     return sorted(_REGISTRY)
 
 
+def distinct() -> list[str]:
+    """Registered names without aliases: the first name, sorted, of each distinct factory
+    (so "all" in a sweep does not run `halfspace-mpc` and `ellipsoid-tangent` twice)."""
+    seen: set[Any] = set()
+    out = []
+    for name in registered():
+        key = _REGISTRY[name]
+        if key not in seen:
+            seen.add(key)
+            out.append(name)
+    return out
+
+
 def make(name: str, env: Any, **config: Any) -> Any:
     """Build the planner registered as `name` for `env`."""
     try:
