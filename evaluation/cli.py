@@ -134,7 +134,7 @@ def _add_sweep_args(p: argparse.ArgumentParser, planners_default: str | None = N
         "--planners",
         required=planners_default is None,
         default=planners_default,
-        help="comma-separated planner names, or 'all' (the registered ones)",
+        help="comma-separated planner names, or 'all' (the registered ones, aliases once)",
     )
     p.add_argument("--seeds", default="0-4", help="e.g. 0-49 or 0,3,7 (default 0-4)")
     p.add_argument(
