@@ -14,7 +14,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import ctypes.util
 import enum
+import functools
+import io
+import os
+import sys
 import time
 from dataclasses import dataclass
 
@@ -92,6 +99,46 @@ def available_kinds() -> list[SolverKind]:
     return [k for k, n in names.items() if ca.has_nlpsol(n)]
 
 
+@contextlib.contextmanager
+def _stdout_silenced():
+    """Drop what is printed to stdout meanwhile: through Python's `sys.stdout` (where
+    CasADi's Python binding sends its C++ messages) and through file descriptor 1.
+
+    printLevel "none" does not stop qpOASES printing its licence banner when a solver is
+    built, twice per build, which floods sweep and soak logs. Errors still raise (CasADi
+    puts the message in the exception). Where fd 1 cannot be redirected, only the Python
+    stream is silenced.
+    """
+    with contextlib.suppress(AttributeError, ValueError, OSError):
+        sys.stdout.flush()  # what was printed before still goes out, not into /dev/null
+    with contextlib.redirect_stdout(io.StringIO()):
+        try:
+            saved = os.dup(1)
+        except OSError:
+            yield
+            return
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, 1)
+            yield
+        finally:
+            libc = _libc()
+            if libc is not None:
+                libc.fflush(None)  # C's buffered output must land in /dev/null, not later
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(devnull)
+
+
+@functools.cache
+def _libc():
+    name = ctypes.util.find_library("c")
+    try:
+        return ctypes.CDLL(name) if name else None
+    except OSError:
+        return None
+
+
 def make_nlpsol(
     problem: MPCProblem, kind: SolverKind, max_iter: int, max_iter_ls: int = 20
 ) -> ca.Function:
@@ -121,7 +168,8 @@ def make_nlpsol(
             }
             return ca.nlpsol("mpc_sqp", "sqpmethod", problem.nlp, {**sqp, **qp})
         qp = {"qpsol": "qpoases", "qpsol_options": {"printLevel": "none", "error_on_fail": False}}
-        return ca.nlpsol("mpc_sqp_qpoases", "sqpmethod", problem.nlp, {**sqp, **qp})
+        with _stdout_silenced():  # qpOASES prints its licence banner on every build
+            return ca.nlpsol("mpc_sqp_qpoases", "sqpmethod", problem.nlp, {**sqp, **qp})
     if kind is SolverKind.IPOPT:
         opts = {
             "ipopt": {

@@ -187,3 +187,10 @@ def test_primary_solver_stuck_failing_is_rebuilt():
     assert planner.solver.primary is not broken
     planner.predict(obs)  # the rebuilt primary solves again
     assert planner.last_record.fallback == Fallback.NONE.value
+
+
+def test_building_the_solver_prints_no_qpoases_banner(capfd):
+    SHMPCPlanner(interface())
+    print("still printing")
+    out = capfd.readouterr().out
+    assert "qpOASES" not in out and "still printing" in out
