@@ -49,8 +49,9 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     source: "oracle" (env obstacles, current poses) or "lidar" (clustered cloud).
     max_obstacles: K nearest ellipsoids constrained per step. inflation: "axes"
     (semi-axes + r, the papers' choice) or "minkowski" (a provable outer bound).
-    cluster_radius (m), spacing_factor, min_points, floor_height (m), min_half_extent (m): lidar
-    clustering (`LidarClustering`). respect_bounds / bounds_margin (m): as SH-MPC.
+    cluster_radius (m), spacing_factor, min_points, floor_height (m), min_half_extent (m),
+    assumed_half_depth (m): lidar clustering (`LidarClustering`). respect_bounds /
+    bounds_margin (m): as SH-MPC.
     local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`, the
     rule SH-MPC uses, on by default like SH-MPC's, so only the constraint differs);
     local_goal_scale, local_goal_margin (m), local_goal_clearance (m, extra erosion
@@ -66,6 +67,7 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     min_points: int = 3
     floor_height: float = 0.05
     min_half_extent: float = 0.05
+    assumed_half_depth: float = 0.5
     local_goal_margin: float = 0.05
     local_goal_clearance: float = 0.05
     local_goal_margin_scale: float = 2.0
@@ -92,6 +94,7 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
             min_points=self.min_points,
             floor_height=self.floor_height,
             min_half_extent=self.min_half_extent,
+            assumed_half_depth=self.assumed_half_depth,
         )
         return EllipsoidSource(self.source, self.max_obstacles, self.inflation, clustering)
 

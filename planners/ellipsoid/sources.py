@@ -42,7 +42,12 @@ class LidarClustering:
     narrowest gap that should stay apart allows). min_points: smaller
     clusters are dropped as noise. floor_height: world-z (m) below which returns
     count as floor (the floor is known, z = 0). min_half_extent: thickness (m) given
-    to flat clusters (a wall seen from one side).
+    to flat clusters. assumed_half_depth (m): a lidar sees only an obstacle's near faces,
+    so a cluster's horizontal half-extent across its major axis is raised to
+    min(its half-extent along the major axis, assumed_half_depth), growing away from the
+    drone (the seen face stays put): a box seen face-on is taken as roughly as deep as it
+    is wide, up to that cap. 0 keeps the seen extent only (thin clusters, whose ellipsoids
+    cover the seen face but not the obstacle behind it).
     """
 
     cluster_radius: float = 0.3
@@ -50,6 +55,7 @@ class LidarClustering:
     min_points: int = 3
     floor_height: float = 0.05
     min_half_extent: float = 0.05
+    assumed_half_depth: float = 0.5
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.cluster_radius) and self.cluster_radius > 0):
@@ -62,6 +68,8 @@ class LidarClustering:
             raise ValueError(f"spacing_factor must be >= 0, got {self.spacing_factor!r}")
         if not (np.isfinite(self.min_half_extent) and self.min_half_extent > 0):
             raise ValueError(f"min_half_extent must be > 0 m, got {self.min_half_extent!r}")
+        if not (np.isfinite(self.assumed_half_depth) and self.assumed_half_depth >= 0):
+            raise ValueError(f"assumed_half_depth must be >= 0 m, got {self.assumed_half_depth!r}")
 
 
 def euclidean_clusters(points: np.ndarray, radius, min_points: int = 1) -> list[np.ndarray]:
@@ -118,10 +126,28 @@ def lidar_ellipsoids(
     pts, ranges = pts[keep], np.linalg.norm(rel[keep], axis=1)
     link = np.maximum(clustering.cluster_radius, clustering.spacing_factor * spacing * ranges)
     out = []
+    drone = np.asarray(position, float).reshape(3)
     for idx in euclidean_clusters(pts, link, clustering.min_points):
         c, h, yaw = fit_box(pts[idx], clustering.min_half_extent)
+        c, h = _assume_depth(c, h, yaw, drone, clustering.assumed_half_depth)
         out.append(box_ellipsoid(c, h, yaw, agent_radius, inflation))
     return out
+
+
+def _assume_depth(center, half, yaw: float, drone: np.ndarray, cap: float):
+    """Deepen a fitted box across its major horizontal axis, away from the drone: half
+    extent there at least min(major half extent, cap) (m); the near face stays put."""
+    from planners.ellipsoid.geometry import yaw_matrix
+
+    center, half = np.array(center, dtype=float), np.array(half, dtype=float)
+    target = min(float(half[0]), float(cap))  # fit_box's axis 0 is the major one
+    grow = target - float(half[1])
+    if grow <= 0.0:
+        return center, half
+    across = yaw_matrix(yaw)[:, 1]  # world direction of the box's minor horizontal axis
+    if np.dot(center - drone, across) < 0.0:
+        across = -across  # grow away from the drone
+    return center + grow * across, np.array([half[0], target, half[2]])
 
 
 def ray_spacing(directions: np.ndarray) -> float:

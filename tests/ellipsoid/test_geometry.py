@@ -163,3 +163,21 @@ def test_narrow_gap_default_is_closed_and_wide_gap_open_for_the_oracle_ellipsoid
             assert level.max() < 1.0
         else:  # open at every flight height, around y = 0
             assert np.all((level > 1.0).any(axis=1))
+
+
+def test_a_face_seen_from_one_side_is_given_depth_behind_it():
+    # The lidar sees the 1 m wide face x = 2 of a box (drone at the origin, z 1..2 m).
+    y, z = np.meshgrid(np.linspace(-0.5, 0.5, 21), np.linspace(1.0, 2.0, 21))
+    face = np.stack([np.full(y.size, 2.0), y.ravel(), z.ravel()], 1)
+    hits = np.ones(len(face), bool)
+    drone = np.zeros(3)
+    thin = lidar_ellipsoids(face - drone, hits, drone, 0.2, LidarClustering(assumed_half_depth=0))
+    deep = lidar_ellipsoids(face - drone, hits, drone, 0.2, LidarClustering())
+    assert len(thin) == len(deep) == 1
+    (t,), (d,) = thin, deep
+    assert np.isclose(t.center[0], 2.0, atol=1e-6)
+    assert np.isclose(d.center[0], 2.0 + 0.45, atol=1e-6)  # 0.5 m half depth, behind the face
+    behind = np.array([[2.8, 0.0, 1.5]])  # inside the real box, 0.8 m behind the face
+    assert d.contains(behind).all() and not t.contains(behind).any()
+    with pytest.raises(ValueError, match="assumed_half_depth"):
+        LidarClustering(assumed_half_depth=-1.0)
