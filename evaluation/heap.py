@@ -9,23 +9,11 @@ holds about 1.4 GB of RSS that it is not using; trimming after each close keeps 
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
-import functools
 import gc
 
+from planners.clib import libc
+
 __all__ = ["release_free_heap"]
-
-
-@functools.cache
-def _malloc_trim():
-    name = ctypes.util.find_library("c")
-    if name is None:
-        return None
-    try:
-        return ctypes.CDLL(name).malloc_trim
-    except (OSError, AttributeError):  # not glibc
-        return None
 
 
 def release_free_heap() -> bool:
@@ -35,7 +23,7 @@ def release_free_heap() -> bool:
     so call it when something large was closed, not per step.
     """
     gc.collect()  # an env or planner in a reference cycle is only freed by the collector
-    trim = _malloc_trim()
+    trim = getattr(libc(), "malloc_trim", None)  # glibc only
     if trim is None:
         return False
     trim(0)

@@ -15,10 +15,7 @@
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import ctypes.util
 import enum
-import functools
 import io
 import os
 import sys
@@ -28,6 +25,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from planners.clib import libc
 from planners.mpc.problem import Formulation, MPCProblem
 
 
@@ -122,21 +120,12 @@ def _stdout_silenced():
             os.dup2(devnull, 1)
             yield
         finally:
-            libc = _libc()
-            if libc is not None:
-                libc.fflush(None)  # C's buffered output must land in /dev/null, not later
+            c = libc()
+            if c is not None:
+                c.fflush(None)  # C's buffered output must land in /dev/null, not later
             os.dup2(saved, 1)
             os.close(saved)
             os.close(devnull)
-
-
-@functools.cache
-def _libc():
-    name = ctypes.util.find_library("c")
-    try:
-        return ctypes.CDLL(name) if name else None
-    except OSError:
-        return None
 
 
 def make_nlpsol(
