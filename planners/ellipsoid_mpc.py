@@ -62,16 +62,18 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     source: SourceKind = SourceKind.ORACLE
     max_obstacles: int = 8
     inflation: Inflation = Inflation.AXES
-    cluster_radius: float = 0.3
-    spacing_factor: float = 1.3
-    min_points: int = 3
-    floor_height: float = 0.05
-    min_half_extent: float = 0.05
-    assumed_half_depth: float = 0.5
-    local_goal_margin: float = 0.05
-    local_goal_clearance: float = 0.05
-    local_goal_margin_scale: float = 2.0
-    local_goal_radius: float | None = None
+    # Flat copies of the nested settings, so that planners.make(..., **kwargs) reaches them;
+    # their defaults are those of LidarClustering and LocalGoalConfig.
+    cluster_radius: float = LidarClustering.cluster_radius
+    spacing_factor: float = LidarClustering.spacing_factor
+    min_points: int = LidarClustering.min_points
+    floor_height: float = LidarClustering.floor_height
+    min_half_extent: float = LidarClustering.min_half_extent
+    assumed_half_depth: float = LidarClustering.assumed_half_depth
+    local_goal_margin: float = LocalGoalConfig.margin
+    local_goal_clearance: float = LocalGoalConfig.clearance
+    local_goal_margin_scale: float = LocalGoalConfig.margin_scale
+    local_goal_radius: float | None = LocalGoalConfig.radius
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -23,6 +23,7 @@ import numpy as np
 
 from planners.mpc.constraints import ConstraintFactory, StepContext
 from planners.mpc.fallback import Fallback, Plan, replay
+from planners.mpc.local_goal import LocalGoalConfig
 from planners.mpc.model import INPUT_DIM, LinearModel
 from planners.mpc.problem import InputBound, MPCConfig, build_problem
 from planners.mpc.solvers import MPCSolver, SolverConfig, SolverKind
@@ -68,7 +69,7 @@ class MPCPlannerConfig:
     respect_bounds: bool = True
     bounds_margin: float = 0.05
     local_goal: bool = True
-    local_goal_scale: float = 0.8
+    local_goal_scale: float = LocalGoalConfig.scale
 
     def __post_init__(self) -> None:
         if not 0 < self.local_goal_scale <= 1:
