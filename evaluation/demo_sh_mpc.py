@@ -23,36 +23,9 @@ import numpy as np  # noqa: E402
 
 
 def _draw_obstacles(ax, obstacles, plane: str) -> None:
-    i, j = (0, 1) if plane == "xy" else (0, 2)
+    """Each obstacle's outline (`Primitive.outline`) in the x-y or x-z plane."""
     for o in obstacles:
-        kind = type(o).__name__
-        c = np.asarray(o.center)
-        if kind == "Box":
-            h = np.asarray(o.half_extents)
-            yaw = o.yaw if plane == "xy" else 0.0
-            corner = np.array([-h[i], -h[j]])
-            rot = np.array([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
-            xy = c[[i, j]] + rot @ corner
-            ax.add_patch(
-                mpatches.Rectangle(
-                    xy, 2 * h[i], 2 * h[j], angle=np.degrees(yaw), color="0.45", alpha=0.8
-                )
-            )
-        elif kind == "Cylinder":
-            if plane == "xy":
-                ax.add_patch(mpatches.Circle(c[[0, 1]], o.radius, color="0.45", alpha=0.8))
-            else:
-                ax.add_patch(
-                    mpatches.Rectangle(
-                        (c[0] - o.radius, c[2] - o.height / 2),
-                        2 * o.radius,
-                        o.height,
-                        color="0.45",
-                        alpha=0.8,
-                    )
-                )
-        elif kind == "Sphere":
-            ax.add_patch(mpatches.Circle(c[[i, j]], o.radius, color="0.45", alpha=0.8))
+        ax.add_patch(mpatches.Polygon(o.outline(plane), closed=True, color="0.45", alpha=0.8))
 
 
 def run_episode(seed: int, noise: float):

@@ -27,13 +27,14 @@ from evaluation.metrics import wilson_interval
 from evaluation.results_io import atomic_write_text, load_trajectory, read_episodes
 from evaluation.rollout import RolloutConfig, ScenarioRef, resolve_scenario
 from evaluation.sweep import EpisodeSpec, episode_list
+from sh_gym.scenarios.primitives.box import ellipsoid_gap_width
 
-SQRT3_M1 = math.sqrt(3.0) - 1.0
 
 
 def ellipsoid_bound(box_width: float, agent_radius: float) -> float:
-    """Smallest gap (m) a bounding-ellipsoid planner can pass: 2r + w(sqrt(3) - 1)."""
-    return 2.0 * agent_radius + box_width * SQRT3_M1
+    """Smallest gap (m) a bounding-ellipsoid planner can pass: 2r + w(sqrt(3) - 1)
+    (the one formula, `sh_gym.scenarios.primitives.box.ellipsoid_gap_width`)."""
+    return ellipsoid_gap_width(box_width, agent_radius)
 
 
 def gap_label(gap_width: float, box_width: float) -> str:

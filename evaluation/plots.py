@@ -21,10 +21,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.patches import Circle, Polygon  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
 
 from evaluation.metrics import wilson_interval  # noqa: E402
 from evaluation.results_io import load_trajectory, safe_name, trajectory_path  # noqa: E402
+from sh_gym.scenarios.geometry import aabb  # noqa: E402
+from sh_gym.scenarios.primitives import PRIMITIVES, obstacle_from_record  # noqa: E402
 
 # boxplot's `vert` became `orientation` in matplotlib 3.10 (vert deprecated in 3.11)
 _MPL = tuple(int(x) for x in matplotlib.__version__.split(".")[:2])
@@ -44,34 +46,20 @@ def outcome(row: dict[str, Any]) -> str:
     return "other"
 
 
-def _z_extent(ob: dict[str, Any]) -> tuple[float, float]:
-    cz = float(ob["center"][2])
-    half = {"box": lambda: ob["half_extents"][2], "cylinder": lambda: ob["height"] / 2}.get(
-        ob.get("type"), lambda: ob.get("radius", 0.0)
-    )()
-    return cz - float(half), cz + float(half)
-
-
 def draw_obstacles(ax, obstacles: list[dict[str, Any]], z_band=None, color="0.55") -> None:
-    """Top-down footprints: boxes as rotated rectangles, cylinders and spheres as circles.
+    """Top-down footprints (each primitive's `outline("xy")`) of saved obstacle records.
 
     Obstacles entirely outside `z_band` (m, the altitudes flown) are drawn faint and
-    dashed, since a path may pass over or under them; moving ones are lighter.
+    dashed, since a path may pass over or under them; moving ones are lighter. Records
+    of a type this version does not know are skipped.
     """
-    for ob in obstacles:
-        c = np.asarray(ob["center"], dtype=float)
-        kind = ob.get("type")
-        if kind == "box":
-            hx, hy = ob["half_extents"][:2]
-            yaw = float(ob.get("yaw", 0.0))
-            rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-            corners = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]]) @ rot.T + c[:2]
-            patch = Polygon(corners, closed=True)
-        elif kind in ("cylinder", "sphere"):
-            patch = Circle(c[:2], float(ob["radius"]))
-        else:
+    for rec in obstacles:
+        if rec.get("type") not in PRIMITIVES:
             continue
-        zlo, zhi = _z_extent(ob)
+        ob = obstacle_from_record(rec)
+        patch = Polygon(ob.outline("xy"), closed=True)
+        lo, hi = aabb(ob)
+        zlo, zhi = float(lo[2]), float(hi[2])
         off_band = z_band is not None and (zhi < z_band[0] or zlo > z_band[1])
         patch.set_facecolor(color)
         patch.set_edgecolor("0.3")
@@ -79,7 +67,7 @@ def draw_obstacles(ax, obstacles: list[dict[str, Any]], z_band=None, color="0.55
             patch.set_alpha(0.15)
             patch.set_linestyle("--")
         else:
-            patch.set_alpha(0.6 if ob.get("motion") is None else 0.3)
+            patch.set_alpha(0.6 if ob.motion is None else 0.3)
         ax.add_patch(patch)
 
 

@@ -221,9 +221,9 @@ def _record_dict(record: Any) -> dict[str, Any]:
 
 def obstacle_to_dict(obstacle: Any) -> dict[str, Any]:
     """A scenario obstacle (frozen dataclass) as a JSON-able dict with a "type" key."""
-    d = dataclasses.asdict(obstacle)
-    d["type"] = type(obstacle).__name__.lower()
-    return d
+    from sh_gym.scenarios.primitives import obstacle_record
+
+    return obstacle_record(obstacle)
 
 
 def run_episode(

@@ -16,45 +16,17 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon, Rectangle
 
-from sh_gym.scenarios.types import Box, Cylinder, Obstacle, ScenarioSpec, Sphere, at_time
+from sh_gym.scenarios.primitives import check_primitive
+from sh_gym.scenarios.types import Obstacle, ScenarioSpec, at_time
 
 _OBSTACLE_STYLE = {"facecolor": "0.55", "edgecolor": "0.2", "alpha": 0.8}
 
 
-def _box_corners_xy(box: Box) -> np.ndarray:
-    hx, hy, _ = box.half_extents
-    c, s = np.cos(box.yaw), np.sin(box.yaw)
-    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
-    return local @ np.array([[c, s], [-s, c]]) + np.asarray(box.center[:2])
-
-
-def _xz_extent(ob: Obstacle) -> tuple[float, float, float, float]:
-    """(x_min, x_max, z_min, z_max) of the obstacle's outline seen from the side (-y)."""
-    if isinstance(ob, Box):
-        xs = _box_corners_xy(ob)[:, 0]
-        return (
-            xs.min(),
-            xs.max(),
-            ob.center[2] - ob.half_extents[2],
-            ob.center[2] + ob.half_extents[2],
-        )
-    if isinstance(ob, Cylinder):
-        x, z = ob.center[0], ob.center[2]
-        return x - ob.radius, x + ob.radius, z - ob.height / 2, z + ob.height / 2
-    x, z = ob.center[0], ob.center[2]
-    return x - ob.radius, x + ob.radius, z - ob.radius, z + ob.radius
-
-
 def _draw_obstacle(ax_top, ax_side, ob: Obstacle, **style) -> None:
-    if isinstance(ob, Box):
-        ax_top.add_patch(Polygon(_box_corners_xy(ob), closed=True, **style))
-    else:
-        ax_top.add_patch(Circle(ob.center[:2], ob.radius, **style))
-    if isinstance(ob, Sphere):
-        ax_side.add_patch(Circle((ob.center[0], ob.center[2]), ob.radius, **style))
-    else:
-        x0, x1, z0, z1 = _xz_extent(ob)
-        ax_side.add_patch(Rectangle((x0, z0), x1 - x0, z1 - z0, **style))
+    """The obstacle's outline (`Primitive.outline`) in the top and the side view."""
+    check_primitive(ob)
+    ax_top.add_patch(Polygon(ob.outline("xy"), closed=True, **style))
+    ax_side.add_patch(Polygon(ob.outline("xz"), closed=True, **style))
 
 
 def plot_episode(

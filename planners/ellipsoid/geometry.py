@@ -4,7 +4,9 @@ An `Ellipsoid` is {x : (x - c)' R diag(a)^-2 R' (x - c) <= 1}: centre c (3,) m,
 world frame; rotation R (3, 3) whose columns are the principal axes in world
 coordinates; semi-axes a (3,) m.
 
-Bounding ellipsoids (before inflation; then every semi-axis gets + r, the agent radius):
+Bounding ellipsoids (before inflation; then every semi-axis gets + r, the agent radius);
+each primitive computes its own (`Primitive.bounding_ellipsoid` in
+`sh_gym.scenarios.primitives`), as summarised here:
 
 - Box, half extents h, yaw psi: semi-axes sqrt(3) h along the box axes, the
   ellipsoid through the 8 corners with the box's own axis ratios (sqrt(3)/2
@@ -16,6 +18,8 @@ Bounding ellipsoids (before inflation; then every semi-axis gets + r, the agent 
   where s sqrt(1 - s) is largest: s = 2/3. So a = sqrt(3/2) rho (both lateral
   axes) and c = sqrt(3) h. (Checked numerically in tests/ellipsoid.)
 - Sphere, radius rho: the sphere itself.
+- Capsule, radius rho, half length l: the ellipsoid of its circumscribed cylinder
+  (radius rho, half height l + rho, along the capsule's axis).
 
 Inflation by the agent radius r, `Inflation`:
 
@@ -39,8 +43,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-SQRT3 = float(np.sqrt(3.0))
-CYLINDER_LATERAL = float(np.sqrt(1.5))  # a = sqrt(3/2) rho, see the module docstring
+from sh_gym.scenarios.primitives import Box, Cylinder, Sphere, check_primitive
+from sh_gym.scenarios.primitives._base import yaw_matrix  # noqa: F401 (re-exported)
+from sh_gym.scenarios.primitives.cylinder import CYLINDER_LATERAL, SQRT3  # noqa: F401
 
 
 class Inflation(str, enum.Enum):
@@ -120,48 +125,43 @@ class Ellipsoid:
         return w[..., 0], w[..., 1], w[..., 2]
 
 
-def yaw_matrix(yaw: float) -> np.ndarray:
-    """Rotation (3, 3) about world z by `yaw` (rad)."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def box_ellipsoid(
     center, half_extents, yaw: float = 0.0, agent_radius: float = 0.0, inflation="axes"
 ) -> Ellipsoid:
     """Ellipsoid through the corners of a yawed box (semi-axes sqrt(3) h), then inflated."""
-    h = np.asarray(half_extents, dtype=float).reshape(3)
-    return Ellipsoid(center, yaw_matrix(yaw), SQRT3 * h).inflated(agent_radius, inflation)
+    return _inflate(Box(center, half_extents, yaw), agent_radius, inflation)
 
 
 def cylinder_ellipsoid(
     center, radius: float, height: float, agent_radius: float = 0.0, inflation="axes"
 ) -> Ellipsoid:
     """Smallest ellipsoid of revolution around a vertical cylinder, then inflated."""
-    a = CYLINDER_LATERAL * float(radius)
-    c = SQRT3 * 0.5 * float(height)
-    return Ellipsoid(center, np.eye(3), np.array([a, a, c])).inflated(agent_radius, inflation)
+    return _inflate(Cylinder(center, radius, height), agent_radius, inflation)
 
 
 def sphere_ellipsoid(center, radius: float, agent_radius: float = 0.0) -> Ellipsoid:
     """The sphere itself, radius + agent_radius (exact for either inflation)."""
-    return Ellipsoid(center, np.eye(3), np.full(3, float(radius) + float(agent_radius)))
+    return _inflate(Sphere(center, radius), agent_radius, "axes")
+
+
+def _inflate(obstacle, agent_radius: float, inflation) -> Ellipsoid:
+    axes = obstacle.bounding_ellipsoid()
+    # an exact ellipsoid (a sphere) grows exactly by adding r to every semi-axis
+    mode = Inflation.AXES if axes.exact else inflation
+    return Ellipsoid(obstacle.center, axes.rotation, axes.semi_axes).inflated(agent_radius, mode)
 
 
 def bounding_ellipsoid(obstacle, agent_radius: float = 0.0, inflation="axes") -> Ellipsoid:
-    """Inflated bounding ellipsoid of a `sh_gym.scenarios.types` Box, Cylinder or Sphere.
+    """Inflated bounding ellipsoid of any `sh_gym.scenarios` obstacle primitive (each
+    primitive's `bounding_ellipsoid`, see `sh_gym.scenarios.primitives`).
 
     Uses the obstacle's `center` as given: pass `at_time(obstacle, t)` for a moving one.
     """
-    kind = type(obstacle).__name__
-    r = agent_radius
-    if kind == "Box":
-        return box_ellipsoid(obstacle.center, obstacle.half_extents, obstacle.yaw, r, inflation)
-    if kind == "Cylinder":
-        return cylinder_ellipsoid(obstacle.center, obstacle.radius, obstacle.height, r, inflation)
-    if kind == "Sphere":
-        return sphere_ellipsoid(obstacle.center, obstacle.radius, r)
-    raise ValueError(f"no bounding ellipsoid for obstacle type {kind!r}")
+    try:
+        check_primitive(obstacle)
+    except TypeError as e:
+        raise ValueError(f"no bounding ellipsoid: {e}") from None
+    return _inflate(obstacle, agent_radius, inflation)
 
 
 def fit_box(points: np.ndarray, min_half_extent: float = 0.05) -> tuple:

@@ -1,4 +1,5 @@
-"""Synthetic lidar clouds for tests and benchmarks: spheres and axis-aligned boxes, exact ray casts.
+"""Synthetic lidar clouds for tests and benchmarks: spheres and axis-aligned boxes, exact ray casts
+(by the env's own caster, `sh_gym.scenarios.raycast`).
 
 Everything is body-centred (agent at the origin), world-aligned axes, metres. Rays that hit
 nothing within ``max_range`` return the point at ``max_range`` (the no-hit convention of
@@ -12,7 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Clutter", "random_clutter", "lidar_pattern", "raycast", "surface_samples"]
+from sh_gym.scenarios.primitives import Box, Sphere
+from sh_gym.scenarios.raycast import PrimitiveRaycaster
+
+__all__ = ["Clutter", "lidar_pattern", "obstacles", "random_clutter", "raycast", "surface_samples"]
 
 
 @dataclass(frozen=True)
@@ -69,30 +73,27 @@ def random_clutter(
     return Clutter(c, rad, lo, hi)
 
 
+def obstacles(clutter: Clutter) -> tuple:
+    """The clutter as scenario primitives (`sh_gym.scenarios` Sphere and Box), body frame."""
+    spheres = [
+        Sphere(tuple(c), float(r))
+        for c, r in zip(clutter.sphere_centres, clutter.sphere_radii, strict=True)
+    ]
+    boxes = [
+        Box(tuple(0.5 * (lo + hi)), tuple(0.5 * (hi - lo)))
+        for lo, hi in zip(clutter.box_lo, clutter.box_hi, strict=True)
+    ]
+    return tuple(spheres + boxes)
+
+
 def raycast(clutter: Clutter, directions: np.ndarray, max_range: float) -> np.ndarray:
-    """First-hit distance along each unit direction, capped at ``max_range``; ``(n,)`` metres."""
-    u = np.asarray(directions, dtype=np.float64)
-    t = np.full(u.shape[0], float(max_range))
-    if clutter.sphere_radii.size:
-        c = clutter.sphere_centres
-        b = u @ c.T  # (n, ns)
-        disc = b * b - (np.sum(c * c, axis=1) - clutter.sphere_radii**2)[None, :]
-        hit = disc >= 0.0
-        root = b - np.sqrt(np.where(hit, disc, 0.0))
-        root = np.where(hit & (root > 0.0), root, np.inf)
-        t = np.minimum(t, root.min(axis=1))
-    if clutter.box_lo.size:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / u  # (n, 3)
-            t1 = clutter.box_lo[None, :, :] * inv[:, None, :]
-            t2 = clutter.box_hi[None, :, :] * inv[:, None, :]
-        t1 = np.nan_to_num(t1, nan=-np.inf)
-        t2 = np.nan_to_num(t2, nan=np.inf)
-        tmin = np.minimum(t1, t2).max(axis=2)
-        tmax = np.maximum(t1, t2).min(axis=2)
-        ok = (tmax >= tmin) & (tmin > 0.0)
-        t = np.minimum(t, np.where(ok, tmin, np.inf).min(axis=1))
-    return t
+    """First-hit distance along each unit direction, capped at ``max_range``; ``(n,)`` metres.
+
+    The project's one exact caster (`sh_gym.scenarios.raycast`), from the origin, no floor.
+    """
+    u = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+    t = PrimitiveRaycaster(obstacles(clutter), floor=False).cast(np.zeros(3), u, max_range)
+    return np.minimum(t, float(max_range))
 
 
 def surface_samples(

@@ -1,4 +1,5 @@
-"""Scenarios as plain data: obstacle types, built-in seeded generators, and a JSON loader.
+"""Scenarios as plain data: obstacle primitives (one module each, `primitives`), built-in
+seeded generators, and a JSON loader.
 
     >>> import numpy as np
     >>> from sh_gym.scenarios import make_scenario, scenario_names
@@ -7,7 +8,7 @@
 Nothing here imports PyBullet.
 """
 
-from sh_gym.scenarios import geometry
+from sh_gym.scenarios import geometry, primitives
 from sh_gym.scenarios._params import (
     BugTrapParams,
     ClutterParams,
@@ -29,8 +30,10 @@ from sh_gym.scenarios.builtin import (
     scenario_names,
 )
 from sh_gym.scenarios.loader import bundled_scenarios, load_scenario, scenario_to_dict
+from sh_gym.scenarios.primitives import PRIMITIVES, Primitive, primitive_class
 from sh_gym.scenarios.types import (
     Box,
+    Capsule,
     Cylinder,
     Motion,
     Obstacle,
@@ -44,9 +47,11 @@ from sh_gym.scenarios.types import (
 __all__ = [
     "CLEARANCE",
     "NOMINAL_AGENT_RADIUS",
+    "PRIMITIVES",
     "SCENARIOS",
     "Box",
     "BugTrapParams",
+    "Capsule",
     "ClutterParams",
     "CorridorParams",
     "Cylinder",
@@ -56,6 +61,7 @@ __all__ = [
     "NarrowGapParams",
     "Obstacle",
     "PathKind",
+    "Primitive",
     "ScenarioError",
     "ScenarioGenerator",
     "ScenarioSpec",
@@ -69,6 +75,8 @@ __all__ = [
     "get_generator",
     "load_scenario",
     "make_scenario",
+    "primitive_class",
+    "primitives",
     "scenario_names",
     "scenario_to_dict",
 ]

@@ -44,6 +44,7 @@ from sh_gym.scenarios._params import (
     NarrowGapParams,
     WindowParams,
 )
+from sh_gym.scenarios.primitives.box import ellipsoid_gap_width
 from sh_gym.scenarios.types import (
     Box,
     Cylinder,
@@ -67,8 +68,9 @@ NOMINAL_AGENT_RADIUS = 0.2  # m, the drone's bounding radius assumed by the scen
 
 
 def ellipsoid_required_width(box_width: float, agent_radius: float = NOMINAL_AGENT_RADIUS) -> float:
-    """Gap (m) a bounding-ellipsoid planner needs between two boxes of width `box_width`."""
-    return 2.0 * agent_radius + box_width * (math.sqrt(3.0) - 1.0)
+    """Gap (m) a bounding-ellipsoid planner needs between two boxes of width `box_width`
+    (`primitives.box.ellipsoid_gap_width`, with the nominal agent radius by default)."""
+    return ellipsoid_gap_width(box_width, agent_radius)
 
 
 def _v(*xs: float) -> tuple[float, float, float]:

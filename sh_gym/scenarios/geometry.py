@@ -2,13 +2,11 @@
 
 Units: metres. Frame: world, z up. All functions are vectorised over points and
 take obstacles at the pose they are given (use `types.at_time` for moving ones).
+Each primitive computes its own geometry (`sh_gym.scenarios.primitives`); these
+functions are the stable entry points that work for every registered one.
 
 Signed distance convention: positive outside, zero on the surface, negative inside
-(minus the depth to the nearest surface). Exact for:
-
-- `Box`: a box with half extents (hx, hy, hz), rotated by `yaw` about world z;
-- `Cylinder`: a vertical cylinder of finite `height` (axis along world z), flat caps;
-- `Sphere`.
+(minus the depth to the nearest surface). Exact for every primitive.
 """
 
 from __future__ import annotations
@@ -17,47 +15,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from sh_gym.scenarios.types import Box, Cylinder, Obstacle, PathKind, Sphere
-
-
-def _as_points(points) -> np.ndarray:
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim == 1:
-        pts = pts[None, :]
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f"points must have shape (n, 3), got {pts.shape}")
-    return pts
+from sh_gym.scenarios.primitives import Box, check_primitive
+from sh_gym.scenarios.primitives._base import as_points as _as_points
+from sh_gym.scenarios.types import Obstacle, PathKind
 
 
 def to_box_frame(box: Box, points: np.ndarray) -> np.ndarray:
     """Points (n, 3) in the box's frame: origin at its centre, axes rotated by its yaw."""
-    rel = _as_points(points) - np.asarray(box.center)
-    c, s = np.cos(box.yaw), np.sin(box.yaw)
-    out = np.empty_like(rel)
-    out[:, 0] = c * rel[:, 0] + s * rel[:, 1]
-    out[:, 1] = -s * rel[:, 0] + c * rel[:, 1]
-    out[:, 2] = rel[:, 2]
-    return out
-
-
-def _sd_box(box: Box, pts: np.ndarray) -> np.ndarray:
-    q = np.abs(to_box_frame(box, pts)) - np.asarray(box.half_extents)
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
-    inside = np.minimum(q.max(axis=1), 0.0)
-    return outside + inside
-
-
-def _sd_cylinder(cyl: Cylinder, pts: np.ndarray) -> np.ndarray:
-    rel = pts - np.asarray(cyl.center)
-    qr = np.hypot(rel[:, 0], rel[:, 1]) - cyl.radius
-    qz = np.abs(rel[:, 2]) - 0.5 * cyl.height
-    outside = np.hypot(np.maximum(qr, 0.0), np.maximum(qz, 0.0))
-    inside = np.minimum(np.maximum(qr, qz), 0.0)
-    return outside + inside
-
-
-def _sd_sphere(sph: Sphere, pts: np.ndarray) -> np.ndarray:
-    return np.linalg.norm(pts - np.asarray(sph.center), axis=1) - sph.radius
+    return box.to_local(points)
 
 
 def signed_distance(obstacle: Obstacle, points) -> np.ndarray:
@@ -65,14 +30,8 @@ def signed_distance(obstacle: Obstacle, points) -> np.ndarray:
 
     Negative inside. A single point of shape (3,) gives an array of shape (1,).
     """
-    pts = _as_points(points)
-    if isinstance(obstacle, Box):
-        return _sd_box(obstacle, pts)
-    if isinstance(obstacle, Cylinder):
-        return _sd_cylinder(obstacle, pts)
-    if isinstance(obstacle, Sphere):
-        return _sd_sphere(obstacle, pts)
-    raise TypeError(f"unknown obstacle type {type(obstacle).__name__}")
+    check_primitive(obstacle)
+    return obstacle.signed_distance(_as_points(points))
 
 
 def min_signed_distance(obstacles: Sequence[Obstacle], points) -> np.ndarray:
@@ -86,28 +45,15 @@ def min_signed_distance(obstacles: Sequence[Obstacle], points) -> np.ndarray:
 
 def bounding_radius(obstacle: Obstacle) -> float:
     """Radius (m) of the smallest ball about the obstacle's centre that contains it."""
-    if isinstance(obstacle, Box):
-        return float(np.linalg.norm(obstacle.half_extents))
-    if isinstance(obstacle, Cylinder):
-        return float(np.hypot(obstacle.radius, 0.5 * obstacle.height))
-    if isinstance(obstacle, Sphere):
-        return float(obstacle.radius)
-    raise TypeError(f"unknown obstacle type {type(obstacle).__name__}")
+    check_primitive(obstacle)
+    return obstacle.bounding_radius()
 
 
 def aabb(obstacle: Obstacle) -> tuple[np.ndarray, np.ndarray]:
     """World axis-aligned bounding box (lo, hi), each (3,), of the obstacle at its pose."""
+    check_primitive(obstacle)
     c = np.asarray(obstacle.center, dtype=float)
-    if isinstance(obstacle, Box):
-        hx, hy, hz = obstacle.half_extents
-        cy, sy = abs(np.cos(obstacle.yaw)), abs(np.sin(obstacle.yaw))
-        half = np.array([cy * hx + sy * hy, sy * hx + cy * hy, hz])
-    elif isinstance(obstacle, Cylinder):
-        half = np.array([obstacle.radius, obstacle.radius, 0.5 * obstacle.height])
-    elif isinstance(obstacle, Sphere):
-        half = np.full(3, obstacle.radius)
-    else:
-        raise TypeError(f"unknown obstacle type {type(obstacle).__name__}")
+    half = obstacle.aabb_half_extents()
     return c - half, c + half
 
 

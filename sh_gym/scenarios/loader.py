@@ -12,6 +12,8 @@ Format (metres, radians, seconds; world frame, z up; a floor at z = 0 is always 
         {"type": "box", "center": [6, -1.6, 1.5], "half_extents": [0.5, 0.5, 1.5], "yaw": 0.0},
         {"type": "cylinder", "center": [3, 2, 2.0], "radius": 0.3, "height": 4.0},
         {"type": "sphere", "center": [9, 1, 1.5], "radius": 0.5},
+        {"type": "capsule", "center": [4, -3, 1.0], "radius": 0.2, "half_length": 0.8,
+         "yaw": 0.0, "tilt": 1.5708},
         {"type": "box", "center": [8, 0, 1.5], "half_extents": [0.2, 0.2, 0.2],
          "velocity": [0, 0.5, 0], "path": "bounce", "extent": 2.0}
       ]
@@ -25,9 +27,13 @@ may be empty). Optional fields and their defaults:
   every side except below, where it starts at z = 0.
 - `start.yaw`: 0.0 rad. `goal.tolerance`: 0.3 m (> 0). `time_limit`: 40.0 s (> 0).
 - `description`: a free-text string, kept in `ScenarioSpec.metadata`.
-- Per obstacle: `yaw` (boxes only): 0.0 rad. `velocity`: none (static). `path`: "linear"
-  (needs `velocity`; or "bounce"). `extent`: 1.0 m (> 0; only with `path: "bounce"`).
-  Cylinders are vertical; `height` is their full height and `center` their middle.
+- Per obstacle: its type's fields, each primitive's `FIELDS` (`sh_gym.scenarios.primitives`,
+  one module per type: box, cylinder, sphere, capsule), e.g. `yaw` (boxes): 0.0 rad.
+  `velocity`: none (static). `path`: "linear" (needs `velocity`; or "bounce").
+  `extent`: 1.0 m (> 0; only with `path: "bounce"`). Cylinders are vertical; `height`
+  is their full height and `center` their middle. Capsules: `center`, `radius`,
+  `half_length` (of the axis segment), `yaw` and `tilt` (axis direction, both 0.0 rad
+  by default: upright); see `sh_gym/scenarios/primitives/capsule.py`.
 
 Checks, each raising `ScenarioError` (a `ValueError`) naming the file and the field path
 (e.g. `obstacles[2].radius`): file unreadable, not UTF-8, not JSON, duplicate keys, NaN,
@@ -49,15 +55,13 @@ from typing import Any
 import numpy as np
 
 from sh_gym.scenarios import geometry
+from sh_gym.scenarios.primitives import PRIMITIVES, FieldKind, check_primitive
 from sh_gym.scenarios.types import (
-    Box,
-    Cylinder,
     Motion,
     Obstacle,
     PathKind,
     ScenarioError,
     ScenarioSpec,
-    Sphere,
 )
 
 DEFAULT_CLEARANCE = 0.2  # m
@@ -69,12 +73,6 @@ BOUNDS_PADDING = 2.0
 MAX_ABS = 1e6  # largest magnitude accepted for any number (m, rad, s): keeps the maths finite
 
 _TOP_KEYS = {"name", "bounds", "start", "goal", "time_limit", "obstacles", "description"}
-_SHAPE_KEYS = {
-    "box": {"center", "half_extents", "yaw"},
-    "cylinder": {"center", "radius", "height"},
-    "sphere": {"center", "radius"},
-}
-_REQUIRED_SHAPE_KEYS = {k: v - {"yaw"} for k, v in _SHAPE_KEYS.items()}
 _MOTION_KEYS = {"velocity", "path", "extent"}
 
 
@@ -122,30 +120,36 @@ class _Reader:
         return (x, y, z)
 
     def obstacle(self, v: Any, path: str) -> Obstacle:
+        """One obstacle, read by its primitive's `FIELDS` (see `sh_gym.scenarios.primitives`)."""
         if not isinstance(v, dict):
             raise self.err(path, f"must be an object, got {type(v).__name__}")
         kind = v.get("type")
-        if not isinstance(kind, str) or kind not in _SHAPE_KEYS:
+        if not isinstance(kind, str) or kind not in PRIMITIVES:
             raise self.err(
-                f"{path}.type", f"must be one of {sorted(_SHAPE_KEYS)}, got {_short(kind)}"
+                f"{path}.type", f"must be one of {sorted(PRIMITIVES)}, got {_short(kind)}"
             )
+        cls = PRIMITIVES[kind]
+        fields = cls.FIELDS
         self.obj(
             v,
             path,
-            _REQUIRED_SHAPE_KEYS[kind] | {"type"},
-            _SHAPE_KEYS[kind] | _MOTION_KEYS | {"type"},
+            {f.name for f in fields if f.default is None} | {"type"},
+            {f.name for f in fields} | _MOTION_KEYS | {"type"},
         )
-        center = self.vec3(v["center"], f"{path}.center")
+        values = {"center": self.vec3(v["center"], f"{path}.center")}
         motion = self.motion(v, path)
-        if kind == "box":
-            half = self.vec3(v["half_extents"], f"{path}.half_extents", positive=True)
-            yaw = self.number(v.get("yaw", DEFAULT_YAW), f"{path}.yaw")
-            return Box(center, half, yaw=yaw, motion=motion)
-        radius = self.number(v["radius"], f"{path}.radius", positive=True)
-        if kind == "cylinder":
-            height = self.number(v["height"], f"{path}.height", positive=True)
-            return Cylinder(center, radius, height, motion=motion)
-        return Sphere(center, radius, motion=motion)
+        for f in fields:
+            if f.name in values:
+                continue
+            raw, where = v.get(f.name, f.default), f"{path}.{f.name}"
+            if f.kind in (FieldKind.VEC3, FieldKind.POSITIVE_VEC3):
+                values[f.name] = self.vec3(raw, where, f.kind is FieldKind.POSITIVE_VEC3)
+            else:
+                values[f.name] = self.number(raw, where, f.kind is FieldKind.POSITIVE)
+        try:
+            return cls(**values, motion=motion)
+        except ScenarioError as e:  # the dataclass's own checks name the field
+            raise self.err(path, str(e)) from None
 
     def motion(self, v: dict, path: str) -> Motion | None:
         if "velocity" not in v:
@@ -284,24 +288,11 @@ def scenario_from_dict(
 
 
 def _obstacle_to_dict(ob: Obstacle) -> dict:
-    if isinstance(ob, Box):
-        d = {
-            "type": "box",
-            "center": list(ob.center),
-            "half_extents": list(ob.half_extents),
-            "yaw": ob.yaw,
-        }
-    elif isinstance(ob, Cylinder):
-        d = {
-            "type": "cylinder",
-            "center": list(ob.center),
-            "radius": ob.radius,
-            "height": ob.height,
-        }
-    elif isinstance(ob, Sphere):
-        d = {"type": "sphere", "center": list(ob.center), "radius": ob.radius}
-    else:
-        raise TypeError(f"unknown obstacle type {type(ob).__name__}")
+    cls = check_primitive(ob)
+    d: dict = {"type": cls.TYPE}
+    for f in cls.FIELDS:
+        value = getattr(ob, f.name)
+        d[f.name] = list(value) if isinstance(value, tuple) else value
     if ob.motion is not None:
         d["velocity"] = list(ob.motion.velocity)
         d["path"] = ob.motion.kind.value

@@ -2,9 +2,10 @@
 
 Every obstacle becomes a static (mass 0) multibody with a collision and a visual shape
 of the same geometry, so contacts, `getClosestPoints` and `rayTestBatch` see exactly
-the shapes the numpy ray caster (`sh_gym.sim.raycast`) uses. Boxes are rotated by their
-yaw about world z; cylinders are vertical (PyBullet's cylinder axis is the local z
-axis); `center` is the body's base position. Moving obstacles are kinematic: the env
+the shapes the numpy ray caster (`sh_gym.scenarios.raycast`) uses. Each primitive
+describes its shape as plain data (`Primitive.body_shape`, `Primitive.orientation`);
+this module, the one that imports PyBullet, turns that into bodies. `center` is the
+body's base position. Moving obstacles are kinematic: the env
 calls `move_obstacle_bodies` with their poses at the current time (`types.at_time`).
 
 `client` is a `pybullet_utils.bullet_client.BulletClient` (any object with PyBullet's
@@ -15,49 +16,49 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import numpy as np
 import pybullet as p
 
-from sh_gym.scenarios.types import Box, Cylinder, Obstacle, Sphere
+from sh_gym.scenarios.primitives import PRIMITIVES, BodyShape, ShapeKind, check_primitive
+from sh_gym.scenarios.types import Obstacle
 
-# RGBA per obstacle kind; moving obstacles are drawn in orange
-COLORS = {
-    Box: (0.55, 0.57, 0.62, 1.0),
-    Cylinder: (0.40, 0.30, 0.20, 1.0),
-    Sphere: (0.35, 0.45, 0.70, 1.0),
-}
+# RGBA per obstacle class (each primitive's COLOR); moving obstacles are drawn in orange
+COLORS = {cls: cls.COLOR for cls in PRIMITIVES.values()}
 MOVING_COLOR = (0.95, 0.55, 0.15, 1.0)
 FLOOR_COLOR = (0.85, 0.85, 0.82, 1.0)
 FLOOR_HALF_SIZE = 100.0  # m, half the side of the visual floor tile
 
+# PyBullet geometry per shape kind; its collision and visual calls name the length
+# differently ("height" vs "length"), hence the two keyword maps
+_GEOM = {
+    ShapeKind.BOX: p.GEOM_BOX,
+    ShapeKind.CYLINDER: p.GEOM_CYLINDER,
+    ShapeKind.SPHERE: p.GEOM_SPHERE,
+    ShapeKind.CAPSULE: p.GEOM_CAPSULE,
+}
 
-def _yaw_quat(yaw: float) -> tuple[float, float, float, float]:
-    return (0.0, 0.0, float(np.sin(yaw / 2)), float(np.cos(yaw / 2)))
+
+def _shape_kwargs(shape: BodyShape, length_key: str) -> dict:
+    kw: dict = {"shapeType": _GEOM[shape.kind]}
+    if shape.half_extents is not None:
+        kw["halfExtents"] = list(shape.half_extents)
+    if shape.radius is not None:
+        kw["radius"] = shape.radius
+    if shape.length is not None:
+        kw[length_key] = shape.length
+    return kw
 
 
 def _shapes(client, ob: Obstacle, color, visual: bool = True) -> tuple[int, int]:
     """Collision and visual shape ids; visual -1 when `visual` is False."""
-    if isinstance(ob, Box):
-        kw = {"shapeType": p.GEOM_BOX, "halfExtents": list(ob.half_extents)}
-        col = client.createCollisionShape(**kw)
-        vis_kw = {**kw}
-    elif isinstance(ob, Cylinder):
-        col = client.createCollisionShape(p.GEOM_CYLINDER, radius=ob.radius, height=ob.height)
-        vis_kw = {"shapeType": p.GEOM_CYLINDER, "radius": ob.radius, "length": ob.height}
-    elif isinstance(ob, Sphere):
-        col = client.createCollisionShape(p.GEOM_SPHERE, radius=ob.radius)
-        vis_kw = {"shapeType": p.GEOM_SPHERE, "radius": ob.radius}
-    else:
-        raise TypeError(f"unknown obstacle type {type(ob).__name__}")
-    vis = client.createVisualShape(**vis_kw, rgbaColor=color) if visual else -1
+    check_primitive(ob)
+    shape = ob.body_shape()
+    col = client.createCollisionShape(**_shape_kwargs(shape, "height"))
+    vis = (
+        client.createVisualShape(**_shape_kwargs(shape, "length"), rgbaColor=color)
+        if visual
+        else -1
+    )
     return col, vis
-
-
-_IDENTITY = (0.0, 0.0, 0.0, 1.0)
-
-
-def _orientation(ob: Obstacle) -> tuple[float, float, float, float]:
-    return _yaw_quat(ob.yaw) if isinstance(ob, Box) and ob.yaw != 0.0 else _IDENTITY
 
 
 def create_obstacle_bodies(
@@ -78,7 +79,7 @@ def create_obstacle_bodies(
                 baseCollisionShapeIndex=col,
                 baseVisualShapeIndex=vis,
                 basePosition=list(ob.center),
-                baseOrientation=_orientation(ob),
+                baseOrientation=ob.orientation(),
             )
         )
     return ids
@@ -108,4 +109,4 @@ def move_obstacle_bodies(client, body_ids: Sequence[int], obstacles: Sequence[Ob
     reset = client.resetBasePositionAndOrientation
     for bid, ob in zip(body_ids, obstacles, strict=True):
         if ob.motion is not None:
-            reset(bid, ob.center, _orientation(ob))
+            reset(bid, ob.center, ob.orientation())
