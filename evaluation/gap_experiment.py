@@ -30,7 +30,6 @@ from evaluation.sweep import EpisodeSpec, episode_list
 from sh_gym.scenarios.primitives.box import ellipsoid_gap_width
 
 
-
 def ellipsoid_bound(box_width: float, agent_radius: float) -> float:
     """Smallest gap (m) a bounding-ellipsoid planner can pass: 2r + w(sqrt(3) - 1)
     (the one formula, `sh_gym.scenarios.primitives.box.ellipsoid_gap_width`)."""

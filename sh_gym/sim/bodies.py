@@ -61,9 +61,7 @@ def _shapes(client, ob: Obstacle, color, visual: bool = True) -> tuple[int, int]
     return col, vis
 
 
-def create_obstacle_bodies(
-    client, obstacles: Sequence[Obstacle], visual: bool = True
-) -> list[int]:
+def create_obstacle_bodies(client, obstacles: Sequence[Obstacle], visual: bool = True) -> list[int]:
     """Create one static multibody per obstacle; returns their body ids, in order.
 
     visual=False skips the visual shapes (about 40 % of the creation cost): only

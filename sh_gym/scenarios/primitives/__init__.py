@@ -48,9 +48,7 @@ def check_primitive(obstacle: Any) -> type[Primitive]:
     """The registered class of `obstacle`; `TypeError` if it is not a registered primitive."""
     cls = type(obstacle)
     if PRIMITIVES.get(getattr(cls, "TYPE", None)) is not cls:
-        raise TypeError(
-            f"unknown obstacle type {cls.__name__}; registered: {sorted(PRIMITIVES)}"
-        )
+        raise TypeError(f"unknown obstacle type {cls.__name__}; registered: {sorted(PRIMITIVES)}")
     return cls
 
 

@@ -80,9 +80,7 @@ class Capsule:
     def axis(self) -> np.ndarray:
         """Unit axis direction u (3,), world frame."""
         st = math.sin(self.tilt)
-        return np.array(
-            [st * math.cos(self.yaw), st * math.sin(self.yaw), math.cos(self.tilt)]
-        )
+        return np.array([st * math.cos(self.yaw), st * math.sin(self.yaw), math.cos(self.tilt)])
 
     def endpoints(self) -> tuple[np.ndarray, np.ndarray]:
         """The segment's ends (3,) each, m, world: centre -/+ half_length * u."""
