@@ -53,8 +53,10 @@ class PrimitiveRaycaster:
             self._radii = np.concatenate([b.radii for b in self._batches])
         else:
             self._centers, self._radii = np.zeros((0, 3)), np.zeros(0)
-        bounds = np.cumsum([0] + [len(b.radii) for b in self._batches])
-        self._slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+        self._slices, start = [], 0
+        for b in self._batches:
+            self._slices.append(slice(start, start + len(b.radii)))
+            start += len(b.radii)
 
     def cast(self, origin, directions, max_range: float = np.inf) -> np.ndarray:
         """Distances (n,) in metres along unit `directions` (n, 3, world) from `origin` (3,).

@@ -133,7 +133,8 @@ class _BoxRays:
         self.half = np.array([b.half_extents for b in boxes], dtype=float).reshape(-1, 3)
         yaw = np.array([b.yaw for b in boxes], dtype=float)
         self.cos, self.sin = np.cos(yaw), np.sin(yaw)
-        self.radii = np.array([b.bounding_radius() for b in boxes], dtype=float)
+        # bounding_radius per box, on Python floats (cheaper than numpy for a few boxes)
+        self.radii = np.array([math.hypot(*b.half_extents) for b in boxes], dtype=float)
 
     def refine(self, rel, dirs):
         return None

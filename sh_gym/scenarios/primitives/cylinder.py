@@ -105,7 +105,7 @@ class _CylinderRays:
         self.centers = np.array([c.center for c in cyls], dtype=float).reshape(-1, 3)
         self.r = np.array([c.radius for c in cyls], dtype=float)
         self.hh = np.array([0.5 * c.height for c in cyls], dtype=float)
-        self.radii = np.array([c.bounding_radius() for c in cyls], dtype=float)
+        self.radii = np.hypot(self.r, self.hh)  # bounding_radius, vectorised
 
     def refine(self, rel: np.ndarray, dirs: np.ndarray) -> np.ndarray:
         """(m, n) mask: the ray's horizontal heading points within asin(r / d_xy) of

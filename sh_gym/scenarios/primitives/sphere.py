@@ -81,7 +81,7 @@ class _SphereRays:
     def __init__(self, spheres: Sequence[Sphere]) -> None:
         self.centers = np.array([s.center for s in spheres], dtype=float).reshape(-1, 3)
         self.r = np.array([s.radius for s in spheres], dtype=float)
-        self.radii = np.array([s.bounding_radius() for s in spheres], dtype=float)
+        self.radii = self.r
 
     def refine(self, rel, dirs):
         return None
