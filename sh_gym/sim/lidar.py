@@ -15,7 +15,7 @@ Noise (only when enabled, so a noiseless lidar consumes no randomness): Gaussian
 dropped with probability `dropout`. Both are drawn from the `rng` passed in (the env's
 `np_random`), one draw of size n each per scan, so scans are reproducible per seed.
 
-Backends: `PRIMITIVES` (default) is the exact numpy caster of `sh_gym.sim.raycast` on
+Backends: `PRIMITIVES` (default) is the exact numpy caster of `sh_gym.scenarios.raycast` on
 the scenario's primitives; `PYBULLET` calls `client.rayTestBatch` (any mesh) in chunks
 of at most 16,383 rays (PyBullet's cap) and ignores the drone's own body. Note that
 Bullet's default ray-vs-convex algorithm is approximate: its hits on curved shapes lie up
