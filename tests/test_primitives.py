@@ -32,6 +32,7 @@ from sh_gym.scenarios.primitives import (
     obstacle_record,
     primitive_class,
 )
+from sh_gym.scenarios.primitives.capsule import min_volume_spheroid
 from sh_gym.scenarios.types import Motion, PathKind, ScenarioError, at_time
 from sh_gym.sim.bodies import create_floor, create_obstacle_bodies
 from sh_gym.sim.lidar import pybullet_cast
@@ -372,6 +373,28 @@ def test_capsule_closed_form_cases():
         Capsule((0, 0, 1), 0.2, 0.0)
     with pytest.raises(ScenarioError, match="tilt"):
         Capsule((0, 0, 1), 0.2, 0.5, tilt=float("nan"))
+
+
+@pytest.mark.parametrize("half_length, radius", [(0.5, 0.5), (1.0, 0.2), (0.3, 0.9)])
+def test_capsule_bounding_spheroid_is_the_smallest(half_length, radius):
+    """Against brute force: a grid of axial semi-axes c, each with the least lateral a
+    that holds every cap point (dense x = cos angle); no spheroid about the axis that
+    contains the capsule has a smaller volume a^2 c."""
+    a, c = min_volume_spheroid(half_length, radius)
+    ell, r = half_length, radius
+    x = np.linspace(0.0, 1.0, 20001)
+    lateral, axial = r * np.sqrt(1.0 - x * x), ell + r * x  # cap points (across, along)
+    assert np.max((lateral / a) ** 2 + (axial / c) ** 2) <= 1.0
+    best = np.inf
+    for cc in np.linspace(ell + r, 3.0 * (ell + r), 401)[1:]:
+        den = 1.0 - (axial / cc) ** 2
+        a2 = np.max(np.where(den > 0, lateral**2 / np.maximum(den, 1e-300), np.inf))
+        best = min(best, a2 * cc)
+    assert a * a * c <= best * (1 + 1e-9)
+    assert a * a * c >= best * (1 - 2e-3)  # the brute-force grid is 0.5 % apart in c
+    # far smaller than the circumscribed cylinder's ellipsoid; a short one is nearly a sphere
+    assert a * a * c < 0.9 * 1.5 * r * r * np.sqrt(3.0) * (ell + r)
+    np.testing.assert_allclose(min_volume_spheroid(1e-7, radius), (radius, radius), rtol=1e-4)
 
 
 def test_capsule_scenario_file_loads_into_the_env_and_collisions_are_detected(tmp_path):

@@ -18,8 +18,8 @@ each primitive computes its own (`Primitive.bounding_ellipsoid` in
   where s sqrt(1 - s) is largest: s = 2/3. So a = sqrt(3/2) rho (both lateral
   axes) and c = sqrt(3) h. (Checked numerically in tests/ellipsoid.)
 - Sphere, radius rho: the sphere itself.
-- Capsule, radius rho, half length l: the ellipsoid of its circumscribed cylinder
-  (radius rho, half height l + rho, along the capsule's axis).
+- Capsule, radius rho, half length l: the smallest-volume spheroid about its axis that
+  contains it (semi-axes from a closed form plus a 1-D search, `primitives/capsule.py`).
 
 Inflation by the agent radius r, `Inflation`:
 

@@ -15,13 +15,18 @@ R = Rz(yaw) Ry(tilt), which is PyBullet's GEOM_CAPSULE (axis local z, `height` =
 File format: `{"type": "capsule", "center": [x, y, z], "radius": r, "half_length": l,
 "yaw": 0.0, "tilt": 0.0}` (`yaw` and `tilt` optional).
 
-Bounding ellipsoid: the one of the capsule's circumscribed cylinder (radius r, half
-height l + r, same axis; see `cylinder.py`): semi-axes sqrt(3/2) r across and
-sqrt(3) (l + r) along u. It contains the capsule but is not the smallest one.
+Bounding ellipsoid: the smallest-volume spheroid about the axis (semi-axes a, a across,
+c along u) that contains the capsule. It contains it iff it contains the caps: with
+x = cos(angle from u) on a cap, g(x) = r^2 (1 - x^2) / (1 - (l + r x)^2 / c^2) <= a^2 for
+x in [0, 1]. dg/dx = 0 reduces to r l x^2 + (l^2 + r^2 - c^2) x + r l = 0, whose roots
+multiply to 1, so the smaller one is the only interior candidate: a^2(c) is the larger
+of g(0) and g(x_small) (closed form). The volume ~ a^2(c) c is then minimised over
+c in (l + r, 3 (l + r)] (grid, then golden section; a sphere, l -> 0, gives a = c = r).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -44,7 +49,53 @@ from sh_gym.scenarios.primitives._base import (
     positive,
     stadium,
 )
-from sh_gym.scenarios.primitives.cylinder import CYLINDER_LATERAL, MIN_A, SQRT3
+from sh_gym.scenarios.primitives.cylinder import MIN_A
+
+
+def _lateral_sq(c: float, half_length: float, radius: float) -> float:
+    """a^2: the least lateral semi-axis squared of a spheroid with axial semi-axis c that
+    contains the capsule (see the module docstring)."""
+    ell, r = half_length, radius
+
+    def g(x: float) -> float:
+        den = 1.0 - (ell + r * x) ** 2 / (c * c)
+        return r * r * (1.0 - x * x) / den if den > 0.0 else math.inf
+
+    if c <= ell + r:
+        return math.inf  # the tip pokes out whatever a is
+    best = g(0.0)
+    p = c * c - ell * ell - r * r
+    # disc > 0 for every c > l + r; clamp the rounding near c = l + r
+    disc = max(p * p - 4.0 * r * r * ell * ell, 0.0)
+    x = (p - math.sqrt(disc)) / (2.0 * r * ell)
+    if 0.0 < x < 1.0:
+        best = max(best, g(x))
+    return best
+
+
+@functools.lru_cache(maxsize=1024)
+def min_volume_spheroid(half_length: float, radius: float) -> tuple[float, float]:
+    """(a, c) in m: lateral and axial semi-axes of the smallest-volume spheroid about a
+    capsule's axis that contains it (half_length l, radius r; see the module docstring)."""
+    lo = (half_length + radius) * (1.0 + 1e-6)
+    hi = 3.0 * lo
+
+    def volume(c: float) -> float:
+        return _lateral_sq(c, half_length, radius) * c
+
+    grid = np.linspace(lo, hi, 129)
+    k = int(np.argmin([volume(float(c)) for c in grid]))
+    a_, b_ = float(grid[max(k - 1, 0)]), float(grid[min(k + 1, 128)])
+    inv_phi = (math.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(60):  # golden section on the bracket round the best grid point
+        c1, c2 = b_ - inv_phi * (b_ - a_), a_ + inv_phi * (b_ - a_)
+        if volume(c1) <= volume(c2):
+            b_ = c2
+        else:
+            a_ = c1
+    c = 0.5 * (a_ + b_)
+    # containment holds for any c; a little slack covers the rounding in a^2(c)
+    return math.sqrt(_lateral_sq(c, half_length, radius)) * (1.0 + 1e-12), c
 
 
 @dataclass(frozen=True)
@@ -117,8 +168,7 @@ class Capsule:
         return BodyShape(ShapeKind.CAPSULE, radius=self.radius, length=2.0 * self.half_length)
 
     def bounding_ellipsoid(self) -> EllipsoidAxes:
-        a = CYLINDER_LATERAL * float(self.radius)
-        c = SQRT3 * float(self.half_length + self.radius)
+        a, c = min_volume_spheroid(float(self.half_length), float(self.radius))
         return EllipsoidAxes(self.rotation(), np.array([a, a, c]))
 
     def outline(self, plane: Plane) -> np.ndarray:
