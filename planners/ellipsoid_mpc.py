@@ -40,6 +40,7 @@ from planners.ellipsoid.sources import EllipsoidSource, LidarClustering, SourceK
 from planners.mpc.constraints import BoundsConstraint
 from planners.mpc.local_goal import LocalGoalConfig, ScanFreeDistances, local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
+from planners.perception.ellipsoids import EllipsoidPart, ScanFreePart
 
 
 @dataclass(frozen=True)
@@ -148,33 +149,40 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         factories = [constraint]
         if config.respect_bounds:
             factories.append(BoundsConstraint(config.bounds_margin))
-        super().__init__(interface, config, factories, interface_provider)
         self._goal_rule = config.local_goal_config()
-        self._scan_free = None
+        parts: list = [EllipsoidPart(constraint.source, constraint.part)]
+        self.scan_part = None
         if config.local_goal:
             r = float(interface.agent_radius)
             radius = self._goal_rule.radius
             if radius is None:
-                radius = self.v_max * config.horizon + r
-            self._scan_free = ScanFreeDistances(
+                radius = float(interface.action_scaling.v_max) * config.horizon + r
+            scan_free = ScanFreeDistances(
                 interface.lidar.directions,
                 r + self._goal_rule.clearance,
                 radius,
                 self._goal_rule.margin_scale,
             )
+            self.scan_part = ScanFreePart(scan_free)
+            parts.append(self.scan_part)
+        super().__init__(interface, config, factories, interface_provider, parts)
 
     def _local_goal(self, ctx) -> np.ndarray:
-        """SH-MPC's lidar local goal (`planners.mpc.local_goal`), or the goal when off or
-        when the step has no raw scan."""
-        if self._scan_free is None or ctx.ranges is None:
+        """SH-MPC's lidar local goal (`planners.mpc.local_goal`) on the percept's free
+        distances, or the goal when off or when the step has no raw scan."""
+        scan = None if self.scan_part is None else ctx.parts.get(self.scan_part.name)
+        if scan is None:
             return ctx.goal
-        dirs, free = self._scan_free(ctx.ranges, ctx.rotation)
+        dirs, free = scan
         rule = self._goal_rule
         return local_goal(ctx.x0[:3], ctx.goal, dirs, free, rule.scale, rule.margin)
 
     @property
-    def last_ellipsoids(self):
-        return self.constraint.last_ellipsoids
+    def last_ellipsoids(self) -> list:
+        """The latest step's ellipsoids (from `last_percept`); [] before the first step."""
+        if self.last_percept is None:
+            return []
+        return self.constraint.ellipsoids(self.last_percept)
 
 
 def _n_samples(config: MPCPlannerConfig) -> int:

@@ -26,6 +26,7 @@ from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.mpc.sh_constraint import SHConstraint
+from planners.perception.sh import SHRegionPart
 
 
 @dataclass(frozen=True)
@@ -133,34 +134,26 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             agent_radius=r_agent + config.safety_margin + config.moving_obstacle_margin,
             **dict(config.fit_options),
         )
-        self.free_space.prepare(interface.lidar.directions)  # pattern tables, off the loop
+        self.sh_part = SHRegionPart(self.free_space, interface.lidar.directions)
         self.sh_constraint = SHConstraint(
             config.sh_order,
-            self._fit,
             eps=config.eps,
             shrink=config.constraint_margin,
             growth=config.obstacle_speed,
             growth_horizon=config.obstacle_growth_horizon,
+            part=self.sh_part.name,
         )
         factories = [self.sh_constraint]
         self.bounds = BoundsConstraint(config.bounds_margin) if config.respect_bounds else None
         if self.bounds is not None:
             factories.append(self.bounds)
-        super().__init__(interface, config, factories, interface_provider)
-
-    def _fit(self, points: np.ndarray, ctx: Any):
-        """The region for this step: from the lidar's fixed body pattern when the context
-        has the raw scan (cached pattern work), else from the world-aligned cloud."""
-        if ctx is not None and ctx.ranges is not None and ctx.rotation is not None:
-            dirs = self.interface.lidar.directions
-            return self.free_space.fit_directions(dirs, ctx.ranges, ctx.rotation)
-        return self.free_space.fit(points)
+        super().__init__(interface, config, factories, interface_provider, [self.sh_part])
 
     def _escape(self, ctx, rec):
         from planners.sh import FitStatus
 
-        region = self.sh_constraint.last_region
-        if region is None or region.status is not FitStatus.INFEASIBLE:
+        region = ctx.parts[self.sh_part.name]
+        if region.status is not FitStatus.INFEASIBLE:
             return None
         rec.info["escape_direction"] = None
         if not self.config.escape or region.scan is None:
@@ -190,8 +183,8 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         """The shared lidar local-goal rule (`planners.mpc.local_goal`) on the fit's own
         erosion (`region.scan`, no second pass over the rays), with the region's radius as
         the free distance towards the goal."""
-        region = self.sh_constraint.last_region
-        free = None if region is None else region.scan
+        region = ctx.parts[self.sh_part.name]
+        free = region.scan
         if not self.config.local_goal or free is None or free.directions.shape[0] == 0:
             return ctx.goal
         p0 = np.asarray(ctx.x0[:3], dtype=float)
@@ -212,7 +205,8 @@ class SHMPCPlanner(RecedingHorizonPlanner):
 
     @property
     def last_region(self):
-        return self.sh_constraint.last_region
+        """The latest step's `SHRegion` (from `last_percept`), or None before the first."""
+        return None if self.last_percept is None else self.last_percept.parts[self.sh_part.name]
 
 
 def make_sh_mpc(env: Any, **config: Any) -> SHMPCPlanner:

@@ -13,6 +13,14 @@ Observation (a `gymnasium.spaces.Dict` of float32 Boxes):
 |       |       | angular velocity (10-12); all in the world frame            | rad/s      |
 | goal  | (3,)  | goal position minus drone position, world frame             | m          |
 | lidar | (n,)  | range along each fixed body-frame ray; no hit = `max_range` | m          |
+
+Non-finite rays (one meaning, used by every planner): the env itself never returns
+one (a ray with no hit within `max_range` reads exactly `max_range`), but a faulty
+sensor or a fault-injection wrapper may. A NaN or +/-inf range (or a negative one)
+is *unknown*: nothing is known along that ray, so it is neither a hit nor free
+space. Free-space models drop it (it bounds nothing and proves nothing free); free
+distances along it are 0 m (no motion is justified by it). `ray_known(ranges)` is the
+one test for it.
 """
 
 from __future__ import annotations
@@ -45,6 +53,21 @@ class ClosedLoopModel:
             raise ValueError(
                 f"ClosedLoopModel needs k > 0 and tau > 0, got k={self.k}, tau={self.tau}"
             )
+
+
+# The env's identified velocity loop (`sh_gym.identify` reproduces it). Stored here,
+# in the plain-data contract, so the env needs no import of the identification script.
+IDENTIFIED = ClosedLoopModel(k=1.0075, tau=0.4233)
+
+
+def ray_known(ranges: np.ndarray) -> np.ndarray:
+    """Boolean mask of lidar rays whose range (m) is known: finite and >= 0.
+
+    A non-finite (NaN, +/-inf) or negative range is unknown: neither a hit nor free
+    (see the module docstring). Shape as `ranges`.
+    """
+    r = np.asarray(ranges, dtype=float)
+    return np.isfinite(r) & (r >= 0.0)
 
 
 @dataclass(frozen=True)

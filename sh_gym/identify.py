@@ -26,9 +26,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sh_gym.contract import VEL, ClosedLoopModel
+from sh_gym.contract import IDENTIFIED, VEL, ClosedLoopModel
 
-IDENTIFIED = ClosedLoopModel(k=1.0075, tau=0.4233)
+__all__ = [
+    "IDENTIFIED",
+    "StepResponse",
+    "first_order_step",
+    "fit_first_order",
+    "identify",
+    "record_step",
+    "relative_rms_error",
+]
 
 
 @dataclass(frozen=True)

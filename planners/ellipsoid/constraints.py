@@ -68,8 +68,12 @@ class _EllipsoidFactory:
         self.source = source
         self.K = int(source.max_obstacles)
         self.n_parameters = self.K * (self.per_obstacle + 1)
-        self.last_ellipsoids: list[Ellipsoid] = []
-        self._last_margin = np.inf
+        self.part = "ellipsoids"  # the perception part whose output this factory reads
+
+    def ellipsoids(self, context: StepContext) -> list[Ellipsoid]:
+        """This step's ellipsoids: the perception part's output, else from the source."""
+        ells = context.parts.get(self.part)
+        return self.source.ellipsoids(context) if ells is None else ells
 
     def _slot(self, params, k):
         n = self.per_obstacle + 1
@@ -93,8 +97,7 @@ class _EllipsoidFactory:
         return ConstraintBlock(g, np.zeros(self.K * m), np.full(self.K * m, np.inf))
 
     def numeric_parameters(self, context: StepContext) -> np.ndarray:
-        ells = self.source.ellipsoids(context)
-        self.last_ellipsoids = ells
+        ells = self.ellipsoids(context)
         x = np.asarray(context.x0, dtype=float)[0:3]
         parked = Ellipsoid(x - np.array([0.0, 0.0, _PARKED_DEPTH]), np.eye(3), np.ones(3))
         out = []
@@ -102,14 +105,13 @@ class _EllipsoidFactory:
             active = k < len(ells)
             e = ells[k] if active else parked
             out += [self._slot_numbers(e, context), [1.0 if active else 0.0]]
-        self._last_margin = min((float(e.radial_distance(x)[0]) for e in ells), default=np.inf)
         return np.concatenate(out)
 
-    def describe(self) -> dict:
-        return {
-            "n_ellipsoids": len(self.last_ellipsoids),
-            "nearest_ellipsoid_m": self._last_margin,
-        }
+    def describe(self, context: StepContext) -> dict:
+        ells = self.ellipsoids(context)
+        x = np.asarray(context.x0, dtype=float)[0:3]
+        nearest = min((float(e.radial_distance(x)[0]) for e in ells), default=np.inf)
+        return {"n_ellipsoids": len(ells), "nearest_ellipsoid_m": nearest}
 
 
 class EllipsoidConstraint(_EllipsoidFactory):

@@ -9,10 +9,12 @@ every step:
   seconds, and its own symbolic parameter vector `params` (n_parameters, 1).
   It returns a `ConstraintBlock`: expressions g (m, 1) with numeric bounds
   lb <= g <= ub.
-- `numeric_parameters(context)` turns the step's perception (`StepContext`)
-  into the (n_parameters,) float vector for `params`. Anything expensive the
-  factory does per step (fitting a region, clustering points) happens here;
-  the planner times it as the "fit" stage.
+- `numeric_parameters(context)` turns the step's perception output (`StepContext`,
+  built once per step by `planners.perception.Perception`) into the (n_parameters,)
+  float vector for `params`: a pure function of the context, no state kept. The
+  expensive per-step work (fitting a region, clustering points) is a perception part
+  whose output the factory reads from `context.parts`.
+- `describe(context)`: per-step facts for the record, from the same context.
 
 The SH star-convex constraint (`planners.mpc.sh_constraint`) and the ellipsoid
 baselines are factories; the model, cost, solver and fallback are shared.
@@ -20,7 +22,7 @@ baselines are factories; the model, cost, solver and fallback are shared.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
 import casadi as ca
@@ -70,6 +72,11 @@ class StepContext:
     rotation: (3, 3) body -> world rotation at measurement time, or None; with `ranges`
         it lets a factory work in the lidar's fixed body-frame pattern
         (`points == (ranges[:, None] * directions) @ rotation.T`).
+    n_unknown_rays: rays with a non-finite or negative range (unknown, see
+        `sh_gym.contract.ray_known`).
+    parts: the perception parts' outputs by part name (e.g. "sh": the `SHRegion`,
+        "ellipsoids": the inflated ellipsoids, "scan_free": (directions, free distances)),
+        filled once per step by `planners.perception.Perception.perceive`.
     """
 
     x0: np.ndarray
@@ -81,6 +88,8 @@ class StepContext:
     time: float = 0.0
     ranges: np.ndarray | None = None
     rotation: np.ndarray | None = None
+    n_unknown_rays: int = 0
+    parts: dict = field(default_factory=dict)
 
 
 @runtime_checkable
@@ -94,7 +103,7 @@ class ConstraintFactory(Protocol):
 
     def numeric_parameters(self, context: StepContext) -> np.ndarray: ...
 
-    def describe(self) -> dict:
+    def describe(self, context: StepContext) -> dict:
         """Per-step facts for the planner's record (status flags etc.); may be empty."""
         ...
 
@@ -123,7 +132,7 @@ class BallConstraint:
         c, r = self._centre_radius(context)
         return np.concatenate([np.asarray(c, dtype=float).reshape(3), [float(r)]])
 
-    def describe(self) -> dict:
+    def describe(self, context: StepContext) -> dict:
         return {}
 
 
@@ -162,7 +171,7 @@ class BoundsConstraint:
     def numeric_parameters(self, context: StepContext) -> np.ndarray:
         return np.concatenate(self.box(context.interface))
 
-    def describe(self) -> dict:
+    def describe(self, context: StepContext) -> dict:
         return {}
 
 

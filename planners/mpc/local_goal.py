@@ -29,6 +29,7 @@ import numpy as np
 
 from planners.sh.preprocess import DirectionIndex, angular_margin, erode_geometric
 from planners.sh.sampling import angular_spacing
+from sh_gym.contract import ray_known
 
 __all__ = ["LocalGoalConfig", "ScanFreeDistances", "local_goal"]
 
@@ -133,16 +134,20 @@ class ScanFreeDistances:
     def __call__(self, ranges: np.ndarray, rotation: np.ndarray | None = None):
         """(world-aligned directions (n, 3), free distances (n,) >= 0) for one scan.
 
-        ranges: (n,) m along the body-frame pattern (no-hit rays at max range; NaN or
-        negative count as no hit). rotation: (3, 3) body -> world (None: identity).
-        Erosion is rotation invariant, so it runs in the body frame.
+        ranges: (n,) m along the body-frame pattern (no-hit rays at max range). A NaN,
+        inf or negative range is unknown (`sh_gym.contract.ray_known`): it adds no
+        obstacle point and its own free distance is 0 (nothing proves it free).
+        rotation: (3, 3) body -> world (None: identity). Erosion is rotation invariant,
+        so it runs in the body frame.
         """
         rg = np.asarray(ranges, dtype=float).reshape(-1)
         if rg.shape[0] != self.directions.shape[0]:
             raise ValueError(f"need {self.directions.shape[0]} ranges, got {rg.shape[0]}")
-        rg = np.where(np.isfinite(rg) & (rg >= 0), np.minimum(rg, self.radius), self.radius)
+        known = ray_known(rg)
+        rg = np.where(known, np.minimum(rg, self.radius), self.radius)
         free = erode_geometric(self.index, self.directions, rg, self.agent_radius, self.cap)
         if self.margin_scale > 0:
             free = angular_margin(free, self.spacing, self.margin_scale)
+        free = np.where(known, free, 0.0)
         u = self.directions if rotation is None else self.directions @ np.asarray(rotation).T
         return u, np.maximum(free, 0.0)

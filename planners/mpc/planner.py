@@ -1,10 +1,15 @@
 """The receding-horizon loop shared by every MPC planner (SH-MPC, ellipsoid baselines).
 
-Each decision step, as a block diagram:
+Each decision step, as a block diagram (each arrow plain data):
 
-    observation -> preprocess (state, goal, lidar cloud) -> fit (each factory's
-    numeric parameters) -> solve (primary, then Ipopt) -> fallback (plan tail /
-    stop) -> action = ActionScaling.to_action(u_0)
+    observation -> perception (`planners.perception.Perception.perceive`: state, goal,
+    world-aligned cloud, then every perception part once: SH region + status, free
+    distances, ellipsoids) -> constraints + cost (each factory's numeric parameters and
+    the local goal, pure functions of that one percept) -> solve (primary, then Ipopt)
+    -> fallback (escape / plan tail / stop) -> action = ActionScaling.to_action(u_0)
+
+Timed stages in the record: "preprocess" (the perception stage), "fit" (the factories'
+numeric parameters and the local goal), "solve".
 
 The MPC problem and its solvers are built once in `__init__`; each step only
 feeds numbers. `predict` has the stable-baselines3 signature and accepts single
@@ -27,7 +32,9 @@ from planners.mpc.local_goal import LocalGoalConfig
 from planners.mpc.model import INPUT_DIM, LinearModel
 from planners.mpc.problem import InputBound, MPCConfig, build_problem
 from planners.mpc.solvers import MPCSolver, SolverConfig, SolverKind
-from sh_gym.contract import POS, QUAT, VEL, quat_to_matrix
+from planners.perception import Perception, PerceptionPart
+from planners.protocol import StepRecord as BaseStepRecord
+from sh_gym.contract import POS, VEL
 
 
 @dataclass(frozen=True)
@@ -107,9 +114,12 @@ class MPCPlannerConfig:
         )
 
 
-@dataclass
-class StepRecord:
-    """What happened in one decision step. Times in ms; command in m/s (world).
+@dataclass(kw_only=True)
+class StepRecord(BaseStepRecord):
+    """What happened in one MPC decision step. Times in ms; command in m/s (world).
+
+    A `planners.protocol.StepRecord` (success, fallback, status, error: what the harness
+    reads; `timings_ms()` = preprocess_ms, fit_ms, solve_ms, total_ms), plus:
 
     solver: the primary solver's name; status: its return status (then the
     fallback solver's, after " | "); success: a solver solution was used;
@@ -124,10 +134,7 @@ class StepRecord:
     step: int
     time: float
     solver: str
-    status: str
-    success: bool
     iterations: int
-    fallback: str
     violation: float
     command: np.ndarray
     preprocess_ms: float = 0.0
@@ -137,6 +144,14 @@ class StepRecord:
     plan: np.ndarray | None = None
     info: dict = field(default_factory=dict)
     cpu_ms: dict = field(default_factory=dict)
+
+    def timings_ms(self) -> dict[str, float]:
+        return {
+            "preprocess_ms": self.preprocess_ms,
+            "fit_ms": self.fit_ms,
+            "solve_ms": self.solve_ms,
+            "total_ms": self.total_ms,
+        }
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -163,6 +178,8 @@ class RecedingHorizonPlanner:
     flight bounds, which differ between Corridor seeds; the oracle's obstacles, which move)
     is never that of the episode the planner was built in. None: keep `interface`. The
     lidar pattern, agent radius and closed-loop model the problem was built for are fixed.
+    perception_parts: the perception stage's parts (`planners.perception`), run once per
+    step before the factories; `perception` is the stage, `last_percept` its latest output.
     """
 
     def __init__(
@@ -171,8 +188,11 @@ class RecedingHorizonPlanner:
         config: MPCPlannerConfig,
         factories: Sequence[ConstraintFactory],
         interface_provider: Callable[[], Any] | None = None,
+        perception_parts: Sequence[PerceptionPart] = (),
     ) -> None:
         self.interface = interface
+        self.perception = Perception(perception_parts)
+        self.last_percept = None
         self._provider = interface_provider
         self.config = config
         self.factories = tuple(factories)
@@ -188,7 +208,9 @@ class RecedingHorizonPlanner:
 
     # ---- SB3 policy API -------------------------------------------------------------
     def reset(self) -> None:
-        """Forget plans, warm starts and records (call at episode start)."""
+        """Forget plans, warm starts, records and perception state (call at episode start)."""
+        self.perception.reset()
+        self.last_percept = None
         self._memories.clear()
         self.records.clear()
         self.last_record = None
@@ -216,21 +238,30 @@ class RecedingHorizonPlanner:
         mem = self._memories.setdefault(index, _Memory())
         t_now = mem.step * float(self.interface.decision_dt)
         t0 = time.perf_counter()
-        self._cpu0 = time.thread_time()
+        c0 = time.thread_time()
         rec = StepRecord(
-            mem.step, t_now, self.config.solver.value, "", False, -1, "", np.inf, np.zeros(3)
+            step=mem.step,
+            time=t_now,
+            solver=self.config.solver.value,
+            status="",
+            success=False,
+            iterations=-1,
+            fallback="",
+            violation=np.inf,
+            command=np.zeros(3),
         )
         try:
-            u = self._plan(mem, obs, t_now, rec, t0)
+            u = self._plan(mem, obs, t_now, rec, t0, c0)
         except Exception as exc:  # never raise in the control loop
             u = np.zeros(INPUT_DIM)
-            rec.status += f" | exception: {type(exc).__name__}: {exc}"
+            rec.error = f"{type(exc).__name__}: {exc}"
+            rec.status += f" | exception: {rec.error}"
             rec.fallback, rec.success, rec.plan = Fallback.STOP.value, False, None
         if not np.all(np.isfinite(u)):
             u, rec.fallback = np.zeros(INPUT_DIM), Fallback.STOP.value
         rec.command = np.asarray(u, dtype=float)
         rec.total_ms = 1e3 * (time.perf_counter() - t0)
-        rec.cpu_ms["total"] = 1e3 * (time.thread_time() - self._cpu0)
+        rec.cpu_ms["total"] = 1e3 * (time.thread_time() - c0)
         mem.step += 1
         self.last_record = rec
         self.records.append(rec)
@@ -238,30 +269,24 @@ class RecedingHorizonPlanner:
             del self.records[0]
         return self.interface.action_scaling.to_action(u, 0.0)
 
-    def _plan(self, mem: _Memory, obs: dict, t_now: float, rec: StepRecord, t0: float):
+    def _plan(self, mem: _Memory, obs: dict, t_now: float, rec: StepRecord, t0: float, c0: float):
         pr, cfg = self.problem, self.problem.config
-        c0 = self._cpu0
-        # Preprocess: state, goal, cloud.
+        # Perception: state, goal, cloud, then every part once (one output object).
         s = np.asarray(obs["state"], dtype=float)
         x0 = np.concatenate([s[POS], s[VEL]])
         goal = np.asarray(obs["goal"], dtype=float) + x0[:3]
-        lidar = self.interface.lidar
-        ranges = np.asarray(obs["lidar"], dtype=float)
-        # A faulty sensor's NaN/inf rays: counted here for every planner's record (the
-        # factories then treat them as no-hit or invalid, each in its own way).
-        rec.info["lidar_n_nonfinite"] = int(np.count_nonzero(~np.isfinite(ranges)))
-        rot = quat_to_matrix(s[QUAT])
-        points = (ranges[:, None] * lidar.directions) @ rot.T  # = lidar_points(world-aligned)
-        hits = ranges < lidar.max_range * (1.0 - 1e-6)
         guess = self._guess(mem, x0, goal, t_now)
         prev = self.model.sample_positions(x0, guess)
-        ctx = StepContext(x0, goal, points, hits, self.interface, prev, t_now, ranges, rot)
+        ctx = self.perception.perceive(obs, self.interface, prev, t_now)
+        self.last_percept = ctx
+        # Unknown (NaN/inf) rays, counted for every planner's record (sh_gym.contract).
+        rec.info["lidar_n_nonfinite"] = ctx.n_unknown_rays
         t1, c1 = time.perf_counter(), time.thread_time()
         rec.preprocess_ms, rec.cpu_ms["preprocess"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
-        # Fit: each factory's numbers for this step.
+        # Constraints: each factory's numbers for this step, from the percept alone.
         thetas = [f.numeric_parameters(ctx) for f in self.factories]
         for f in self.factories:
-            rec.info.update(f.describe())
+            rec.info.update(f.describe(ctx))
         escape = self._escape(ctx, rec)
         if escape is not None:  # no admissible region: a planner-specific move, no solve
             t2, c2 = time.perf_counter(), time.thread_time()
@@ -327,7 +352,7 @@ class RecedingHorizonPlanner:
         """A command (3,) m/s that replaces the solve this step, or None (solve as usual).
 
         A nonzero command is recorded as fallback "escape", a zero one as "stop".
-        Called after the fit; SH-MPC uses it to back out of an infeasible region.
+        Reads the step's percept `ctx`; SH-MPC uses it to back out of an infeasible region.
         """
         return None
 

@@ -9,14 +9,12 @@ drone's position at measurement time, where the region was fitted):
 `rho >= |d|` makes this a (by at most eps) conservative version of
 |p - p0| <= r_SH((p - p0)/|p - p0|) that stays smooth at p = p0 (the direction
 u never divides by zero; its gradient is bounded by 1/eps). Parameters:
-[c ((L+1)^2), p0 (3)]. `c` comes from `SHFreeSpace.fit` on the body-centred,
-world-aligned point cloud each step.
+[c ((L+1)^2), p0 (3)]. `c` is the region the perception stage fitted this step
+(`planners.perception.sh.SHRegionPart`, body-centred, world-aligned), read from
+`context.parts[part]`: the factory keeps no state.
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable
-from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -38,13 +36,13 @@ def sh_radius_function(order: int, eps: float) -> ca.Function:
 class SHConstraint:
     """Star-convex SH constraint at every sample (knots and intermediate points).
 
-    order: SH degree L. eps: smoothing length (m). fit: a callable
-    (points (n, 3), StepContext) -> region with `.coefficients` ((L+1)^2,), e.g. a
-    bound `SHFreeSpace.fit`. shrink (m): require r_SH - rho >= shrink, so plans stop
-    short of the region's boundary. growth (m/s), growth_horizon (s): a sample t s ahead
-    must keep growth * min(t, growth_horizon) more (radially), so that an obstacle moving
-    towards the plan at up to `growth` since the scan has not reached it there (0, the
-    default: a static world). The last region is kept in `last_region`.
+    order: SH degree L. eps: smoothing length (m). part: the perception part whose
+    output (a region with `.coefficients` ((L+1)^2,) and `.status`) this step's
+    `context.parts[part]` holds (default "sh"). shrink (m): require r_SH - rho >= shrink,
+    so plans stop short of the region's boundary. growth (m/s), growth_horizon (s): a
+    sample t s ahead must keep growth * min(t, growth_horizon) more (radially), so that an
+    obstacle moving towards the plan at up to `growth` since the scan has not reached it
+    there (0, the default: a static world).
     """
 
     name = "sh"
@@ -52,11 +50,12 @@ class SHConstraint:
     def __init__(
         self,
         order: int,
-        fit: Callable[[np.ndarray, StepContext], Any],
+        *,
         eps: float = 1e-3,
         shrink: float = 0.0,
         growth: float = 0.0,
         growth_horizon: float = 0.5,
+        part: str = "sh",
     ) -> None:
         from planners.sh import n_coefficients
 
@@ -73,8 +72,7 @@ class SHConstraint:
         self.growth, self.growth_horizon = float(growth), float(growth_horizon)
         self.n_coefficients = n_coefficients(self.order)
         self.n_parameters = self.n_coefficients + 3
-        self._fit = fit
-        self.last_region: Any = None
+        self.part = str(part)
 
     def build(self, positions, times, params) -> ConstraintBlock:
         c, p0 = params[: self.n_coefficients], params[self.n_coefficients :]
@@ -85,14 +83,23 @@ class SHConstraint:
         ahead = np.minimum(np.asarray(times, dtype=float), self.growth_horizon)
         return ConstraintBlock(g, self.shrink + self.growth * ahead, np.full(m, np.inf))
 
+    def region(self, context: StepContext):
+        """This step's region from the perception output (`KeyError` if it has none)."""
+        try:
+            return context.parts[self.part]
+        except KeyError:
+            raise KeyError(
+                f"SHConstraint needs perception part {self.part!r}; the step has "
+                f"{sorted(context.parts)}"
+            ) from None
+
     def numeric_parameters(self, context: StepContext) -> np.ndarray:
-        region = self._fit(context.points, context)
-        self.last_region = region
+        region = self.region(context)
         coeffs = np.asarray(region.coefficients, dtype=float).reshape(self.n_coefficients)
         return np.concatenate([coeffs, np.asarray(context.x0, dtype=float)[0:3]])
 
-    def describe(self) -> dict:
-        region = self.last_region
+    def describe(self, context: StepContext) -> dict:
+        region = context.parts.get(self.part)
         if region is None:
             return {}
         status = getattr(region, "status", None)

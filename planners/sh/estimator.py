@@ -35,6 +35,7 @@ from planners.sh.preprocess import (
 )
 from planners.sh.region import FitStatus, SHRegion
 from planners.sh.sampling import angular_spacing
+from sh_gym.contract import ray_known
 
 __all__ = ["Erosion", "SHFreeSpace", "FreeDistances"]
 
@@ -171,20 +172,18 @@ class SHFreeSpace:
 
         Two slots: the prepared (or first) pattern stays while an odd scan (e.g. one with
         invalid rays dropped) goes through the second, so it does not evict the tables.
-        ``self._cache["pattern"]`` is the pattern of the latest call.
+        The pattern is returned to the caller, never left for a later call to read.
         """
         for slot in ("main", "other"):
             cached = self._cache.get(slot)
             if cached is not None and cached.index.directions.shape == dirs.shape:
                 if np.array_equal(cached.index.directions, dirs):
                     cached.uses += 1
-                    self._cache["pattern"] = cached
                     return cached
         index = DirectionIndex(dirs)
         spacing = angular_spacing(dirs, k=self.margin_neighbours)
         pat = _Pattern(index, spacing, direction_buckets(dirs))
         self._cache["other" if "main" in self._cache else "main"] = pat
-        self._cache["pattern"] = pat
         return pat
 
     def prepare(self, directions: np.ndarray) -> None:
@@ -230,7 +229,14 @@ class SHFreeSpace:
         rotation invariant), so a fixed lidar pattern keeps its cached KD-tree, spacing,
         buckets and pair tables from scan to scan; ``directions`` of the result are rotated
         to the fit frame, ``sphere_upper`` stays at the sensor-frame sphere points.
+        Unknown rays (NaN/inf/negative range, `sh_gym.contract.ray_known`) are dropped.
         """
+        return self._preprocess(directions, ranges, rotation)[0]
+
+    def _preprocess(
+        self, directions: np.ndarray, ranges: np.ndarray, rotation: np.ndarray | None
+    ) -> tuple[FreeDistances, _Pattern]:
+        """`free_distances` and the ray pattern (of the valid rays) it ran on."""
         u = np.asarray(directions, dtype=np.float64)
         rg = np.asarray(ranges, dtype=np.float64).ravel()
         if u.ndim != 2 or u.shape[1] != 3 or u.shape[0] != rg.size:
@@ -239,7 +245,7 @@ class SHFreeSpace:
         if rot is not None and rot.shape != (3, 3):
             raise ValueError(f"rotation must be (3, 3), got {rot.shape}")
         norm = np.linalg.norm(u, axis=1)
-        valid = np.isfinite(norm) & (norm > 0.0) & np.isfinite(rg) & (rg >= 0.0)
+        valid = np.isfinite(norm) & (norm > 0.0) & ray_known(rg)
         u = u[valid] / norm[valid, None]
         rg = np.minimum(rg[valid], self.radius)
         n_invalid = int((~valid).sum())
@@ -259,9 +265,10 @@ class SHFreeSpace:
         if upper is not None:
             upper = np.clip(upper, 0.0, self.bound)
         u_fit = u if rot is None else u @ rot.T
-        return FreeDistances(
+        pre = FreeDistances(
             u_fit, np.maximum(free, 0.0), blocked, upper, n_invalid, buckets=buckets, ranges=rg
         )
+        return pre, pat
 
     def escape_direction(
         self, pre: FreeDistances, limit: np.ndarray | None = None
@@ -329,7 +336,7 @@ class SHFreeSpace:
         rotation: np.ndarray | None = None,
     ) -> SHRegion:
         t0 = time.perf_counter()
-        pre = self.free_distances(directions, ranges, rotation)
+        pre, pat = self._preprocess(directions, ranges, rotation)
         t1 = time.perf_counter()
         n_invalid = n_bad + pre.n_invalid
         info: dict[str, Any] = {"solver": self.solver.value, "method": self.method.value}
@@ -361,7 +368,6 @@ class SHFreeSpace:
             )
         # The QP runs in the sensor frame (fixed pattern: cached basis, sphere points as
         # eroded there); the solution is then rotated exactly to the fit frame.
-        pat = self._cache["pattern"]  # set by free_distances for this scan's valid rays
         if pat.basis is None:
             pat.basis = real_sh(self.order, pat.index.directions)
         x, rounds = self.lsq.solve(pat.basis, d, upper, pat.buckets)

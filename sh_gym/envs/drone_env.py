@@ -12,10 +12,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sh_gym.contract import STATE_DIM, ActionScaling, ClosedLoopModel, PlannerInterface
+from sh_gym.contract import (
+    IDENTIFIED,
+    STATE_DIM,
+    ActionScaling,
+    ClosedLoopModel,
+    PlannerInterface,
+)
 from sh_gym.envs.camera import camera_fov, camera_pose
 from sh_gym.envs.config import ActionType, CameraView, RewardConfig
-from sh_gym.identify import IDENTIFIED
 from sh_gym.scenarios.types import ScenarioSpec, at_time
 from sh_gym.sim.controller import ControllerGains, RateController, VelocityController
 from sh_gym.sim.quadrotor import GRAVITY, MotorModel, QuadrotorParams
@@ -301,20 +306,34 @@ class DroneNavEnv(gym.Env):
 
     # ------------------------------------------------------------ planners
     def planner_interface(self) -> PlannerInterface:
-        """Plain data for planners: lidar, agent radius, scaling, model, obstacles now."""
-        spec = self.spec_scenario
+        """Plain data for planners: lidar, agent radius, scaling, model, obstacles now.
+
+        Works before the first `reset()` (a planner may be built on a fresh env, as SB3
+        users do): the episode-independent fields (lidar, agent radius, action scaling,
+        closed-loop model, decision dt) are always set; the episode's own fields
+        (obstacles, goal tolerance, bounds) are those of the fixed scenario if there is
+        one, else, until the first reset, no obstacles, NaN goal tolerance and unbounded
+        (+/-inf) bounds. Re-read it after each reset (and each step, for moving obstacles).
+        """
+        spec = self.spec_scenario if self.spec_scenario is not None else self._fixed_spec
         if spec is None:
-            raise RuntimeError("DroneNavEnv: call reset() before planner_interface()")
+            inf = float("inf")
+            obstacles, tol, lo, hi = (), float("nan"), (-inf,) * 3, (inf,) * 3
+        else:
+            obstacles = tuple(self._obstacles_now) if self.spec_scenario else tuple(spec.obstacles)
+            tol = float(spec.goal_tolerance)
+            lo = tuple(float(x) for x in spec.bounds_min)
+            hi = tuple(float(x) for x in spec.bounds_max)
         return PlannerInterface(
             lidar=self._lidar_spec,
             agent_radius=self.airframe.agent_radius,
             action_scaling=self.action_scaling,
             closed_loop=self.closed_loop,
             decision_dt=self.dt,
-            obstacles=tuple(self._obstacles_now),
-            goal_tolerance=float(spec.goal_tolerance),
-            bounds_min=tuple(float(x) for x in spec.bounds_min),
-            bounds_max=tuple(float(x) for x in spec.bounds_max),
+            obstacles=obstacles,
+            goal_tolerance=tol,
+            bounds_min=lo,
+            bounds_max=hi,
         )
 
     # ------------------------------------------------------------ internals
