@@ -7,8 +7,11 @@ reuses, per process) the env and the planner, resets the env with `seed` (which
 makes the episode reproducible), flies until the env terminates or truncates, the
 time limit passes, or the drone is stuck, and returns the metrics of
 `evaluation.metrics` plus the per-step trajectory. Planning time is measured
-around `predict` here, for every planner; stage timings (`*_ms` keys), solver
-failures and fallbacks come from the planner's `last_record` when it has one.
+around `predict` here, for every planner. The planner contract is
+`planners.protocol`: a planner needs only `predict`; its `reset()` is called after each
+`env.reset` if it has one, and its `last_record` (a `planners.protocol.StepRecord`, or
+None) gives the stage timings (`timings_ms()`), solver failures (`solver_failed`),
+fallbacks (`fell_back`) and status, when it has one.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from evaluation.metrics import (
     plan_time_stats,
     stuck_step,
 )
+from planners.protocol import as_step_record
 
 ENV_NAMESPACE = "ShGym"
 FILE_ENV_ID = "ShGym/Scenario-v0"
@@ -157,9 +161,8 @@ def _build(ref: ScenarioRef, planner_name: str, cfg: RolloutConfig) -> tuple[Any
     extra = {"render_mode": "rgb_array"} if cfg.render else {}
     env = gym.make(ref.env_id, **ref.kwargs, **extra)
     try:
-        # planners read env.unwrapped.planner_interface() when built, which needs a
-        # reset env; every episode then starts with its own env.reset(seed=...)
-        env.reset(seed=0)
+        # planners may be built on a fresh env (planner_interface() works before reset);
+        # every episode starts with its own env.reset(seed=...)
         planner = planners.make(planner_name, env, **cfg.planner_config)
     except BaseException:
         env.close()
@@ -209,16 +212,6 @@ def _discard(pair: tuple[Any, Any]) -> None:
         pass
 
 
-def _record_dict(record: Any) -> dict[str, Any]:
-    if record is None:
-        return {}
-    if dataclasses.is_dataclass(record) and not isinstance(record, type):
-        return dataclasses.asdict(record)
-    if isinstance(record, dict):
-        return record
-    return dict(getattr(record, "__dict__", {}))
-
-
 def obstacle_to_dict(obstacle: Any) -> dict[str, Any]:
     """A scenario obstacle (frozen dataclass) as a JSON-able dict with a "type" key."""
     d = dataclasses.asdict(obstacle)
@@ -255,7 +248,9 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
 
     env, planner = pair
     obs, info = env.reset(seed=seed)
-    planner.reset()
+    reset = getattr(planner, "reset", None)
+    if callable(reset):  # optional (planners.protocol)
+        reset()
     pi = env.unwrapped.planner_interface()
     dt = float(pi.decision_dt)
     max_steps = math.inf if cfg.time_limit_s is None else int(round(cfg.time_limit_s / dt))
@@ -279,11 +274,11 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
             obs, state=policy_state, episode_start=np.array([step == 0]), deterministic=True
         )
         plan_ms.append((time.perf_counter() - t0) * 1e3)
-        rec = _record_dict(getattr(planner, "last_record", None))
-        stages.append({k: float(v) for k, v in rec.items() if k.endswith("_ms") and _num(v)})
-        failed.append(_solver_failed(rec))
-        fell_back.append(str(rec.get("fallback", "none")).lower() not in _NO_FALLBACK)
-        status.append(str(rec.get("status", "")))
+        rec = as_step_record(getattr(planner, "last_record", None))
+        stages.append({k: float(v) for k, v in rec.timings_ms().items() if _num(v)})
+        failed.append(rec.solver_failed)
+        fell_back.append(rec.fell_back)
+        status.append(str(rec.status))
         obs, _reward, terminated, truncated, info = env.step(action)
         step += 1
         actions.append(np.asarray(action, dtype=float).ravel())
@@ -356,18 +351,6 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     result.trajectory = traj
     result.frames = frames
     return result
-
-
-_NO_FALLBACK = frozenset({"none", "", "false"})
-
-
-def _solver_failed(rec: dict[str, Any]) -> bool:
-    """`solver_failed` if the record has it, else `not success` (planners.mpc's StepRecord)."""
-    if "solver_failed" in rec:
-        return bool(rec["solver_failed"])
-    if "success" in rec:
-        return not bool(rec["success"])
-    return False
 
 
 def _plain(info: dict[str, Any]) -> dict[str, Any]:

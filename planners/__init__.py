@@ -1,22 +1,52 @@
 """Planners for sh_gym envs: SH-MPC, ellipsoid baselines, RL policies.
 
-`planners.make(name, env, **config)` builds a registered planner; every planner
-has the stable-baselines3 `predict(obs, state=None, episode_start=None,
-deterministic=True) -> (action, state)` signature.
+`planners.make(name, env, **overrides)` builds a registered planner (on a fresh or a
+reset env); overrides are nested dicts or dotted keys of its config
+(`planners.describe(name)` lists every field with unit, default and doc). Every planner
+is a `planners.Planner`: the stable-baselines3 `predict(obs, state=None,
+episode_start=None, deterministic=True) -> (action, state)`, with optional `reset()`
+and `last_record` (a `planners.StepRecord`); see `planners.protocol`.
 """
 
-from planners.registry import distinct, make, register, registered
+from planners.config import ConfigError, Knob
+from planners.protocol import Planner, StepRecord
+from planners.registry import config_of, describe, distinct, make, register, registered
 
-register("sh-mpc", "planners.sh_mpc:make_sh_mpc")
-register("sh-mpc-moving", "planners.sh_mpc:make_sh_mpc_moving")
+__all__ = [
+    "ConfigError",
+    "Knob",
+    "Planner",
+    "StepRecord",
+    "config_of",
+    "describe",
+    "distinct",
+    "make",
+    "register",
+    "registered",
+]
 
-__all__ = ["distinct", "make", "register", "registered"]
-
-register("goal-seeker", "planners.greedy:make_goal_seeker")
-register("ellipsoid-disjunctive", "planners.ellipsoid_mpc:make_ellipsoid_disjunctive")
-register("ellipsoid-mpc", "planners.ellipsoid_mpc:make_ellipsoid_mpc")
-register("ellipsoid-tangent", "planners.ellipsoid_mpc:make_ellipsoid_tangent")
-register("halfspace-mpc", "planners.ellipsoid_mpc:make_ellipsoid_tangent")  # the issue's name
+register("sh-mpc", "planners.sh_mpc:make_sh_mpc", config="planners.sh_mpc:SHMPCConfig")
+# SH-MPC with moving-obstacle margins for obstacles up to 0.8 m/s (the built-in Dynamic
+# scenario's default top speed), as a documented preset of the registered variant.
+register(
+    "sh-mpc-moving",
+    "planners.sh_mpc:make_sh_mpc",
+    config="planners.sh_mpc:SHMPCConfig",
+    preset={"moving.speed": 0.8},
+)
+register(
+    "goal-seeker", "planners.greedy:make_goal_seeker", config="planners.greedy:GoalSeekerConfig"
+)
+_ELL = "planners.ellipsoid_mpc:"
+register(
+    "ellipsoid-disjunctive",
+    _ELL + "make_ellipsoid_disjunctive",
+    config=_ELL + "DisjunctiveMPCConfig",
+)
+register("ellipsoid-mpc", _ELL + "make_ellipsoid_mpc", config=_ELL + "EllipsoidMPCConfig")
+register("ellipsoid-tangent", _ELL + "make_ellipsoid_tangent", config=_ELL + "EllipsoidMPCConfig")
+# the issue's name for the tangent baseline
+register("halfspace-mpc", _ELL + "make_ellipsoid_tangent", config=_ELL + "EllipsoidMPCConfig")
 
 register("ppo", "planners.rl.loading:make_ppo")
 register("sac", "planners.rl.loading:make_sac")

@@ -1,12 +1,12 @@
 """Ellipsoid MPC baselines: the SH-MPC's model, cost, horizon and solvers, other constraint.
 
 Each obstacle becomes its bounding ellipsoid inflated by the agent radius
-(`planners.ellipsoid.geometry`), from the env's obstacle list (`source="oracle"`,
-default) or from clusters of the lidar cloud (`source="lidar"`); the nearest
+(`planners.ellipsoid.geometry`), from the env's obstacle list (`perception.kind="oracle"`,
+default) or from clusters of the lidar cloud (`perception.kind="lidar"`); the nearest
 `max_obstacles` enter the MPC as one of three constraints
 (`planners.ellipsoid.constraints`):
 
-    planners.make("ellipsoid-disjunctive", env)   # smooth polytope disjunction (default)
+    planners.make("ellipsoid-disjunctive", env)   # smooth polytope disjunction
     planners.make("ellipsoid-mpc", env)           # (p - c)' E (p - c) >= 1
     planners.make("ellipsoid-tangent", env)       # tangent half-spaces (also "halfspace-mpc")
 
@@ -30,95 +30,47 @@ from typing import Any
 
 import numpy as np
 
+from planners.config import knob, section
 from planners.ellipsoid.constraints import (
     DisjunctiveConstraint,
     EllipsoidConstraint,
     TangentConstraint,
 )
-from planners.ellipsoid.geometry import FACE_SETS, Inflation
-from planners.ellipsoid.sources import EllipsoidSource, LidarClustering, SourceKind
+from planners.ellipsoid.geometry import FACE_SETS
+from planners.ellipsoid.sources import EllipsoidSource
 from planners.mpc.constraints import BoundsConstraint
-from planners.mpc.local_goal import LocalGoalConfig, ScanFreeDistances, local_goal
+from planners.mpc.local_goal import ScanFreeDistances, local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.perception.ellipsoids import EllipsoidPart, ScanFreePart
 
 
 @dataclass(frozen=True)
 class EllipsoidMPCConfig(MPCPlannerConfig):
-    """Ellipsoid-baseline settings: the common MPC fields (`MPCPlannerConfig`) plus
+    """Ellipsoid-baseline settings: the common MPC sections (`MPCPlannerConfig`) plus
 
-    source: "oracle" (env obstacles, current poses) or "lidar" (clustered cloud).
-    max_obstacles: K nearest ellipsoids constrained per step. inflation: "axes"
-    (semi-axes + r, the papers' choice) or "minkowski" (a provable outer bound).
-    cluster_radius (m), spacing_factor, min_points, floor_height (m), min_half_extent (m),
-    assumed_half_depth (m): lidar clustering (`LidarClustering`). respect_bounds /
-    bounds_margin (m): as SH-MPC.
-    local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`, the
-    rule SH-MPC uses, on by default like SH-MPC's, so only the constraint differs);
-    local_goal_scale, local_goal_margin (m), local_goal_clearance (m, extra erosion
-    beyond the agent radius), local_goal_margin_scale (angular margin), local_goal_radius
-    (m, None: v_max * horizon + r): `LocalGoalConfig`'s fields, at SH-MPC's values.
+    perception: where the ellipsoids come from (`EllipsoidSource`: kind "oracle" / "lidar",
+    max_obstacles, inflation, and its lidar `clustering` section). The local goal (on by
+    default like SH-MPC's, so only the constraint differs) erodes the scan by the agent
+    radius plus margins.safety and keeps margins.constraint, at SH-MPC's values; the
+    ellipsoid constraints themselves inflate by the agent radius only.
     """
 
-    source: SourceKind = SourceKind.ORACLE
-    max_obstacles: int = 8
-    inflation: Inflation = Inflation.AXES
-    # Flat copies of the nested settings, so that planners.make(..., **kwargs) reaches them;
-    # their defaults are those of LidarClustering and LocalGoalConfig.
-    cluster_radius: float = LidarClustering.cluster_radius
-    spacing_factor: float = LidarClustering.spacing_factor
-    min_points: int = LidarClustering.min_points
-    floor_height: float = LidarClustering.floor_height
-    min_half_extent: float = LidarClustering.min_half_extent
-    assumed_half_depth: float = LidarClustering.assumed_half_depth
-    local_goal_margin: float = LocalGoalConfig.margin
-    local_goal_clearance: float = LocalGoalConfig.clearance
-    local_goal_margin_scale: float = LocalGoalConfig.margin_scale
-    local_goal_radius: float | None = LocalGoalConfig.radius
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        self.ellipsoid_source()  # validates the source fields
-        self.local_goal_config()
-
-    def local_goal_config(self) -> LocalGoalConfig:
-        return LocalGoalConfig(
-            scale=self.local_goal_scale,
-            margin=self.local_goal_margin,
-            clearance=self.local_goal_clearance,
-            margin_scale=self.local_goal_margin_scale,
-            radius=self.local_goal_radius,
-        )
+    perception: EllipsoidSource = section(EllipsoidSource, "ellipsoid source (perception)")
 
     def ellipsoid_source(self) -> EllipsoidSource:
-        clustering = LidarClustering(
-            cluster_radius=self.cluster_radius,
-            spacing_factor=self.spacing_factor,
-            min_points=self.min_points,
-            floor_height=self.floor_height,
-            min_half_extent=self.min_half_extent,
-            assumed_half_depth=self.assumed_half_depth,
-        )
-        return EllipsoidSource(self.source, self.max_obstacles, self.inflation, clustering)
+        return self.perception
 
 
 @dataclass(frozen=True)
-class DisjunctiveMPCConfig(EllipsoidMPCConfig):
-    """`EllipsoidMPCConfig` plus the disjunctive constraint's fields.
+class DisjunctiveConfig:
+    """The disjunctive constraint (a section of `DisjunctiveMPCConfig`)."""
 
-    alpha: log-sum-exp sharpness (1/m; conservative by at most log(F)/alpha m).
-    face_set: polytope face directions (`geometry.FACE_SETS`). sigma: position
-    covariance (m^2), a (3, 3) nested tuple / array, or None (deterministic, default).
-    delta: risk bound per obstacle for the chance tightening (used when sigma is set).
-    """
-
-    alpha: float = 100.0
-    face_set: str = "box-edges"
-    sigma: Any = None
-    delta: float = 0.05
+    alpha: float = knob(100.0, "1/m", "log-sum-exp sharpness (conservative by <= log(F)/alpha)")
+    face_set: str = knob("box-edges", "-", "polytope face directions (geometry.FACE_SETS)")
+    sigma: Any = knob(None, "m^2", "position covariance (3, 3) or None (deterministic)")
+    delta: float = knob(0.05, "", "risk bound per obstacle for the chance tightening")
 
     def __post_init__(self) -> None:
-        super().__post_init__()
         if not (np.isfinite(self.alpha) and self.alpha > 0):
             raise ValueError(f"alpha must be > 0 (1/m), got {self.alpha!r}")
         if self.face_set not in FACE_SETS:
@@ -130,6 +82,13 @@ class DisjunctiveMPCConfig(EllipsoidMPCConfig):
             if s.shape != (3, 3):
                 raise ValueError(f"sigma must be (3, 3), got shape {s.shape}")
             object.__setattr__(self, "sigma", tuple(map(tuple, s.tolist())))
+
+
+@dataclass(frozen=True)
+class DisjunctiveMPCConfig(EllipsoidMPCConfig):
+    """`EllipsoidMPCConfig` plus the `disjunctive` section (`DisjunctiveConfig`)."""
+
+    disjunctive: DisjunctiveConfig = section(DisjunctiveConfig, "disjunctive constraint")
 
 
 class EllipsoidPlanner(RecedingHorizonPlanner):
@@ -148,18 +107,18 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         self.constraint = constraint
         factories = [constraint]
         if config.respect_bounds:
-            factories.append(BoundsConstraint(config.bounds_margin))
-        self._goal_rule = config.local_goal_config()
+            factories.append(BoundsConstraint(config.margins.bounds))
+        self._goal_rule = config.local_goal
         parts: list = [EllipsoidPart(constraint.source, constraint.part)]
         self.scan_part = None
-        if config.local_goal:
+        if config.local_goal.enabled:
             r = float(interface.agent_radius)
             radius = self._goal_rule.radius
             if radius is None:
-                radius = float(interface.action_scaling.v_max) * config.horizon + r
+                radius = float(interface.action_scaling.v_max) * config.mpc.horizon + r
             scan_free = ScanFreeDistances(
                 interface.lidar.directions,
-                r + self._goal_rule.clearance,
+                r + config.margins.safety,
                 radius,
                 self._goal_rule.margin_scale,
             )
@@ -174,8 +133,8 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         if scan is None:
             return ctx.goal
         dirs, free = scan
-        rule = self._goal_rule
-        return local_goal(ctx.x0[:3], ctx.goal, dirs, free, rule.scale, rule.margin)
+        scale, margin = self._goal_rule.scale, self.config.margins.constraint
+        return local_goal(ctx.x0[:3], ctx.goal, dirs, free, scale, margin)
 
     @property
     def last_ellipsoids(self) -> list:
@@ -186,7 +145,7 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
 
 
 def _n_samples(config: MPCPlannerConfig) -> int:
-    return config.steps * (config.n_intermediate + 1)
+    return config.mpc.steps * (config.mpc.n_intermediate + 1)
 
 
 def ellipsoid_planner(
@@ -197,8 +156,9 @@ def ellipsoid_planner(
         cfg = DisjunctiveMPCConfig() if config is None else config
         if not isinstance(cfg, DisjunctiveMPCConfig):
             raise ValueError("the disjunctive baseline needs a DisjunctiveMPCConfig")
+        d = cfg.disjunctive
         constraint = DisjunctiveConstraint(
-            cfg.ellipsoid_source(), cfg.alpha, cfg.face_set, cfg.sigma, cfg.delta
+            cfg.ellipsoid_source(), d.alpha, d.face_set, d.sigma, d.delta
         )
     elif kind == "ellipsoid":
         cfg = EllipsoidMPCConfig() if config is None else config
@@ -211,23 +171,23 @@ def ellipsoid_planner(
     return EllipsoidPlanner(interface, cfg, constraint, provider)
 
 
-def _from_env(kind: str, env: Any, config_cls, config: dict) -> EllipsoidPlanner:
+def _from_env(kind: str, env: Any, config: EllipsoidMPCConfig | None) -> EllipsoidPlanner:
     unwrapped = env.unwrapped
     return ellipsoid_planner(
-        kind, unwrapped.planner_interface(), config_cls(**config), unwrapped.planner_interface
+        kind, unwrapped.planner_interface(), config, unwrapped.planner_interface
     )
 
 
-def make_ellipsoid_disjunctive(env: Any, **config: Any) -> EllipsoidPlanner:
-    """Factory registered as "ellipsoid-disjunctive"."""
-    return _from_env("disjunctive", env, DisjunctiveMPCConfig, config)
+def make_ellipsoid_disjunctive(env: Any, config: DisjunctiveMPCConfig | None = None):
+    """Factory registered as "ellipsoid-disjunctive" (works on a fresh env)."""
+    return _from_env("disjunctive", env, config)
 
 
-def make_ellipsoid_mpc(env: Any, **config: Any) -> EllipsoidPlanner:
-    """Factory registered as "ellipsoid-mpc"."""
-    return _from_env("ellipsoid", env, EllipsoidMPCConfig, config)
+def make_ellipsoid_mpc(env: Any, config: EllipsoidMPCConfig | None = None):
+    """Factory registered as "ellipsoid-mpc" (works on a fresh env)."""
+    return _from_env("ellipsoid", env, config)
 
 
-def make_ellipsoid_tangent(env: Any, **config: Any) -> EllipsoidPlanner:
+def make_ellipsoid_tangent(env: Any, config: EllipsoidMPCConfig | None = None):
     """Factory registered as "ellipsoid-tangent" (and "halfspace-mpc", the issue's name)."""
-    return _from_env("tangent", env, EllipsoidMPCConfig, config)
+    return _from_env("tangent", env, config)

@@ -9,7 +9,7 @@ the star-convex constraint at knots and intermediate samples
 INFEASIBLE (the drone is already within the eroded radius of a point), the MPC
 is skipped and the drone backs away (`escape`).
 
-    planner = planners.make("sh-mpc", env, horizon=2.0, steps=4, solver="sqp-qpoases")
+    planner = planners.make("sh-mpc", env, **{"mpc.horizon": 2.0, "sh.order": 4})
     action, _ = planner.predict(obs)
     planner.last_record.solve_ms, planner.last_record.fallback
 """
@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.config import knob, section
 from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -30,81 +31,102 @@ from planners.perception.sh import SHRegionPart
 
 
 @dataclass(frozen=True)
-class SHMPCConfig(MPCPlannerConfig):
-    """SH-MPC settings: the common MPC fields (see `MPCPlannerConfig`) plus
+class SHConfig:
+    """The SH free-space fit and constraint (a section of `SHMPCConfig`).
 
-    sh_order: SH degree L. region_radius: radius of concern (m); None means
-    v_max * horizon + agent radius. eps: smoothing length of the constraint's
-    direction (m). fit_options: extra keyword arguments for `SHFreeSpace`
-    (e.g. {"margin_scale": 1.0, "solver": "daqp"}), as a tuple of (key, value)
-    pairs or a dict. respect_bounds: also keep every sample inside the env's
-    bounds shrunk by the agent radius plus bounds_margin (m) (`BoundsConstraint`).
-    constraint_margin (m): plans keep this far inside the region's boundary (a
-    centre exactly on the eroded boundary makes the next region collapse along the
-    wall). safety_margin (m): extra clearance added to the agent radius for the erosion
-    (the constraint is tight at the optimum; without it the drone grazes walls and
-    the next scan reads as an intrusion). local_goal: when the goal lies outside
-    the fitted region, turn it (same distance) towards the ray whose eroded free
-    point (free distance x local_goal_scale) comes nearest the goal: the raw rays
-    see a gap the order-L region smooths over. A
-    departure from the paper's plain cost that avoids stalling in front of walls.
-    escape: when the fit reports INFEASIBLE (the centre is already within the eroded
-    radius of a measured point, so no region exists), skip the MPC and fly at
-    escape_speed (m/s) along the measured direction that moves away from every
-    intruding point and has the largest free distance once they are ignored
-    (`SHFreeSpace.escape_direction`), among those that leave room to stop inside the bounds
-    when respect_bounds; stop if there is none (with obstacle_speed > 0, where stopping is
-    not safe, take the best direction out of the bounds first: `escape_leaves_bounds` in
-    the record). escape=False: stop.
-    obstacle_speed (m/s): an assumed bound on how fast obstacles move (0, the default, is the
-    paper's static world). When > 0, three things guard against an obstacle that moved since
-    the scan: (1) the erosion grows by obstacle_speed * obstacle_lead_time (s), so every
-    planned position keeps that much more (Euclidean) clearance from every measured point,
-    even a drone holding still; (2) a plan sample t s ahead must keep obstacle_speed *
-    min(t, obstacle_growth_horizon) (s) more radial margin inside the region
-    (`SHConstraint`'s growth), so plans do not count on space an obstacle may take by then;
-    (3) the escape flies at escape_speed + obstacle_speed, to outrun such an obstacle.
-    Replanning every decision step keeps all of it current; it is a margin, not a
-    prediction (no obstacle velocities are estimated).
+    order: SH degree L. region_radius: radius of concern (m); None means v_max * horizon +
+    agent radius. eps: smoothing length of the constraint's direction (m). fit_options:
+    extra keyword arguments for `planners.sh.SHFreeSpace` (e.g. {"margin_scale": 1.0,
+    "solver": "daqp"}), as a dict or a tuple of (key, value) pairs.
     """
 
-    sh_order: int = 4
-    region_radius: float | None = None
-    eps: float = 1e-3
-    fit_options: Any = ()
-    safety_margin: float = 0.05
-    constraint_margin: float = 0.05
-    escape: bool = True
-    escape_speed: float = 0.3
-    obstacle_speed: float = 0.0
-    obstacle_lead_time: float = 0.25
-    obstacle_growth_horizon: float = 0.5
+    order: int = knob(4, "", "SH degree L ((L+1)^2 coefficients)")
+    region_radius: float | None = knob(
+        None, "m", "radius of concern R (None: v_max * horizon + agent radius)"
+    )
+    eps: float = knob(1e-3, "m", "smoothing length of the constraint's direction")
+    fit_options: Any = knob((), "-", "extra SHFreeSpace keyword arguments, e.g. {'solver': 'daqp'}")
 
     def __post_init__(self) -> None:
-        super().__post_init__()
-        if int(self.sh_order) != self.sh_order or self.sh_order < 0:
-            raise ValueError(f"sh_order must be a non-negative integer, got {self.sh_order!r}")
+        if int(self.order) != self.order or self.order < 0:
+            raise ValueError(f"sh.order must be a non-negative integer, got {self.order!r}")
         if self.region_radius is not None and not self.region_radius > 0:
-            raise ValueError(f"region_radius must be > 0 m, got {self.region_radius!r}")
+            raise ValueError(f"sh.region_radius must be > 0 m, got {self.region_radius!r}")
         if not (np.isfinite(self.eps) and self.eps > 0):
-            raise ValueError(f"eps must be > 0 m, got {self.eps!r}")
-        if not (np.isfinite(self.safety_margin) and self.safety_margin >= 0):
-            raise ValueError(f"safety_margin must be >= 0 m, got {self.safety_margin!r}")
-        if not (np.isfinite(self.escape_speed) and self.escape_speed > 0):
-            raise ValueError(f"escape_speed must be > 0 m/s, got {self.escape_speed!r}")
-        if not (np.isfinite(self.obstacle_speed) and self.obstacle_speed >= 0):
-            raise ValueError(f"obstacle_speed must be >= 0 m/s, got {self.obstacle_speed!r}")
-        for name in ("obstacle_lead_time", "obstacle_growth_horizon"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be >= 0 s, got {value!r}")
+            raise ValueError(f"sh.eps must be > 0 m, got {self.eps!r}")
         opts = dict(self.fit_options)
         object.__setattr__(self, "fit_options", tuple(sorted(opts.items())))
 
+
+@dataclass(frozen=True)
+class EscapeConfig:
+    """The escape from an INFEASIBLE fit (a section of `SHMPCConfig`).
+
+    When the fit reports INFEASIBLE (the centre is already within the eroded radius of a
+    measured point, so no region exists), skip the MPC and fly at `speed` (m/s) along the
+    measured direction that moves away from every intruding point and has the largest free
+    distance once they are ignored (`SHFreeSpace.escape_direction`), among those that leave
+    room to stop inside the bounds when respect_bounds; stop if there is none (with
+    moving.speed > 0, where stopping is not safe, take the best direction out of the bounds
+    first: `escape_leaves_bounds` in the record). enabled=False: stop.
+    """
+
+    enabled: bool = knob(True, "-", "back out of an INFEASIBLE fit (else stop)")
+    speed: float = knob(0.3, "m/s", "escape speed (plus moving.speed)")
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.speed) and self.speed > 0):
+            raise ValueError(f"escape.speed must be > 0 m/s, got {self.speed!r}")
+
+
+@dataclass(frozen=True)
+class MovingObstacleConfig:
+    """Margins for moving obstacles (a section of `SHMPCConfig`; a margin, not a prediction).
+
+    speed (m/s): an assumed bound on how fast obstacles move (0, the default, is the
+    paper's static world). When > 0: (1) the erosion grows by speed * lead_time (s), so
+    every planned position keeps that much more clearance from every measured point; (2) a
+    plan sample t s ahead must keep speed * min(t, growth_horizon) (s) more radial margin
+    inside the region (`SHConstraint`'s growth); (3) the escape flies at escape.speed +
+    speed. Replanning every step keeps all of it current (no velocities are estimated).
+    """
+
+    speed: float = knob(0.0, "m/s", "assumed bound on obstacle speed (0: static world)")
+    lead_time: float = knob(0.25, "s", "extra erosion = speed x lead_time")
+    growth_horizon: float = knob(0.5, "s", "sample t s ahead keeps speed x min(t, this) more")
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.speed) and self.speed >= 0):
+            raise ValueError(f"moving.speed must be >= 0 m/s, got {self.speed!r}")
+        for name in ("lead_time", "growth_horizon"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"moving.{name} must be >= 0 s, got {value!r}")
+
     @property
-    def moving_obstacle_margin(self) -> float:
-        """Extra erosion (m) for obstacles moving up to obstacle_speed: speed x lead time."""
-        return self.obstacle_speed * self.obstacle_lead_time
+    def margin(self) -> float:
+        """Extra erosion (m) for obstacles moving up to `speed`: speed x lead time."""
+        return self.speed * self.lead_time
+
+
+@dataclass(frozen=True)
+class SHMPCConfig(MPCPlannerConfig):
+    """SH-MPC settings: the common MPC sections (`MPCPlannerConfig`) plus `sh` (the fit and
+    constraint), `escape` and `moving` (moving-obstacle margins).
+
+    margins.safety (m) is added to the agent radius for the fit's erosion (the constraint
+    is tight at the optimum; without it the drone grazes walls and the next scan reads as
+    an intrusion); margins.constraint (m): plans keep this far inside the region's
+    boundary (a centre exactly on the eroded boundary makes the next region collapse along
+    the wall). local_goal: when the goal lies outside the fitted region, turn it (same
+    distance) towards the ray whose eroded free point (free distance x local_goal.scale)
+    comes nearest the goal: the raw rays see a gap the order-L region smooths over (a
+    departure from the paper's plain cost that avoids stalling in front of walls).
+    """
+
+    sh: SHConfig = section(SHConfig, "SH free-space fit and constraint")
+    escape: EscapeConfig = section(EscapeConfig, "escape from an INFEASIBLE fit")
+    moving: MovingObstacleConfig = section(MovingObstacleConfig, "moving-obstacle margins")
 
 
 class SHMPCPlanner(RecedingHorizonPlanner):
@@ -125,26 +147,26 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         config = SHMPCConfig() if config is None else config
         v_max = float(interface.action_scaling.v_max)
         r_agent = float(interface.agent_radius)
-        radius = config.region_radius
+        radius = config.sh.region_radius
         if radius is None:
             radius = radius_of_concern(v_max, config.horizon, r_agent)
         self.free_space = SHFreeSpace(
-            order=config.sh_order,
+            order=config.sh.order,
             radius=radius,
-            agent_radius=r_agent + config.safety_margin + config.moving_obstacle_margin,
-            **dict(config.fit_options),
+            agent_radius=r_agent + config.margins.safety + config.moving.margin,
+            **dict(config.sh.fit_options),
         )
         self.sh_part = SHRegionPart(self.free_space, interface.lidar.directions)
         self.sh_constraint = SHConstraint(
-            config.sh_order,
-            eps=config.eps,
-            shrink=config.constraint_margin,
-            growth=config.obstacle_speed,
-            growth_horizon=config.obstacle_growth_horizon,
+            config.sh.order,
+            eps=config.sh.eps,
+            shrink=config.margins.constraint,
+            growth=config.moving.speed,
+            growth_horizon=config.moving.growth_horizon,
             part=self.sh_part.name,
         )
         factories = [self.sh_constraint]
-        self.bounds = BoundsConstraint(config.bounds_margin) if config.respect_bounds else None
+        self.bounds = BoundsConstraint(config.margins.bounds) if config.respect_bounds else None
         if self.bounds is not None:
             factories.append(self.bounds)
         super().__init__(interface, config, factories, interface_provider, [self.sh_part])
@@ -156,9 +178,9 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         if region.status is not FitStatus.INFEASIBLE:
             return None
         rec.info["escape_direction"] = None
-        if not self.config.escape or region.scan is None:
+        if not self.config.escape.enabled or region.scan is None:
             return np.zeros(3)
-        speed = self.config.escape_speed + self.config.obstacle_speed
+        speed = self.config.escape.speed + self.config.moving.speed
         limit = None
         if self.bounds is not None:
             # Never escape out of the flight bounds: a direction must leave room to stop
@@ -168,7 +190,7 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             limit = room - speed * float(self.interface.closed_loop.tau)
         direction, free = self.free_space.escape_direction(region.scan, limit)
         rec.info["escape_leaves_bounds"] = False
-        if direction is None and limit is not None and self.config.obstacle_speed > 0:
+        if direction is None and limit is not None and self.config.moving.speed > 0:
             # Cornered against the bounds: stopping is safe only if nothing moves, so with
             # moving obstacles assumed, crossing the (virtual) bounds beats being hit.
             direction, free = self.free_space.escape_direction(region.scan)
@@ -185,7 +207,7 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         the free distance towards the goal."""
         region = ctx.parts[self.sh_part.name]
         free = region.scan
-        if not self.config.local_goal or free is None or free.directions.shape[0] == 0:
+        if not self.config.local_goal.enabled or free is None or free.directions.shape[0] == 0:
             return ctx.goal
         p0 = np.asarray(ctx.x0[:3], dtype=float)
         rel = ctx.goal - p0
@@ -198,8 +220,8 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             ctx.goal,
             free.directions,
             free.free,
-            scale=self.config.local_goal_scale,
-            margin=self.config.constraint_margin,
+            scale=self.config.local_goal.scale,
+            margin=self.config.margins.constraint,
             goal_free=r_goal,
         )
 
@@ -209,21 +231,9 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         return None if self.last_percept is None else self.last_percept.parts[self.sh_part.name]
 
 
-def make_sh_mpc(env: Any, **config: Any) -> SHMPCPlanner:
+def make_sh_mpc(env: Any, config: SHMPCConfig | None = None) -> SHMPCPlanner:
     """Factory registered as "sh-mpc": reads `env.unwrapped.planner_interface()` only (again
-    before every step: the bounds can change between episodes)."""
+    before every step: the bounds can change between episodes). Works on a fresh env.
+    `planners.make("sh-mpc", env, **overrides)` builds `config` from dotted overrides."""
     unwrapped = env.unwrapped
-    return SHMPCPlanner(
-        unwrapped.planner_interface(), SHMPCConfig(**config), unwrapped.planner_interface
-    )
-
-
-# The built-in Dynamic scenario's default top obstacle speed (`DynamicParams.speed_max`).
-MOVING_OBSTACLE_SPEED = 0.8  # m/s
-
-
-def make_sh_mpc_moving(env: Any, **config: Any) -> SHMPCPlanner:
-    """Factory registered as "sh-mpc-moving": SH-MPC with the moving-obstacle margins for
-    obstacles up to 0.8 m/s (`SHMPCConfig.obstacle_speed`; override it like any field)."""
-    config.setdefault("obstacle_speed", MOVING_OBSTACLE_SPEED)
-    return make_sh_mpc(env, **config)
+    return SHMPCPlanner(unwrapped.planner_interface(), config, unwrapped.planner_interface)

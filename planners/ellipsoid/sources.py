@@ -24,6 +24,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from planners.config import knob, section
 from planners.ellipsoid.geometry import Ellipsoid, Inflation, bounding_ellipsoid, box_ellipsoid
 
 
@@ -50,12 +51,16 @@ class LidarClustering:
     cover the seen face but not the obstacle behind it).
     """
 
-    cluster_radius: float = 0.3
-    spacing_factor: float = 1.3
-    min_points: int = 3
-    floor_height: float = 0.05
-    min_half_extent: float = 0.05
-    assumed_half_depth: float = 0.5
+    cluster_radius: float = knob(0.3, "m", "points closer than this share a cluster")
+    spacing_factor: float = knob(
+        1.3, "", "or closer than this x the angular ray spacing x the nearer range"
+    )
+    min_points: int = knob(3, "", "smaller clusters are dropped as noise")
+    floor_height: float = knob(0.05, "m", "world z below which returns count as floor")
+    min_half_extent: float = knob(0.05, "m", "half-thickness given to flat clusters")
+    assumed_half_depth: float = knob(
+        0.5, "m", "cap of the depth assumed behind a cluster's seen face (0 = seen only)"
+    )
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.cluster_radius) and self.cluster_radius > 0):
@@ -176,10 +181,14 @@ class EllipsoidSource:
     lidar settings (ignored by the oracle).
     """
 
-    kind: SourceKind = SourceKind.ORACLE
-    max_obstacles: int = 8
-    inflation: Inflation = Inflation.AXES
-    clustering: LidarClustering = LidarClustering()
+    kind: SourceKind = knob(
+        SourceKind.ORACLE, "-", "'oracle' (env obstacles, current poses) or 'lidar' (clusters)"
+    )
+    max_obstacles: int = knob(8, "", "K nearest ellipsoids constrained per step")
+    inflation: Inflation = knob(
+        Inflation.AXES, "-", "'axes' (semi-axes + r, the papers') or 'minkowski' (outer bound)"
+    )
+    clustering: LidarClustering = section(LidarClustering, "lidar clustering (source 'lidar')")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", SourceKind(self.kind))

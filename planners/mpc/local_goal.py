@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planners.config import knob
 from planners.sh.preprocess import DirectionIndex, angular_margin, erode_geometric
 from planners.sh.sampling import angular_spacing
 from sh_gym.contract import ray_known
@@ -36,27 +37,30 @@ __all__ = ["LocalGoalConfig", "ScanFreeDistances", "local_goal"]
 
 @dataclass(frozen=True)
 class LocalGoalConfig:
-    """Settings of the local-goal rule (SH-MPC's defaults).
+    """Settings of the local-goal rule (SH-MPC's defaults), a planner config section.
 
-    scale: the candidate point along ray i is scale * f_i (in (0, 1]; < 1 prefers rays
-    with room beyond the point). margin (m): the goal counts as inside the measured free
-    space only if it is this much short of it. clearance (m): extra erosion beyond the
-    agent radius. margin_scale: angular-resolution margin (see
+    enabled: steer the cost towards the local goal (else the env's goal). scale: the
+    candidate point along ray i is scale * f_i (in (0, 1]; < 1 prefers rays with room
+    beyond the point). margin_scale: angular-resolution margin (see
     `planners.sh.preprocess.angular_margin`; SH-MPC's fit uses 2). radius (m): radius of
-    concern R (ranges pulled in to R, free distances capped at R - r - clearance); None:
-    v_max * horizon + r, decided by the planner.
+    concern R (ranges pulled in to R); None: v_max * horizon + r, decided by the planner.
+    The goal's margin (m, the goal counts as inside the measured free space only if this
+    much short of it) and the erosion clearance beyond the agent radius (m) are the
+    planner's `margins.constraint` and `margins.safety` (one knob each, shared with the
+    constraint).
     """
 
-    scale: float = 0.8
-    margin: float = 0.05
-    clearance: float = 0.05
-    margin_scale: float = 2.0
-    radius: float | None = None
+    enabled: bool = knob(True, "-", "steer the cost towards the lidar local goal")
+    scale: float = knob(0.8, "", "fraction in (0, 1] of each ray's free distance it may use")
+    margin_scale: float = knob(2.0, "", "angular-resolution margin of the free distances")
+    radius: float | None = knob(
+        None, "m", "radius of concern of the free distances (None: v_max * horizon + r)"
+    )
 
     def __post_init__(self) -> None:
         if not (0.0 < self.scale <= 1.0):
             raise ValueError(f"scale must be in (0, 1], got {self.scale!r}")
-        for name in ("margin", "clearance", "margin_scale"):
+        for name in ("margin_scale",):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be >= 0, got {v!r}")

@@ -19,6 +19,7 @@ the loop raises: any error turns into a stop command, written in the record.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -26,11 +27,12 @@ from typing import Any
 
 import numpy as np
 
+from planners.config import knob, section
 from planners.mpc.constraints import ConstraintFactory, StepContext
 from planners.mpc.fallback import Fallback, Plan, replay
 from planners.mpc.local_goal import LocalGoalConfig
 from planners.mpc.model import INPUT_DIM, LinearModel
-from planners.mpc.problem import InputBound, MPCConfig, build_problem
+from planners.mpc.problem import MPCConfig, build_problem
 from planners.mpc.solvers import MPCSolver, SolverConfig, SolverKind
 from planners.perception import Perception, PerceptionPart
 from planners.protocol import StepRecord as BaseStepRecord
@@ -38,80 +40,63 @@ from sh_gym.contract import POS, VEL
 
 
 @dataclass(frozen=True)
-class MPCPlannerConfig:
-    """Settings common to every MPC planner (subclass it to add a constraint's own fields).
+class MarginsConfig:
+    """Clearances (m) shared by a planner's parts: one knob each (a config section).
 
-    horizon (s), steps, n_intermediate, position_weight (1/m^2), input_weight (s^2/m^2),
-    terminal_position_weight, terminal_velocity_weight: see `MPCConfig`.
-    input_bound: "box" (per axis, default; the env clips per axis) or "norm".
-    solver: "sqp-qpoases" (default; sqpmethod + qpOASES), "sqp" (sqpmethod + qrqp),
-        "ipopt" or "fatrop" (multiple-shooting layout; does not build with CasADi 3.8.2).
-    fallback_ipopt: retry failed solves with Ipopt. max_iter: primary solver iterations.
-    max_iter_ls, retry_cold, rebuild_after: SQP line-search iterations, the cold retry
-    before Ipopt, and the rebuild of a primary solver stuck failing (see `SolverConfig`).
-    tol: feasibility tolerance for accepting a solution or a plan tail.
-    keep_records: keep at most this many step records (oldest dropped).
-    respect_bounds: also keep every sample inside the env's bounds shrunk by the agent
-        radius plus bounds_margin (m) (`BoundsConstraint`).
-    local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`);
-        local_goal_scale in (0, 1] is the fraction of each ray's free distance it may use.
+    safety: extra clearance added to the agent radius where free space is eroded (the SH
+    fit; the local goal's free distances). constraint: plans keep this far inside the
+    free region's boundary (the SH constraint's shrink) and the goal counts as inside the
+    measured free space only if this much short of it (the local goal). bounds: kept
+    inside the env's bounds beyond the agent radius (`BoundsConstraint`).
     """
 
-    horizon: float = 2.0
-    steps: int = 4
-    n_intermediate: int = 3
-    position_weight: Any = 1.0
-    input_weight: Any = 1.0
-    terminal_position_weight: Any = 0.0
-    terminal_velocity_weight: Any = 0.0
-    input_bound: InputBound = InputBound.BOX
-    solver: SolverKind = SolverKind.SQP_QPOASES
-    fallback_ipopt: bool = True
-    max_iter: int = 30
-    tol: float = 1e-4
-    max_iter_ls: int = 20
-    retry_cold: bool = True
-    rebuild_after: int = 3
-    keep_records: int = 100_000
-    respect_bounds: bool = True
-    bounds_margin: float = 0.05
-    local_goal: bool = True
-    local_goal_scale: float = LocalGoalConfig.scale
+    safety: float = knob(0.05, "m", "extra erosion beyond the agent radius")
+    constraint: float = knob(0.05, "m", "plans keep this far inside the region's boundary")
+    bounds: float = knob(0.05, "m", "clearance from the env's bounds beyond the agent radius")
 
     def __post_init__(self) -> None:
-        if not 0 < self.local_goal_scale <= 1:
-            raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
-        object.__setattr__(self, "solver", SolverKind(self.solver))
-        object.__setattr__(self, "input_bound", InputBound(self.input_bound))
-        self.mpc_config()  # validates the MPC fields, naming the bad one
-        self.solver_config()
+        for name in ("safety", "constraint", "bounds"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"margins.{name} must be >= 0 m, got {v!r}")
+
+
+@dataclass(frozen=True)
+class MPCPlannerConfig:
+    """Settings common to every MPC planner, as sections (subclass it to add a constraint's).
+
+    mpc: horizon, steps, weights, input bound (`MPCConfig`). solver: primary solver and its
+    fallbacks (`SolverConfig`). local_goal: the lidar local goal (`LocalGoalConfig`).
+    margins: the shared clearances (`MarginsConfig`). respect_bounds: keep every sample
+    inside the env's bounds shrunk by the agent radius plus margins.bounds. keep_records:
+    keep at most this many step records (oldest dropped). See `planners.describe(name)`
+    for every field with its unit, default and doc.
+    """
+
+    mpc: MPCConfig = section(MPCConfig, "model-predictive control problem")
+    solver: SolverConfig = section(SolverConfig, "NLP solver and its fallbacks")
+    local_goal: LocalGoalConfig = section(LocalGoalConfig, "lidar local goal of the cost")
+    margins: MarginsConfig = section(MarginsConfig, "shared clearances")
+    respect_bounds: bool = knob(True, "-", "keep every sample inside the env's bounds")
+    keep_records: int = knob(100_000, "", "keep at most this many step records")
+
+    def __post_init__(self) -> None:
         if int(self.keep_records) != self.keep_records or self.keep_records < 1:
             raise ValueError(f"keep_records must be a positive integer, got {self.keep_records!r}")
 
+    @property
+    def horizon(self) -> float:
+        """Prediction horizon (s), `mpc.horizon`."""
+        return self.mpc.horizon
+
     def mpc_config(self) -> MPCConfig:
-        formulation = "multiple-shooting" if self.solver is SolverKind.FATROP else "condensed"
-        return MPCConfig(
-            horizon=self.horizon,
-            steps=self.steps,
-            n_intermediate=self.n_intermediate,
-            position_weight=self.position_weight,
-            input_weight=self.input_weight,
-            terminal_position_weight=self.terminal_position_weight,
-            terminal_velocity_weight=self.terminal_velocity_weight,
-            input_bound=self.input_bound,
-            formulation=formulation,
-        )
+        """`mpc`, with the multiple-shooting layout when the solver is fatrop."""
+        if self.solver.kind is SolverKind.FATROP:
+            return dataclasses.replace(self.mpc, formulation="multiple-shooting")
+        return self.mpc
 
     def solver_config(self) -> SolverConfig:
-        return SolverConfig(
-            kind=self.solver,
-            fallback_ipopt=self.fallback_ipopt,
-            max_iter=self.max_iter,
-            max_iter_ls=self.max_iter_ls,
-            retry_cold=self.retry_cold,
-            rebuild_after=self.rebuild_after,
-            tol=self.tol,
-        )
+        return self.solver
 
 
 @dataclass(kw_only=True)
@@ -242,7 +227,7 @@ class RecedingHorizonPlanner:
         rec = StepRecord(
             step=mem.step,
             time=t_now,
-            solver=self.config.solver.value,
+            solver=self.config.solver.kind.value,
             status="",
             success=False,
             iterations=-1,
@@ -338,7 +323,7 @@ class RecedingHorizonPlanner:
         cl = self.interface.closed_loop
         pos = replay(mem.plan, cl.k, cl.tau, x0, t_now, self.problem.sample_times)
         g = np.asarray(self.problem.check(pos.T, p), dtype=float).ravel()
-        tol = self.config.tol
+        tol = self.config.solver.tol
         viol = max(
             np.max(self.problem.check_lb - g, initial=0.0),
             np.max(g - self.problem.check_ub, initial=0.0),
@@ -367,7 +352,7 @@ class RecedingHorizonPlanner:
         A nonzero cold start keeps the samples off the region centre, where the SH
         direction is only regularised, not defined.
         """
-        n = self.config.steps
+        n = self.config.mpc.steps
         if mem.plan is not None:
             return mem.plan.shifted_inputs(t_now, n)
         d = goal - x0[:3]

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from planners.config import knob
 from planners.mpc.constraints import ConstraintFactory
 from planners.mpc.model import INPUT_DIM, STATE_DIM, LinearModel
 
@@ -62,15 +63,29 @@ class MPCConfig:
     input_bound: `InputBound`. formulation: `Formulation`.
     """
 
-    horizon: float = 2.0
-    steps: int = 4
-    n_intermediate: int = 3
-    position_weight: tuple[float, float, float] | float = 1.0
-    input_weight: tuple[float, float, float] | float = 1.0
-    terminal_position_weight: tuple[float, float, float] | float = 0.0
-    terminal_velocity_weight: tuple[float, float, float] | float = 0.0
-    input_bound: InputBound = InputBound.BOX
-    formulation: Formulation = Formulation.CONDENSED
+    horizon: float = knob(2.0, "s", "prediction horizon T (dt = T / steps)")
+    steps: int = knob(4, "", "number of MPC steps N")
+    n_intermediate: int = knob(3, "", "constrained samples strictly inside each step")
+    position_weight: tuple[float, float, float] | float = knob(
+        1.0, "1/m^2", "diagonal of the position cost P (scalar or 3 values)"
+    )
+    input_weight: tuple[float, float, float] | float = knob(
+        1.0, "s^2/m^2", "diagonal of the input cost Q (scalar or 3 values)"
+    )
+    terminal_position_weight: tuple[float, float, float] | float = knob(
+        0.0, "1/m^2", "diagonal of the terminal position cost P_f (0 = off)"
+    )
+    terminal_velocity_weight: tuple[float, float, float] | float = knob(
+        0.0, "s^2/m^2", "diagonal of the terminal velocity cost V_f (0 = off)"
+    )
+    input_bound: InputBound = knob(
+        InputBound.BOX, "-", "'box' (per axis, as the env clips) or 'norm'"
+    )
+    formulation: Formulation = knob(
+        Formulation.CONDENSED,
+        "-",
+        "'condensed' or 'multiple-shooting' (the planner uses the latter with fatrop)",
+    )
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.horizon) and self.horizon > 0):

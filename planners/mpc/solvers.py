@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from planners.clib import libc
+from planners.config import knob
 from planners.mpc.problem import Formulation, MPCProblem
 
 
@@ -58,15 +59,23 @@ class SolverConfig:
     solved them. A rebuild costs about 0.06 s, once.
     """
 
-    kind: SolverKind = SolverKind.SQP
-    fallback_ipopt: bool = True
-    max_iter: int = 30
-    fallback_max_iter: int = 100
-    tol: float = 1e-4
-    max_iter_ls: int = 20
-    retry_cold: bool = True
-    retry_max_iter: int = 20
-    rebuild_after: int = 3
+    kind: SolverKind = knob(
+        SolverKind.SQP_QPOASES,
+        "-",
+        "primary solver: 'sqp-qpoases' (sqpmethod + qpOASES), 'sqp' (+ qrqp), 'ipopt', 'fatrop'",
+    )
+    fallback_ipopt: bool = knob(True, "-", "retry a failed primary solve with Ipopt")
+    max_iter: int = knob(30, "", "iteration cap of the primary solver")
+    fallback_max_iter: int = knob(100, "", "Ipopt's iteration cap as the fallback")
+    tol: float = knob(
+        1e-4, "m or m^2", "feasibility tolerance for accepting a solution or a plan tail"
+    )
+    max_iter_ls: int = knob(20, "", "SQP line-search iterations per step")
+    retry_cold: bool = knob(True, "-", "retry a failed warm-started SQP solve without duals")
+    retry_max_iter: int = knob(20, "", "iteration cap of the cold retry")
+    rebuild_after: int = knob(
+        3, "", "rebuild the primary solver after this many consecutive failures (0 = never)"
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", SolverKind(self.kind))
