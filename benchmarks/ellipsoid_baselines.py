@@ -37,9 +37,9 @@ CASES = {  # name: (scenario, env kwargs, seeds, baseline planner kwargs)
     "wide-gap": ("NarrowGap", {"gap_width": WIDE_GAP}, 10, {}),
     "forest-low": ("Forest", {"density": 0.1}, 20, {}),
     # the lidar source (clustered point cloud) on a few seeds; SH-MPC is lidar-only anyway
-    "default-gap-lidar": ("NarrowGap", {}, 3, {"source": "lidar"}),
-    "wide-gap-lidar": ("NarrowGap", {"gap_width": WIDE_GAP}, 5, {"source": "lidar"}),
-    "forest-low-lidar": ("Forest", {"density": 0.1}, 5, {"source": "lidar"}),
+    "default-gap-lidar": ("NarrowGap", {}, 3, {"perception.kind": "lidar"}),
+    "wide-gap-lidar": ("NarrowGap", {"gap_width": WIDE_GAP}, 5, {"perception.kind": "lidar"}),
+    "forest-low-lidar": ("Forest", {"density": 0.1}, 5, {"perception.kind": "lidar"}),
 }
 
 

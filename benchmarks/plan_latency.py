@@ -121,7 +121,7 @@ def main(argv=None) -> int:
         env.reset(seed=args.first_seed)  # the interface is read after a reset
         for solver in args.solvers:
             t0 = time.perf_counter()
-            planner = planners.make(args.planner, env, solver=solver)
+            planner = planners.make(args.planner, env, **{"solver.kind": solver})
             build_s = time.perf_counter() - t0
             outcomes, recs = [], []
             for k in range(args.seeds):

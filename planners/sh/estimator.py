@@ -37,7 +37,7 @@ from planners.sh.region import FitStatus, SHRegion
 from planners.sh.sampling import angular_spacing
 from sh_gym.contract import ray_known
 
-__all__ = ["Erosion", "SHFreeSpace", "FreeDistances"]
+__all__ = ["Erosion", "FitTables", "FreeDistances", "SHFreeSpace"]
 
 
 class Erosion(enum.Enum):
@@ -86,6 +86,25 @@ class _Pattern:
         self.median_spacing = float(np.median(self.spacing)) if self.spacing.size else 0.0
 
 
+class FitTables:
+    """The prepared, scan-independent tables of one `SHFreeSpace` (explicit, typed).
+
+    lsq: the fixed QP part (`SphereLSQ`); sphere_index: KD-tree of its sphere points;
+    main / other: the prepared ray pattern and a second slot for an odd one (e.g. a scan
+    with unknown rays dropped), each a `_Pattern` (KD-tree, spacing, buckets, pair tables,
+    basis). They depend only on the configuration and the ray pattern, never on a scan's
+    ranges, so a fit's result never depends on which scan came before.
+    """
+
+    __slots__ = ("lsq", "sphere_index", "main", "other")
+
+    def __init__(self) -> None:
+        self.lsq: SphereLSQ | None = None
+        self.sphere_index: DirectionIndex | None = None
+        self.main: _Pattern | None = None
+        self.other: _Pattern | None = None
+
+
 @dataclass(frozen=True)
 class SHFreeSpace:
     """Spherical-harmonic free-space estimator (configuration + cached fitter).
@@ -124,7 +143,7 @@ class SHFreeSpace:
     solver: QPSolver = QPSolver.DAQP
     method: FitMethod = FitMethod.WORKING_SET
     tol: float = 1e-9
-    _cache: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
+    tables: FitTables = field(default_factory=FitTables, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if int(self.order) != self.order or self.order < 0:
@@ -159,13 +178,14 @@ class SHFreeSpace:
     @property
     def lsq(self) -> SphereLSQ:
         """The built-once fixed part of the QP (``A``, ``P``, sphere rows, warm start)."""
-        if "lsq" not in self._cache:
+        t = self.tables
+        if t.lsq is None:
             h = 4.0 * self.radius if self.coefficient_bound is None else self.coefficient_bound
-            self._cache["lsq"] = SphereLSQ(
+            t.lsq = SphereLSQ(
                 self.order, self.n_sphere_points, self.bound, h, self.solver, self.method, self.tol
             )
-            self._cache["sphere_index"] = DirectionIndex(self._cache["lsq"].sphere_dirs)
-        return self._cache["lsq"]
+            t.sphere_index = DirectionIndex(t.lsq.sphere_dirs)
+        return t.lsq
 
     def _pattern(self, dirs: np.ndarray) -> _Pattern:
         """KD-tree, angular spacing and row buckets of a ray pattern, cached while it repeats.
@@ -175,7 +195,7 @@ class SHFreeSpace:
         The pattern is returned to the caller, never left for a later call to read.
         """
         for slot in ("main", "other"):
-            cached = self._cache.get(slot)
+            cached = getattr(self.tables, slot)
             if cached is not None and cached.index.directions.shape == dirs.shape:
                 if np.array_equal(cached.index.directions, dirs):
                     cached.uses += 1
@@ -183,7 +203,7 @@ class SHFreeSpace:
         index = DirectionIndex(dirs)
         spacing = angular_spacing(dirs, k=self.margin_neighbours)
         pat = _Pattern(index, spacing, direction_buckets(dirs))
-        self._cache["other" if "main" in self._cache else "main"] = pat
+        setattr(self.tables, "other" if self.tables.main is not None else "main", pat)
         return pat
 
     def prepare(self, directions: np.ndarray) -> None:
@@ -206,7 +226,7 @@ class SHFreeSpace:
         r, cap, u = self.agent_radius, self.cap, pat.index.directions
         if pat.uses >= 1 and r > 0.0 and pat.ray_table is None:
             pat.ray_table = NeighbourTable(pat.index, u, TABLE_ALPHA_MAX)
-            pat.sphere_table = NeighbourTable(self._cache["sphere_index"], u, TABLE_ALPHA_MAX)
+            pat.sphere_table = NeighbourTable(self.tables.sphere_index, u, TABLE_ALPHA_MAX)
         upper = None
         if pat.ray_table is not None:
             free = pat.ray_table.erode(rg, r, cap)
@@ -215,7 +235,7 @@ class SHFreeSpace:
             return free, upper
         free = erode_geometric(pat.index, u, rg, r, cap)
         if self.erode_sphere_points:
-            upper = erode_geometric(self._cache["sphere_index"], u, rg, r, cap)
+            upper = erode_geometric(self.tables.sphere_index, u, rg, r, cap)
         return free, upper
 
     def free_distances(

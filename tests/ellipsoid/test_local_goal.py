@@ -53,8 +53,8 @@ def test_goal_free_overrides_the_nearest_ray_and_degenerate_inputs():
 def test_config_validates():
     with pytest.raises(ValueError, match="scale"):
         LocalGoalConfig(scale=0.0)
-    with pytest.raises(ValueError, match="clearance"):
-        LocalGoalConfig(clearance=-0.1)
+    with pytest.raises(ValueError, match="margin_scale"):
+        LocalGoalConfig(margin_scale=-0.1)
     with pytest.raises(ValueError, match="radius"):
         LocalGoalConfig(radius=-1.0)
 
@@ -96,7 +96,8 @@ def test_reproduces_sh_mpc_local_goal():
         p0 = rng.uniform(-1, 1, 3)
         goal = p0 + np.array([8.0, rng.uniform(-1, 1), 0.0])
         ctx = SimpleNamespace(x0=np.concatenate([p0, np.zeros(3)]), goal=goal)
-        fake = SimpleNamespace(config=cfg, sh_constraint=SimpleNamespace(last_region=region))
+        ctx.parts = {"sh": region}
+        fake = SimpleNamespace(config=cfg, sh_part=SimpleNamespace(name="sh"))
         expected = SHMPCPlanner._local_goal(fake, ctx)
         rel = goal - p0
         r_goal = float(np.asarray(region.radius((rel / np.linalg.norm(rel))[None])).ravel()[0])
@@ -105,8 +106,8 @@ def test_reproduces_sh_mpc_local_goal():
             goal,
             region.scan.directions,
             region.scan.free,
-            cfg.local_goal_scale,
-            cfg.constraint_margin,
+            cfg.local_goal.scale,
+            cfg.margins.constraint,
             goal_free=r_goal,
         )
         np.testing.assert_allclose(got, expected, atol=1e-12, err_msg=f"trial {trial}")

@@ -13,6 +13,7 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 import planners  # noqa: E402
 import sh_gym  # noqa: E402, F401
+from planners.config import build_config  # noqa: E402
 from planners.ellipsoid_mpc import DisjunctiveMPCConfig, EllipsoidMPCConfig  # noqa: E402
 
 BASELINES = ("ellipsoid-disjunctive", "ellipsoid-mpc", "ellipsoid-tangent")
@@ -40,14 +41,19 @@ def narrow_gap():
 
 def test_configs_validate():
     with pytest.raises(ValueError, match="max_obstacles"):
-        EllipsoidMPCConfig(max_obstacles=0)
+        build_config(EllipsoidMPCConfig, {"perception.max_obstacles": 0})
     with pytest.raises(ValueError, match="SourceKind"):
-        EllipsoidMPCConfig(source="sonar")
+        build_config(EllipsoidMPCConfig, {"perception.kind": "sonar"})
     with pytest.raises(ValueError, match="alpha"):
-        DisjunctiveMPCConfig(alpha=-1.0)
+        build_config(DisjunctiveMPCConfig, {"disjunctive.alpha": -1.0})
     with pytest.raises(ValueError, match="sigma"):
-        DisjunctiveMPCConfig(sigma=np.eye(2))
-    assert DisjunctiveMPCConfig(sigma=0.01 * np.eye(3)).sigma[0][0] == 0.01
+        build_config(DisjunctiveMPCConfig, {"disjunctive.sigma": np.eye(2)})
+    assert (
+        build_config(
+            DisjunctiveMPCConfig, {"disjunctive.sigma": 0.01 * np.eye(3)}
+        ).disjunctive.sigma[0][0]
+        == 0.01
+    )
 
 
 @pytest.mark.parametrize("name", [*BASELINES, "halfspace-mpc"])
@@ -63,7 +69,7 @@ def test_registered_and_one_step(narrow_gap, name):
 
 
 def test_lidar_source_sees_the_two_boxes(narrow_gap):
-    planner = planners.make("ellipsoid-mpc", narrow_gap, source="lidar")
+    planner = planners.make("ellipsoid-mpc", narrow_gap, **{"perception.kind": "lidar"})
     obs, _ = narrow_gap.reset(seed=0)
     for _ in range(5):
         obs, *_ = narrow_gap.step(planner.predict(obs)[0])
@@ -113,11 +119,11 @@ def test_local_goal_turns_the_blocked_goal_and_can_be_switched_off(narrow_gap):
     y_at_boxes = p[1] + (6.0 - p[0]) / (lg[0] - p[0]) * (lg[1] - p[1])
     assert abs(y_at_boxes) < 0.45  # through the gap, not at the box in line with the goal
     assert abs(goal[1] - (-0.95)) < 0.06  # while the goal itself is behind that box
-    off = planners.make("ellipsoid-mpc", narrow_gap, local_goal=False)
+    off = planners.make("ellipsoid-mpc", narrow_gap, **{"local_goal.enabled": False})
     off.predict(obs)
     np.testing.assert_allclose(off.last_record.info["local_goal"], goal, atol=1e-9)
     with pytest.raises(ValueError, match="scale"):
-        EllipsoidMPCConfig(local_goal_scale=1.5)
+        build_config(EllipsoidMPCConfig, {"local_goal.scale": 1.5})
 
 
 # ---- the acceptance runs (slow; numbers in the report) -------------------------

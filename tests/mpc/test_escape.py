@@ -6,6 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from planners.config import build_config
 from planners.mpc.constraints import box_exit_distance
 from planners.mpc.fallback import Fallback
 from planners.mpc.model import transition
@@ -66,7 +67,7 @@ def fly(planner, steps: int = 80, goal=(0.0, 3.0, 1.0)):
 
 @pytest.mark.parametrize("escape", [True, False])
 def test_escape_unsticks_the_drone_and_it_reaches_the_goal(escape):
-    planner = SHMPCPlanner(interface(), SHMPCConfig(escape=escape))
+    planner = SHMPCPlanner(interface(), build_config(SHMPCConfig, {"escape.enabled": escape}))
     xs, fallbacks = fly(planner)
     gap = X_WALL - xs[:, 0]  # centre-to-wall distance
     assert np.all(gap > 0.2)  # never touches the wall with the 0.2 m body
@@ -97,7 +98,9 @@ def test_escape_stays_inside_the_flight_bounds():
     assert tight.last_record.info["escape_direction"] is None
     assert np.allclose(tight.last_record.command, 0.0)
     # With moving obstacles assumed, stopping is not safe: it leaves the bounds instead.
-    moving = SHMPCPlanner(dataclasses.replace(interface(), **box), SHMPCConfig(obstacle_speed=0.8))
+    moving = SHMPCPlanner(
+        dataclasses.replace(interface(), **box), build_config(SHMPCConfig, {"moving.speed": 0.8})
+    )
     moving.predict(obs)
     rec = moving.last_record
     assert rec.info["escape_leaves_bounds"] is True

@@ -9,6 +9,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from planners.config import build_config
 from planners.mpc.model import transition
 from planners.mpc.sh_constraint import SHConstraint
 from planners.sh_mpc import SHMPCConfig, SHMPCPlanner
@@ -19,34 +20,36 @@ BODY = 0.2  # the test interface's agent radius (m)
 
 
 def test_margins_follow_the_config():
-    cfg = SHMPCConfig(obstacle_speed=0.8, obstacle_lead_time=0.25, obstacle_growth_horizon=0.5)
-    assert cfg.moving_obstacle_margin == pytest.approx(0.2)
+    cfg = build_config(
+        SHMPCConfig, {"moving": {"speed": 0.8, "lead_time": 0.25, "growth_horizon": 0.5}}
+    )
+    assert cfg.moving.margin == pytest.approx(0.2)
     static, aware = SHMPCPlanner(interface()), SHMPCPlanner(interface(), cfg)
     assert aware.free_space.agent_radius == pytest.approx(static.free_space.agent_radius + 0.2)
     assert aware.sh_constraint.growth == 0.8 and static.sh_constraint.growth == 0.0
 
 
 def test_radial_margin_grows_with_sample_time_up_to_the_horizon():
-    con = SHConstraint(2, fit=None, shrink=0.05, growth=0.8, growth_horizon=0.5)
+    con = SHConstraint(2, shrink=0.05, growth=0.8, growth_horizon=0.5)
     times = np.array([0.0, 0.1, 0.25, 0.5, 1.0, 2.0])
     params = ca.SX.sym("p", con.n_parameters)
     block = con.build(ca.SX.sym("pos", 3, len(times)), times, params)
     np.testing.assert_allclose(block.lb, [0.05, 0.13, 0.25, 0.45, 0.45, 0.45])
     with pytest.raises(ValueError, match="growth"):
-        SHConstraint(2, fit=None, growth=-1.0)
+        SHConstraint(2, growth=-1.0)
 
 
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"obstacle_speed": -0.1}, "obstacle_speed"),
-        ({"obstacle_lead_time": np.nan}, "lead_time"),
-        ({"obstacle_growth_horizon": -1.0}, "growth_horizon"),
+        ({"moving.speed": -0.1}, "moving.speed"),
+        ({"moving.lead_time": np.nan}, "lead_time"),
+        ({"moving.growth_horizon": -1.0}, "growth_horizon"),
     ],
 )
 def test_bad_obstacle_speed_settings_name_the_field(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        SHMPCConfig(**kwargs)
+        build_config(SHMPCConfig, kwargs)
 
 
 def hover_as_a_wall_closes_in(planner, wall_speed: float, steps: int = 60, x_wall0: float = 1.5):
@@ -70,7 +73,7 @@ def test_static_planner_is_caught_by_a_closing_wall_the_speed_margin_is_not():
     wall_speed = 0.6
     static = hover_as_a_wall_closes_in(SHMPCPlanner(interface()), wall_speed)
     aware = hover_as_a_wall_closes_in(
-        SHMPCPlanner(interface(), SHMPCConfig(obstacle_speed=0.8)), wall_speed
+        SHMPCPlanner(interface(), build_config(SHMPCConfig, {"moving.speed": 0.8})), wall_speed
     )
     assert static.min() < BODY  # waits for the wall, then escapes at 0.3 m/s: too slow
     assert aware.min() > BODY + 0.05  # backs away in time, and keeps clear
@@ -81,6 +84,6 @@ def test_registered_moving_variant():
 
     env = SimpleNamespace(unwrapped=SimpleNamespace(planner_interface=interface))
     moving = planners.make("sh-mpc-moving", env)
-    assert moving.config.obstacle_speed == 0.8 and moving.sh_constraint.growth == 0.8
-    assert planners.make("sh-mpc-moving", env, obstacle_speed=0.5).config.obstacle_speed == 0.5
-    assert planners.make("sh-mpc", env).config.obstacle_speed == 0.0
+    assert moving.config.moving.speed == 0.8 and moving.sh_constraint.growth == 0.8
+    assert planners.make("sh-mpc-moving", env, **{"moving.speed": 0.5}).config.moving.speed == 0.5
+    assert planners.make("sh-mpc", env).config.moving.speed == 0.0

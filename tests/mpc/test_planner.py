@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import planners
+from planners.config import build_config
 from planners.mpc.fallback import Fallback, Plan, replay
 from planners.mpc.model import LinearModel
 from planners.sh_mpc import SHMPCConfig, SHMPCPlanner
@@ -62,7 +63,7 @@ def test_solver_is_built_once_and_resolved(monkeypatch):
     monkeypatch.setattr(casadi, "nlpsol", no_build)
     monkeypatch.setattr(casadi, "Function", no_build)  # no per-step CasADi Function either
     lsq = planner.free_space.lsq
-    fixed = (lsq.A, lsq.P, planner.free_space._cache["pattern"].basis)
+    fixed = (lsq.A, lsq.P, planner.free_space.tables.main.basis)
     pos, vel = np.array([0.0, 0.0, 1.0]), np.zeros(3)
     for _ in range(5):
         obs = observation(pos, vel, [6.0, 0.0, 1.0], wall_ranges(pos, 20.0))
@@ -71,7 +72,7 @@ def test_solver_is_built_once_and_resolved(monkeypatch):
         pos = pos + 0.1 * action[:3] * 2.0
     assert len(planner.records) == 5 and planner.solver.n_builds == 1
     # The fit's fixed matrices (sphere rows, normal matrix, ray basis) are built once too.
-    pat = planner.free_space._cache["pattern"]
+    pat = planner.free_space.tables.main
     assert all(a is b for a, b in zip(fixed, (lsq.A, lsq.P, pat.basis), strict=True))
     assert pat.ray_table is not None and all(len(r.cpu_ms) == 4 for r in planner.records)
     rec = planner.last_record
@@ -91,7 +92,10 @@ def test_wall_stops_the_plan_short_of_it():
 
 
 def test_iteration_limit_without_fallback_solver_stops_safely():
-    planner = SHMPCPlanner(interface(), SHMPCConfig(max_iter=1, fallback_ipopt=False))
+    planner = SHMPCPlanner(
+        interface(),
+        build_config(SHMPCConfig, {"solver.max_iter": 1, "solver.fallback_ipopt": False}),
+    )
     pos = np.array([0.0, 0.0, 1.0])
     obs = observation(pos, np.zeros(3), [6.0, 3.0, 1.0], wall_ranges(pos, 1.5))
     action, _ = planner.predict(obs)
@@ -101,7 +105,10 @@ def test_iteration_limit_without_fallback_solver_stops_safely():
 
 
 def test_iteration_limit_falls_back_to_ipopt():
-    planner = SHMPCPlanner(interface(), SHMPCConfig(max_iter=1, fallback_ipopt=True))
+    planner = SHMPCPlanner(
+        interface(),
+        build_config(SHMPCConfig, {"solver.max_iter": 1, "solver.fallback_ipopt": True}),
+    )
     pos = np.array([0.0, 0.0, 1.0])
     planner.predict(observation(pos, np.zeros(3), [6.0, 3.0, 1.0], wall_ranges(pos, 1.5)))
     rec = planner.last_record
@@ -110,7 +117,7 @@ def test_iteration_limit_falls_back_to_ipopt():
 
 
 def test_plan_tail_then_stop_when_region_shrinks():
-    planner = SHMPCPlanner(interface(), SHMPCConfig(fallback_ipopt=False))
+    planner = SHMPCPlanner(interface(), build_config(SHMPCConfig, {"solver.fallback_ipopt": False}))
     pos = np.array([0.0, 0.0, 1.0])
     far = wall_ranges(pos, 20.0)
     planner.predict(observation(pos, np.zeros(3), [6.0, 0.0, 1.0], far))
@@ -150,7 +157,7 @@ def test_batched_predict_and_registry():
     env = type(
         "Env", (), {"unwrapped": type("U", (), {"planner_interface": lambda self: interface()})()}
     )()
-    planner = planners.make("sh-mpc", env, steps=4, solver="sqp")
+    planner = planners.make("sh-mpc", env, mpc={"steps": 4}, **{"solver.kind": "sqp"})
     pos = np.array([0.0, 0.0, 1.0])
     obs = observation(pos, np.zeros(3), [6.0, 0.0, 1.0], wall_ranges(pos, 20.0))
     batch = {k: v[None] for k, v in obs.items()}
@@ -158,8 +165,8 @@ def test_batched_predict_and_registry():
     assert actions.shape == (1, 4) and state is None
     with pytest.raises(ValueError, match="sh-mpc"):
         planners.make("nope", env)
-    with pytest.raises(ValueError, match="sh_order"):
-        SHMPCConfig(sh_order=-1)
+    with pytest.raises(ValueError, match="sh.order"):
+        build_config(SHMPCConfig, {"sh.order": -1})
 
 
 def test_replay_matches_rollout_when_aligned():
@@ -174,7 +181,7 @@ def test_replay_matches_rollout_when_aligned():
 
 
 def test_primary_solver_stuck_failing_is_rebuilt():
-    planner = SHMPCPlanner(interface(), SHMPCConfig(rebuild_after=3))
+    planner = SHMPCPlanner(interface(), build_config(SHMPCConfig, {"solver.rebuild_after": 3}))
     pos = np.array([0.0, 0.0, 1.0])
     obs = observation(pos, np.zeros(3), [6.0, 0.0, 1.0], wall_ranges(pos, 20.0))
     broken = planner.solver.primary

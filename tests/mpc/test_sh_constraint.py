@@ -1,7 +1,5 @@
 """The SH star-convex constraint: smooth at the centre, and why intermediate samples matter."""
 
-from types import SimpleNamespace
-
 import casadi as ca
 import numpy as np
 import pytest
@@ -46,7 +44,6 @@ def test_margin_function_is_smooth_at_the_centre():
 def test_knot_only_constraints_cut_the_notch_and_samples_prevent_it(kind):
     order = 8
     coeffs = two_lobe_coefficients(order)
-    region = SimpleNamespace(coefficients=coeffs)
     x0 = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 0.0])  # moving along +y, goal along +x
     goal = np.array([5.0, 0.0, 0.0])
     theta = np.concatenate([coeffs, x0[:3]])
@@ -54,7 +51,7 @@ def test_knot_only_constraints_cut_the_notch_and_samples_prevent_it(kind):
     for n_int in (0, MPCConfig().n_intermediate):
         cfg = MPCConfig(n_intermediate=n_int)
         model = LinearModel.evenly_sampled(K, TAU, cfg.dt, n_int)
-        pr = build_problem(model, cfg, [SHConstraint(order, lambda pts, ctx: region)], v_max=2.0)
+        pr = build_problem(model, cfg, [SHConstraint(order)], v_max=2.0)
         p = pr.parameters(x0, goal, [theta])
         res = MPCSolver(pr, SolverConfig(kind=kind)).solve(
             p, pr.initial_guess(x0, np.tile([0.2, 0.2, 0.0], (4, 1)))

@@ -123,7 +123,7 @@ def test_sh_mpc_survives_and_records(fault):
 
 @pytest.mark.parametrize("fault", FAULTS)
 def test_lidar_ellipsoid_baseline_survives_and_records(fault):
-    records, _ = _fly("ellipsoid-tangent", FAULTS[fault], source="lidar")
+    records, _ = _fly("ellipsoid-tangent", FAULTS[fault], **{"perception.kind": "lidar"})
     for rec in records:
         assert rec.fallback in FALLBACKS and rec.status
         assert np.all(np.isfinite(rec.command))

@@ -18,7 +18,7 @@ from evaluation.rollout import RolloutConfig, run_episode
 from planners.mpc.fallback import Fallback
 from planners.sh_mpc import make_sh_mpc
 
-FAILING = dict(max_iter=1, fallback_ipopt=True, retry_cold=True)
+FAILING = {"solver.max_iter": 1, "solver.fallback_ipopt": True, "solver.retry_cold": True}
 
 
 def _force_failure(planner, after: int = 0):

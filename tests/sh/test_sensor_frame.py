@@ -59,7 +59,7 @@ def test_rotated_fit_is_the_sensor_frame_fit_seen_from_the_world():
     np.testing.assert_allclose(world.radius(u @ R.T), body.radius(u), atol=1e-9)
     # The scan the fit used comes back in the world frame, ready for reuse.
     np.testing.assert_allclose(world.scan.directions, dirs @ R.T, atol=1e-12)
-    assert est._cache["pattern"].ray_table is not None  # prepare() built the tables
+    assert est.tables.main.ray_table is not None  # prepare() built the tables
 
 
 def test_prepared_fit_matches_the_unprepared_fit():
@@ -76,10 +76,10 @@ def test_a_scan_with_invalid_rays_keeps_the_prepared_tables():
     dirs, ranges = scan(8, 500)
     est = SHFreeSpace(order=4, radius=4.2, agent_radius=0.25)
     est.prepare(dirs)
-    main = est._cache["main"]
+    main = est.tables.main
     bad = ranges.copy()
     bad[3] = np.nan
     assert est.fit_directions(dirs, bad).status is FitStatus.DEGENERATE
     assert est.fit_directions(dirs, ranges).status is FitStatus.OK
-    assert est._cache["main"] is main and main.ray_table is not None
-    assert est._cache["pattern"] is main
+    assert est.tables.main is main and main.ray_table is not None
+    assert est.tables.main is main
