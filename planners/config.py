@@ -88,16 +88,21 @@ def valid_keys(cls: type, prefix: str = "") -> list[str]:
     return out
 
 
+class _Dotted(dict):
+    """Overrides that came from a dotted key ("a.b"): always a section's keys, never a
+    dict-valued leaf (so "mpc.horizon.x" is an unknown key, not horizon={"x": ...})."""
+
+
 def _nest(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """{"a.b": 1, "a": {"c": 2}} -> {"a": {"b": 1, "c": 2}}."""
     out: dict[str, Any] = {}
     for key, value in overrides.items():
         head, _, rest = str(key).partition(".")
         if rest:
-            value = _nest({rest: value})
+            value = _Dotted(_nest({rest: value}))
         if isinstance(value, Mapping) and isinstance(out.get(head), Mapping):
-            merged = dict(out[head])
-            merged.update(_nest(value))
+            merged = _Dotted(out[head]) if isinstance(out[head], _Dotted) else dict(out[head])
+            merged.update(value)
             value = merged
         out[head] = value
     return out
@@ -126,9 +131,12 @@ def _build(cls: type, overrides: dict, base: Any, prefix: str, root: type) -> An
         if f is None:
             raise _unknown(cls, key, prefix, root)
         sub = _section_cls(f)
+        if sub is None and isinstance(value, _Dotted):
+            raise _unknown(cls, f"{key}.{next(iter(value))}", prefix, root)
         if sub is not None and isinstance(value, Mapping):
             current = getattr(base, key) if base is not None else _default(f)
-            value = _build(sub, dict(value), current, prefix + key + ".", root)
+            inner = dict(value) if isinstance(value, _Dotted) else _nest(value)
+            value = _build(sub, inner, current, prefix + key + ".", root)
         elif sub is not None and not isinstance(value, sub):
             raise ConfigError(
                 f"{prefix + key} is a section ({sub.__name__}): give a mapping of its keys "

@@ -34,7 +34,7 @@ def test_constraint_escape_and_local_goal_read_one_percept_from_one_fit():
     planner = SHMPCPlanner(interface())
     seen = _spy(planner)
     pos = np.array([0.0, 0.0, 1.0])
-    for step in range(3):
+    for _ in range(3):
         seen.clear()
         fits = planner.sh_part.fits
         planner.predict(observation(pos, np.zeros(3), [6.0, 0.0, 1.0], wall_ranges(pos, 2.5)))
