@@ -38,15 +38,15 @@ def _force_failure(planner, after: int = 0):
 
 
 def make_always_failing(env, **config):
-    return _force_failure(make_sh_mpc(env, **{**FAILING, **config}))
+    return _force_failure(make_sh_mpc(env, planners.config_of("sh-mpc", **{**FAILING, **config})))
 
 
 def make_failing_after_5(env, **config):
-    return _force_failure(make_sh_mpc(env, **config), after=5)
+    return _force_failure(make_sh_mpc(env, planners.config_of("sh-mpc", **config)), after=5)
 
 
 def make_corrupt_warm_start(env, **config):
-    planner = make_sh_mpc(env, **{**FAILING, **config})
+    planner = make_sh_mpc(env, planners.config_of("sh-mpc", **{**FAILING, **config}))
     guess = planner._guess
 
     def corrupt(mem, x0, goal, t_now):
@@ -66,7 +66,7 @@ class InfeasibleRegion:
     """SH-MPC fed a lidar that reads min range on every ray: an infeasible region."""
 
     def __init__(self, env, **config):
-        self.inner = make_sh_mpc(env, **config)
+        self.inner = make_sh_mpc(env, planners.config_of("sh-mpc", **config))
         self.min_range = env.unwrapped.planner_interface().lidar.min_range
 
     def reset(self):
