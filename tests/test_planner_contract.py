@@ -14,6 +14,8 @@ from planners.config import ConfigError
 from planners.sh_mpc import SHMPCConfig
 
 SB3_PARAMS = ["observation", "state", "episode_start", "deterministic"]
+# The shipped planners (planners/__init__.py); other test modules register "test-*" helpers.
+SHIPPED = [n for n in planners.registered() if not n.startswith("test-")]
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +35,7 @@ def test_planner_interface_works_before_reset(fresh_env):
     assert len(after.obstacles) > 0 and np.all(np.isfinite(after.bounds_max))
 
 
-@pytest.mark.parametrize("name", planners.registered())
+@pytest.mark.parametrize("name", SHIPPED)
 def test_every_registered_planner_conforms_and_builds_on_a_fresh_env(name):
     env = gym.make("ShGym/NarrowGap-v0")
     try:
@@ -135,7 +137,7 @@ def test_the_moving_variant_is_a_preset():
     assert planners.config_of("sh-mpc-moving", **{"moving.speed": 0.5}).moving.speed == 0.5
 
 
-@pytest.mark.parametrize("name", planners.registered())
+@pytest.mark.parametrize("name", SHIPPED)
 def test_describe_lists_every_field_with_unit_default_and_doc(name):
     knobs = planners.describe(name)
     cfg = planners.config_of(name)
