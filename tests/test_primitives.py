@@ -507,5 +507,11 @@ def test_no_type_dispatch_on_primitives_outside_their_package():
 
 
 def _formatted_value_lines(tree: ast.AST) -> set[int]:
-    """Lines of f-strings, where `type(x).__name__` only names a type in a message."""
-    return {n.lineno for n in ast.walk(tree) if isinstance(n, ast.JoinedStr)}
+    """Lines of f-strings, where `type(x).__name__` only names a type in a message (every
+    line an f-string spans: implicit concatenation puts its parts on several lines)."""
+    return {
+        line
+        for n in ast.walk(tree)
+        if isinstance(n, ast.JoinedStr)
+        for line in range(n.lineno, (n.end_lineno or n.lineno) + 1)
+    }
