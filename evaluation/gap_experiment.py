@@ -107,7 +107,7 @@ def gap_points(rows: list[dict[str, Any]]) -> list[GapPoint]:
         gw = _gap_kwargs(r["scenario"])
         if gw is None:
             continue
-        n_k = acc.setdefault((r["planner"], gw[1], gw[0]), [0, 0])
+        n_k = acc.setdefault((r["label"], gw[1], gw[0]), [0, 0])
         n_k[0] += 1
         n_k[1] += bool(r["success"])
     return [GapPoint(p, w, g, n, k) for (p, w, g), (n, k) in sorted(acc.items())]

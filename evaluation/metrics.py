@@ -30,10 +30,28 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "solver_failures",
     "fallbacks",
 )
-KEY_COLUMNS: tuple[str, ...] = ("planner", "scenario", "seed")
+# The field's metrics (AvoidBench, Yu et al. 2022; see `evaluation.field_metrics` and
+# docs/metrics.md): per episode, then per scenario and seed.
+FIELD_COLUMNS: tuple[str, ...] = (
+    "plan_ms_mean",
+    "shortest_path_m",
+    "optimality_factor",
+    "mission_progress",
+    "avg_goal_velocity_mps",
+    "relative_gap",
+    "traversability",
+)
+# A row's identity: `label` names the planner variant (the planner's name when no label
+# is given); `planner` is the registered name or import path it was built from, and
+# `config_hash` a digest of everything that configures the episode (see evaluation.variants).
+KEY_COLUMNS: tuple[str, ...] = ("label", "scenario", "seed")
+ID_COLUMNS: tuple[str, ...] = ("planner", "config_hash")
 # `error` is empty for a normal episode; otherwise it says why the episode has no
 # metrics (planner raised, wall-clock timeout, worker died, ...).
-CSV_COLUMNS: tuple[str, ...] = KEY_COLUMNS + METRIC_COLUMNS + ("error",)
+CSV_COLUMNS: tuple[str, ...] = (
+    KEY_COLUMNS + ID_COLUMNS + METRIC_COLUMNS + FIELD_COLUMNS + ("error",)
+)
+TEXT_COLUMNS = frozenset(KEY_COLUMNS + ID_COLUMNS + ("error",)) - {"seed"}
 
 BOOL_COLUMNS = frozenset({"success", "collision", "timeout", "stuck"})
 INT_COLUMNS = frozenset({"seed", "steps", "solver_failures", "fallbacks"})
@@ -66,12 +84,16 @@ class EpisodeResult:
 
     Float metrics are NaN where undefined (time_to_goal_s of a failed episode; all
     metrics of an episode with an `error`). `trajectory` holds the arrays written
-    to the episode's .npz (not a CSV column).
+    to the episode's .npz (not a CSV column). `label` defaults to `planner`; the
+    field metrics (`FIELD_COLUMNS`) are filled in by the sweep's recorder
+    (`evaluation.field_metrics.add_field_metrics`), from the trajectory.
     """
 
     planner: str
     scenario: str
     seed: int
+    label: str = ""
+    config_hash: str = ""
     success: bool = False
     collision: bool = False
     timeout: bool = False
@@ -86,18 +108,34 @@ class EpisodeResult:
     plan_ms_max: float = math.nan
     solver_failures: int = 0
     fallbacks: int = 0
+    plan_ms_mean: float = math.nan
+    shortest_path_m: float = math.nan
+    optimality_factor: float = math.nan
+    mission_progress: float = math.nan
+    avg_goal_velocity_mps: float = math.nan
+    relative_gap: float = math.nan
+    traversability: float = math.nan
     error: str = ""
     trajectory: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     frames: list = field(default_factory=list, repr=False, compare=False)  # RGB, if rendered
 
+    def __post_init__(self) -> None:
+        if not self.label:
+            self.label = self.planner
+
     @classmethod
-    def failed(cls, planner: str, scenario: str, seed: int, error: str) -> EpisodeResult:
+    def failed(
+        cls, planner: str, scenario: str, seed: int, error: str, label: str = ""
+    ) -> EpisodeResult:
         """A row for an episode that produced no metrics; `error` says why."""
-        return cls(planner=planner, scenario=scenario, seed=int(seed), error=error or "error")
+        return cls(
+            planner=planner, scenario=scenario, seed=int(seed), error=error or "error", label=label
+        )
 
     @property
     def key(self) -> tuple[str, str, int]:
-        return (self.planner, self.scenario, int(self.seed))
+        """(label, scenario, seed): what identifies the row in episodes.csv."""
+        return (self.label, self.scenario, int(self.seed))
 
     def row(self) -> dict[str, Any]:
         """The CSV row (column -> value), without the trajectory."""
@@ -128,7 +166,7 @@ def parse_value(column: str, text: str) -> Any:
         return text == "1"
     if column in INT_COLUMNS:
         return int(text) if text else 0
-    if column in KEY_COLUMNS or column == "error":
+    if column in TEXT_COLUMNS:
         return text
     return float(text) if text else math.nan
 

@@ -84,7 +84,7 @@ def draw_obstacles(ax, obstacles: list[dict[str, Any]], z_band=None, color="0.55
 
 
 def _load(out: Path, row: dict[str, Any]) -> dict[str, np.ndarray] | None:
-    path = trajectory_path(out, row["planner"], row["scenario"], row["seed"])
+    path = trajectory_path(out, row["label"], row["scenario"], row["seed"])
     return load_trajectory(path) if path.is_file() else None
 
 
@@ -143,8 +143,8 @@ def portrait(out: Path, scenario: str, rows: list[dict[str, Any]], colors, max_s
             label="goal",
         )
         for r, tr in got:
-            pos, col = tr["pos"], colors[r["planner"]]
-            ax.plot(pos[:, 0], pos[:, 1], color=col, lw=1.8, label=r["planner"], zorder=4)
+            pos, col = tr["pos"], colors[r["label"]]
+            ax.plot(pos[:, 0], pos[:, 1], color=col, lw=1.8, label=r["label"], zorder=4)
             ax.plot(
                 *pos[-1, :2],
                 marker=OUTCOME_MARKERS[outcome(r)],
@@ -190,7 +190,7 @@ def _stage_order(key: str) -> tuple[int, str]:
 
 def timing(out: Path, planner: str, rows: list[dict[str, Any]]):
     """Per-step planning time by stage: one episode stacked, and all steps as box plots."""
-    rows = [r for r in rows if r["planner"] == planner and not r["error"]]
+    rows = [r for r in rows if r["label"] == planner and not r["error"]]
     trajs = [(r, t) for r in rows if (t := _load(out, r)) is not None and len(t["plan_ms"])]
     if not trajs:
         return None
@@ -232,7 +232,7 @@ def timing(out: Path, planner: str, rows: list[dict[str, Any]]):
 def rates(out: Path, summary: list[dict[str, Any]], colors):
     """Grouped bars: success and collision rate per scenario and planner, Wilson 95 % bars."""
     scenarios = list(dict.fromkeys(s["scenario"] for s in summary))
-    planners = list(dict.fromkeys(s["planner"] for s in summary))
+    planners = list(dict.fromkeys(s["label"] for s in summary))
     fig, axes = plt.subplots(1, 2, figsize=(max(8, 2.2 * len(scenarios) * 2), 4.0))
     width = 0.8 / max(1, len(planners))
     for ax, (key, label) in zip(
@@ -241,7 +241,7 @@ def rates(out: Path, summary: list[dict[str, Any]], colors):
         for j, p in enumerate(planners):
             xs, ys, err = [], [], []
             for i, sc in enumerate(scenarios):
-                s = next((s for s in summary if s["planner"] == p and s["scenario"] == sc), None)
+                s = next((s for s in summary if s["label"] == p and s["scenario"] == sc), None)
                 if s is None:
                     continue
                 n = s["episodes"]
@@ -278,7 +278,7 @@ def draw_all(out: Path, rows: list[dict[str, Any]], summary: list[dict[str, Any]
     """Every figure above for a sweep directory; returns the PNG paths written."""
     out = Path(out)
     (out / "plots").mkdir(parents=True, exist_ok=True)
-    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    planners = list(dict.fromkeys(r["label"] for r in rows))
     colors = planner_colors(planners)
     figs = [rates(out, summary, colors)]
     for sc in dict.fromkeys(r["scenario"] for r in rows):

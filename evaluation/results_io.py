@@ -137,13 +137,13 @@ def read_episodes(path: str | os.PathLike) -> list[dict[str, Any]]:
         if len(values) != len(CSV_COLUMNS):
             continue
         row = {c: parse_value(c, v) for c, v in zip(CSV_COLUMNS, values, strict=True)}
-        rows[(row["planner"], row["scenario"], row["seed"])] = row
+        rows[(row["label"], row["scenario"], row["seed"])] = row
     return list(rows.values())
 
 
 def completed_keys(path: str | os.PathLike) -> set[tuple[str, str, int]]:
-    """(planner, scenario, seed) of every episode already in episodes.csv."""
-    return {(r["planner"], r["scenario"], r["seed"]) for r in read_episodes(path)}
+    """(label, scenario, seed) of every episode already in episodes.csv."""
+    return {(r["label"], r["scenario"], r["seed"]) for r in read_episodes(path)}
 
 
 def safe_name(text: str) -> str:

@@ -43,12 +43,15 @@ class ScenarioRef:
 
     Picklable plain data, so it can travel to worker processes and Ray nodes. A
     scenario file is carried as its parsed JSON dict (`kwargs["scenario"]`), so a
-    remote node does not need the file.
+    remote node does not need the file; its label is the file's stem. `plugin` is the
+    import path of a plug-in generator (`package.module:attr`), imported and
+    registered in each worker before the env is built ("" for none).
     """
 
     label: str
     env_id: str
     kwargs: dict = field(default_factory=dict)
+    plugin: str = ""
 
     def cache_key(self) -> str:
         return json.dumps([self.env_id, self.kwargs], sort_keys=True, default=str)
@@ -70,8 +73,9 @@ def resolve_scenario(spec: str | dict | ScenarioRef) -> ScenarioRef:
 
     - "NarrowGap" -> ShGym/NarrowGap-v0; "NarrowGap:gap_width=0.8:box_width=1" adds kwargs.
     - "ShGym/NarrowGap-v0" (a full id) is used as is.
-    - "path/to/file.json" -> ShGym/Scenario-v0 with the file's contents; a missing
-      or malformed file raises `sh_gym.scenarios.types.ScenarioError` naming it.
+    - "path/to/file.json" -> ShGym/Scenario-v0 with the file's contents, labelled by
+      the file's stem; a missing or malformed file raises
+      `sh_gym.scenarios.types.ScenarioError` naming it.
     - a dict is a scenario in the file format.
     """
     if isinstance(spec, ScenarioRef):
@@ -112,7 +116,7 @@ def _file_scenario(path_text: str) -> ScenarioRef:
     if not isinstance(data, dict):
         raise ScenarioError(f"scenario file {path_text!r} must hold a JSON object")
     _validate_scenario(str(path), where=path_text)
-    return ScenarioRef(path_text, FILE_ENV_ID, {"scenario": data})
+    return ScenarioRef(path.stem, FILE_ENV_ID, {"scenario": data})
 
 
 @dataclass(frozen=True)

@@ -28,55 +28,91 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
+from evaluation.field_metrics import ReferenceCache, add_field_metrics
 from evaluation.metrics import EpisodeResult
 from evaluation.results_io import (
     CsvAppender,
     atomic_write_text,
     completed_keys,
+    read_episodes,
     save_trajectory,
     trajectory_path,
 )
+from evaluation.plugins import ensure_planner, ensure_scenario
 from evaluation.rollout import RolloutConfig, ScenarioRef, run_episode
+from evaluation.variants import PlannerVariant, config_hash
 
 
 @dataclass(frozen=True)
 class EpisodeSpec:
-    """One episode to run: picklable plain data."""
+    """One episode to run: picklable plain data.
+
+    planner: a registered planner name or an import path `module:factory`; label: the
+    row's label (default: `planner`), unique per configuration in a sweep directory.
+    """
 
     planner: str
     scenario: ScenarioRef
     seed: int
     config: RolloutConfig = field(default_factory=RolloutConfig)
+    label: str = ""
+
+    @property
+    def row_label(self) -> str:
+        return self.label or self.planner
 
     @property
     def key(self) -> tuple[str, str, int]:
-        return (self.planner, self.scenario.label, int(self.seed))
+        return (self.row_label, self.scenario.label, int(self.seed))
+
+    def config_record(self) -> dict[str, Any]:
+        """What configures this label's episodes: planner, overrides, rollout settings."""
+        return {"planner": self.planner, **_config_record(self.config)}
+
+    @property
+    def config_hash(self) -> str:
+        return config_hash(self.config_record())
 
 
 EpisodeFn = Callable[[EpisodeSpec], EpisodeResult]
 
 
 def run_spec(spec: EpisodeSpec) -> EpisodeResult:
-    """The default episode function: `run_episode` on the spec's fields."""
+    """The default episode function: `run_episode` on the spec's fields.
+
+    Registers the spec's plug-ins first (entry points, import paths), since a spawned
+    worker or a Ray task starts with only the built-in planners and scenarios.
+    """
+    ensure_planner(spec.planner)
+    ensure_scenario(spec.scenario.plugin)
     return run_episode(spec.scenario, spec.planner, spec.seed, spec.config)
 
 
 def episode_list(
-    planners: Sequence[str],
+    planners: Sequence[str | PlannerVariant],
     scenarios: Sequence[ScenarioRef],
     seeds: Iterable[int],
     config: RolloutConfig | dict[str, RolloutConfig] | None = None,
 ) -> list[EpisodeSpec]:
     """planners x scenarios x seeds, ordered scenario, planner, seed (keeps worker caches warm).
 
-    `config` may be one RolloutConfig for all planners or a dict planner -> config.
+    `planners` are names or `PlannerVariant`s (label, name, overrides; the overrides are
+    merged over the config's `planner_config`). `config` may be one RolloutConfig for all
+    planners or a dict label -> config.
     """
     seeds = list(dict.fromkeys(int(s) for s in seeds))
+    variants = [p if isinstance(p, PlannerVariant) else PlannerVariant(p, p) for p in planners]
     out = []
     for sc in scenarios:
-        for p in planners:
-            cfg = config.get(p, RolloutConfig()) if isinstance(config, dict) else config
-            out.extend(EpisodeSpec(p, sc, s, cfg or RolloutConfig()) for s in seeds)
+        for v in variants:
+            cfg = config.get(v.label, RolloutConfig()) if isinstance(config, dict) else config
+            cfg = cfg or RolloutConfig()
+            if v.overrides:
+                cfg = dataclasses.replace(
+                    cfg, planner_config={**cfg.planner_config, **v.overrides}
+                )
+            label = "" if v.label == v.name else v.label
+            out.extend(EpisodeSpec(v.name, sc, s, cfg, label) for s in seeds)
     return out
 
 
@@ -106,14 +142,24 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def safe_call(episode_fn: EpisodeFn, spec: EpisodeSpec) -> EpisodeResult:
-    """Run one episode; an exception becomes a failed row naming it and where it came from."""
+    """Run one episode; an exception becomes a failed row naming it and where it came from.
+
+    The row gets the spec's label and config hash either way. The message is kept whole.
+    """
     try:
-        return episode_fn(spec)
+        result = episode_fn(spec)
     except Exception as exc:
         frames = traceback.extract_tb(exc.__traceback__)
         where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno} in {frames[-1].name})"
         msg = f"{type(exc).__name__}: {exc}" + (where if frames else "")
-        return EpisodeResult.failed(spec.planner, spec.scenario.label, spec.seed, msg[:500])
+        result = EpisodeResult.failed(spec.planner, spec.scenario.label, spec.seed, msg)
+    return _stamp(result, spec)
+
+
+def _stamp(result: EpisodeResult, spec: EpisodeSpec) -> EpisodeResult:
+    result.label = spec.row_label
+    result.config_hash = spec.config_hash
+    return result
 
 
 @dataclass
@@ -132,9 +178,16 @@ class _Recorder:
     """Writes results (trajectory first, then the CSV row) and drives the progress bar."""
 
     def __init__(
-        self, out_dir: Path, csv: CsvAppender, n_todo: int, report: SweepReport, progress: bool
+        self,
+        out_dir: Path,
+        csv: CsvAppender,
+        n_todo: int,
+        report: SweepReport,
+        progress: bool,
+        field_metrics: bool = True,
     ):
         self.out_dir = out_dir
+        self.references = ReferenceCache(out_dir / "reference_paths.json") if field_metrics else None
         self.csv = csv
         self.report = report
         self.bar = None
@@ -144,8 +197,10 @@ class _Recorder:
             self.bar = tqdm(total=n_todo, unit="ep", desc="episodes", dynamic_ncols=True)
 
     def __call__(self, result: EpisodeResult) -> None:
+        if self.references is not None:
+            add_field_metrics(result, self.references)
         if result.trajectory:
-            path = trajectory_path(self.out_dir, result.planner, result.scenario, result.seed)
+            path = trajectory_path(self.out_dir, result.label, result.scenario, result.seed)
             save_trajectory(path, result.trajectory)
         self.csv.append(result)
         r = self.report
@@ -172,12 +227,15 @@ def run_sweep(
     episode_timeout_s: float | None = 600.0,
     episode_fn: EpisodeFn = run_spec,
     progress: bool = True,
+    field_metrics: bool = True,
 ) -> SweepReport:
     """Run the episodes not yet in `out_dir/episodes.csv`; see the module docstring.
 
     `episode_fn` must be a picklable module-level function (tests pass a trivial one).
     `episode_timeout_s` is wall-clock time per episode, counted from when a worker
     takes it (including building the env and planner on its first episode).
+    `field_metrics`: fill in the field's metrics (`evaluation.field_metrics`) from each
+    episode's trajectory in this process (cached per scenario and seed).
     """
     if backend not in ("local", "ray"):
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
@@ -185,17 +243,25 @@ def run_sweep(
         raise ValueError(f"workers must be >= 0, got {workers}")
     keys = [e.key for e in episodes]
     if len(set(keys)) != len(keys):
-        raise ValueError("the episode list holds the same (planner, scenario, seed) twice")
+        raise ValueError(
+            "the episode list holds the same (label, scenario, seed) twice; give each "
+            "planner variant its own label (LABEL=name:key=value)"
+        )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     report = SweepReport(total=len(episodes))
-    _check_manifest(out / "sweep_config.json", episodes)
     csv = CsvAppender(out / "episodes.csv")  # creates the file, or drops a cut-off last row
+    try:
+        _check_manifest(out / "sweep_config.json", episodes)
+        _check_row_hashes(out / "episodes.csv", episodes)
+    except ValueError:
+        csv.close()
+        raise
     done = completed_keys(out / "episodes.csv")
     todo = [e for e in episodes if e.key not in done]
     report.skipped = len(episodes) - len(todo)
-    recorder = _Recorder(out, csv, len(todo), report, progress)
+    recorder = _Recorder(out, csv, len(todo), report, progress, field_metrics)
     try:
         if not todo:
             pass
@@ -228,23 +294,38 @@ def _config_record(cfg: RolloutConfig) -> dict[str, Any]:
 
 
 def _check_manifest(path: Path, episodes: Sequence[EpisodeSpec]) -> None:
-    """Refuse to resume a directory with a different config for the same planner.
+    """Refuse to resume a directory with a different config for the same label.
 
-    Resuming skips episodes by (planner, scenario, seed) only, so mixing configs in
-    one episodes.csv would silently mix results; DIR/sweep_config.json records them.
+    Resuming skips episodes by (label, scenario, seed) only, so mixing configs in one
+    episodes.csv would silently mix results; DIR/sweep_config.json records each label's
+    planner, config and its hash.
     """
     old = json.loads(path.read_text()) if path.is_file() else {}
     new = dict(old)
     for e in episodes:
-        rec = _config_record(e.config)
-        have = new.setdefault(e.planner, rec)
+        rec = {"config_hash": e.config_hash, **e.config_record()}
+        have = new.setdefault(e.row_label, rec)
         if have != rec:
             raise ValueError(
-                f"{path.parent} already holds episodes of {e.planner!r} run with config "
-                f"{have}, not {rec}; use another --out directory (or the same settings)"
+                f"{path.parent} already holds episodes of {e.row_label!r} run with config "
+                f"{have}, not {rec}; use another --out directory, another label, or the same "
+                "settings"
             )
     if new != old:
         atomic_write_text(path, json.dumps(new, indent=2, sort_keys=True) + "\n")
+
+
+def _check_row_hashes(csv_path: Path, episodes: Sequence[EpisodeSpec]) -> None:
+    """Every finished row of a label in this sweep must carry that label's config hash."""
+    want = {e.row_label: e.config_hash for e in episodes}
+    for r in read_episodes(csv_path):
+        h = want.get(r["label"])
+        if h is not None and r["config_hash"] != h:
+            raise ValueError(
+                f"{csv_path} holds rows of {r['label']!r} with config hash {r['config_hash']!r}, "
+                f"this sweep's config of {r['label']!r} hashes to {h!r}; use another --out "
+                "directory or another label"
+            )
 
 
 # ---------------------------------------------------------------- local processes
@@ -313,7 +394,7 @@ class _Slot:
 
 
 def _failed(spec: EpisodeSpec, why: str) -> EpisodeResult:
-    return EpisodeResult.failed(spec.planner, spec.scenario.label, spec.seed, why)
+    return _stamp(EpisodeResult.failed(spec.planner, spec.scenario.label, spec.seed, why), spec)
 
 
 def _run_local(todo, record, workers: int, timeout_s: float | None, episode_fn) -> None:
@@ -397,7 +478,7 @@ def _run_ray(todo, record, workers, address, timeout_s, episode_fn) -> None:
                 try:
                     record(ray.get(ref))
                 except Exception as exc:  # worker crashed, task cancelled, ...
-                    record(_failed(spec, f"ray task failed: {type(exc).__name__}: {exc}"[:500]))
+                    record(_failed(spec, f"ray task failed: {type(exc).__name__}: {exc}"))
             if timeout_s is not None:
                 now = time.monotonic()
                 for ref, (spec, t) in list(pending.items()):

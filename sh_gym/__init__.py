@@ -9,6 +9,10 @@
 - `ShGym/Scenario-v0` with `scenario=` a JSON file path or an equivalent dict
   (default: the bundled `two_boxes.json` example).
 
+Scenario generators from other packages: `sh_gym.register_scenario(generator)` (or an
+entry point in the group `sh_gym.scenarios`, loaded here) adds `ShGym/<Name>-v0`; see
+`sh_gym.registration`.
+
 The episode time limit is each scenario's `time_limit` (s), applied by the env
 itself (see `DroneNavEnv`), so the ids carry `max_episode_steps=None`.
 """
@@ -23,6 +27,12 @@ __version__ = "0.1.0"
 
 ENTRY_POINT = "sh_gym.envs.drone_env:DroneNavEnv"
 EXAMPLE_SCENARIO = str(resources.files("sh_gym.scenarios") / "files" / "two_boxes.json")
+
+
+def _load_plugins() -> list[str]:
+    from sh_gym.registration import load_scenario_plugins
+
+    return load_scenario_plugins()
 
 
 def _register_all() -> list[str]:
@@ -43,3 +53,8 @@ def _register_all() -> list[str]:
 
 
 ENV_IDS: tuple[str, ...] = tuple(_register_all())
+
+# after the built-ins, so a plug-in cannot take their names
+from sh_gym.registration import register_scenario  # noqa: E402
+
+PLUGIN_SCENARIOS: tuple[str, ...] = tuple(_load_plugins())

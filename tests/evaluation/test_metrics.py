@@ -9,6 +9,7 @@ import pytest
 
 from evaluation.metrics import (
     CSV_COLUMNS,
+    FIELD_COLUMNS,
     METRIC_COLUMNS,
     EpisodeResult,
     StuckRule,
@@ -34,7 +35,16 @@ ISSUE_METRICS = (
 
 def test_schema_is_the_issues_metric_names_plus_keys_and_error():
     assert list(METRIC_COLUMNS) == ISSUE_METRICS
-    assert list(CSV_COLUMNS) == ["planner", "scenario", "seed", *ISSUE_METRICS, "error"]
+    assert list(CSV_COLUMNS) == [
+        *("label", "scenario", "seed", "planner", "config_hash"),
+        *ISSUE_METRICS,
+        *FIELD_COLUMNS,
+        "error",
+    ]
+    assert list(FIELD_COLUMNS) == (
+        "plan_ms_mean shortest_path_m optimality_factor mission_progress "
+        "avg_goal_velocity_mps relative_gap traversability"
+    ).split()
     assert HEADER_LINE == ",".join(CSV_COLUMNS) + "\n"
 
 
