@@ -2,6 +2,10 @@
 
     sh-gym bench --planners sh-mpc,goal-seeker --scenarios NarrowGap,Forest,my.json \\
                  --seeds 0-49 --out DIR [--workers K] [--backend local|ray]
+    sh-gym bench --planners 'L6=sh-mpc:sh.order=6,my_pkg.pf:make_pf' --scenarios ...
+    sh-gym bench --sweep study.toml          (planners, scenarios, seeds, ... from a file)
+    sh-gym list                (planners; scenarios with their parameters and defaults)
+    sh-gym validate FILE       (check a scenario file; write a top and side preview PNG)
     sh-gym gap-sweep --planners sh-mpc,ellipsoid-mpc --box-widths 0.6,1.2 \\
                  --gap-widths 0.3:1.6:0.1 --seeds 0-4 --out DIR
     sh-gym run --planner sh-mpc --scenario NarrowGap --seed 0 --out DIR [--video]
@@ -10,13 +14,20 @@
     sh-gym train ...           (planners.rl.cli:train_main)
 
 Scenario names are built-in ids (`NarrowGap` -> ShGym/NarrowGap-v0, with optional
-`:key=value` kwargs, e.g. `NarrowGap:gap_width=0.8`) or paths to JSON scenario
-files. Everything is validated before the first episode starts.
+`:key=value` kwargs, e.g. `NarrowGap:gap_width=0.8`), plug-in generators (an entry
+point of the group `sh_gym.scenarios`, or an import path `package.module:generator`)
+or paths to JSON scenario files (labelled by their stem). Planners are registered
+names, entry points of the group `sh_gym.planners`, or import paths
+`package.module:factory`, each optionally `LABEL=NAME:key=value:...`
+(`evaluation.variants`). Every scenario's parameters and every planner's overrides
+are validated before the first episode starts; `bench` exits with status 1 if any
+episode of the sweep has an error, and prints each distinct error once, whole.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -24,6 +35,7 @@ from pathlib import Path
 from evaluation.metrics import StuckRule
 from evaluation.rollout import RolloutConfig, ScenarioRef, resolve_scenario
 from evaluation.sweep import episode_list, parse_seeds, run_sweep
+from evaluation.variants import PlannerVariant
 
 DEMO_SCENARIOS = "NarrowGap,Forest,Clutter"
 
@@ -32,35 +44,62 @@ class CliError(Exception):
     """A bad command line: printed as `sh-gym: error: ...`, exit status 2."""
 
 
-def _planners(text: str) -> list[str]:
+def _planners(text: str | list) -> list[PlannerVariant]:
+    """Planner items -> variants; every name registered, an entry point or importable."""
     import planners
 
-    names = (
-        planners.distinct()  # aliases once
-        if text.strip() == "all"
-        else [p.strip() for p in text.split(",") if p.strip()]
-    )
-    unknown = [p for p in names if p not in planners.registered()]
-    if unknown or not names:
-        raise CliError(
-            f"unknown planner(s) {', '.join(unknown) or '(none given)'}; "
-            f"registered: {', '.join(planners.registered())}"
-        )
-    return names
+    from evaluation.plugins import PluginError, ensure_planner, load_planner_plugins
+    from evaluation.variants import PlannerVariant, VariantError, parse_variants
+
+    load_planner_plugins()
+    try:
+        if isinstance(text, str) and text.strip() == "all":
+            variants = [PlannerVariant(n, n) for n in planners.distinct()]  # aliases once
+        else:
+            variants = parse_variants(text)
+    except VariantError as exc:
+        raise CliError(str(exc)) from None
+    if not variants:
+        raise CliError(f"no planners given; registered: {', '.join(planners.registered())}")
+    problems = []
+    for v in variants:
+        try:
+            ensure_planner(v.name)
+        except PluginError as exc:
+            problems.append(str(exc))
+    if problems:
+        raise CliError("\n".join(dict.fromkeys(problems)))
+    return variants
 
 
-def _scenarios(text: str) -> list[ScenarioRef]:
+def _plugin_item(item: str) -> tuple[str, str]:
+    """("package.module:attr", rest) if `item` starts with an import path, else ("", item)."""
+    parts = item.split(":")
+    if len(parts) >= 2 and "." in parts[0] and "=" not in parts[1] and "/" not in parts[0]:
+        return f"{parts[0]}:{parts[1]}", ":".join(parts[2:])
+    return "", item
+
+
+def _scenarios(text: str | list) -> list[ScenarioRef]:
     import gymnasium as gym
 
     import sh_gym  # noqa: F401  (registers the ids)
+    from sh_gym.registration import import_generator
     from sh_gym.scenarios.types import ScenarioError
 
+    items = text.split(",") if isinstance(text, str) else [str(t) for t in text]
     refs = []
-    for item in (s.strip() for s in text.split(",")):
+    for item in (s.strip() for s in items):
         if not item:
             continue
         try:
-            ref = resolve_scenario(item)
+            plugin, rest = _plugin_item(item)
+            if plugin:
+                gen = import_generator(plugin)
+                ref = resolve_scenario(":".join(filter(None, [gen.name, rest])))
+                ref = dataclasses.replace(ref, plugin=plugin)
+            else:
+                ref = resolve_scenario(item)
             gym.spec(ref.env_id)
         except ScenarioError as exc:
             raise CliError(f"scenario {item!r}: {exc}") from None
@@ -74,28 +113,43 @@ def _scenarios(text: str) -> list[ScenarioRef]:
         refs.append(ref)
     if not refs:
         raise CliError("no scenarios given")
+    labels = [r.label for r in refs]
+    twice = sorted({x for x in labels if labels.count(x) > 1})
+    if twice:
+        raise CliError(
+            f"scenario label(s) {twice} given twice (JSON files are labelled by their stem); "
+            "rename one of the files"
+        )
     return refs
 
 
-def _rollout_configs(args, planner_names: list[str]) -> dict[str, RolloutConfig]:
+def _rollout_configs(args, variants: list[PlannerVariant]) -> dict[str, RolloutConfig]:
+    """label -> RolloutConfig; --planner-config applies to all, or per label or name."""
     try:
         raw = json.loads(args.planner_config) if args.planner_config else {}
     except json.JSONDecodeError as exc:
         raise CliError(f"--planner-config is not JSON: {exc}") from None
     if not isinstance(raw, dict):
         raise CliError("--planner-config must be a JSON object")
-    per_planner = bool(raw) and all(
-        k in planner_names and isinstance(v, dict) for k, v in raw.items()
-    )
-    stuck = StuckRule(window_s=args.stuck_window, min_progress_m=args.stuck_progress)
-    return {
-        p: RolloutConfig(
-            planner_config=dict(raw.get(p, {})) if per_planner else dict(raw),
-            time_limit_s=args.time_limit,
-            stuck=stuck,
-        )
-        for p in planner_names
-    }
+    keys = {v.label for v in variants} | {v.name for v in variants}
+    per_planner = bool(raw) and all(k in keys and isinstance(v, dict) for k, v in raw.items())
+    try:
+        stuck = StuckRule(window_s=args.stuck_window, min_progress_m=args.stuck_progress)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+    def base(v: PlannerVariant) -> dict:
+        if not per_planner:
+            return dict(raw)
+        return {**raw.get(v.name, {}), **raw.get(v.label, {})}
+
+    try:
+        return {
+            v.label: RolloutConfig(planner_config=base(v), time_limit_s=args.time_limit, stuck=stuck)
+            for v in variants
+        }
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
 
 
 def _seeds(text: str) -> list[int]:
@@ -105,8 +159,9 @@ def _seeds(text: str) -> list[int]:
         raise CliError(str(exc)) from None
 
 
-def _add_rollout_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", required=True, type=Path, help="output directory")
+def _add_rollout_args(p: argparse.ArgumentParser, out_required: bool = True) -> None:
+    p.add_argument("--out", required=out_required, type=Path, default=None,
+                   help="output directory")
     p.add_argument(
         "--time-limit",
         type=float,
@@ -129,12 +184,16 @@ def _add_rollout_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-plots", action="store_true", help="tables only")
 
 
-def _add_sweep_args(p: argparse.ArgumentParser, planners_default: str | None = None) -> None:
+def _add_sweep_args(
+    p: argparse.ArgumentParser, planners_default: str | None = None, required: bool = True
+) -> None:
     p.add_argument(
         "--planners",
-        required=planners_default is None,
+        required=required and planners_default is None,
         default=planners_default,
-        help="comma-separated planner names, or 'all' (the registered ones, aliases once)",
+        help="comma-separated planner items [LABEL=]NAME[:key=value...]: registered names, "
+        "entry points (group sh_gym.planners) or import paths package.module:factory, e.g. "
+        "'L6=sh-mpc:sh.order=6,sh-mpc'; or 'all' (the registered ones, aliases once)",
     )
     p.add_argument("--seeds", default="0-4", help="e.g. 0-49 or 0,3,7 (default 0-4)")
     p.add_argument(
@@ -157,18 +216,39 @@ def _add_sweep_args(p: argparse.ArgumentParser, planners_default: str | None = N
         "failed (default 900)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    _add_rollout_args(p)
+    p.add_argument(
+        "--no-validate",
+        action="store_true",
+        help="skip building every scenario and planner variant once before the sweep",
+    )
+    _add_rollout_args(p, out_required=required)
 
 
-def _sweep(args, planner_names, scenarios, seeds, title: str):
-    configs = _rollout_configs(args, planner_names)
-    eps = episode_list(planner_names, scenarios, seeds, configs)
+def _validate(scenarios: list[ScenarioRef], eps) -> None:
+    from evaluation.validate import SweepConfigError, validate_planners, validate_scenarios
+
+    try:
+        validate_scenarios(scenarios)
+        seen = {}
+        for e in eps:
+            seen.setdefault(e.row_label, (e.row_label, e.planner, e.config))
+        validate_planners(list(seen.values()), scenarios[0])
+    except SweepConfigError as exc:
+        raise CliError(f"invalid sweep (nothing was run):\n{exc}") from None
+
+
+def _sweep(args, variants, scenarios, seeds, title: str):
+    """Validate, run, report; returns the rows of this sweep's episodes."""
+    configs = _rollout_configs(args, variants)
+    eps = episode_list(variants, scenarios, seeds, configs)
+    if not getattr(args, "no_validate", False):
+        _validate(scenarios, eps)
     print(
-        f"{len(eps)} episodes: {len(planner_names)} planners x {len(scenarios)} scenarios x "
+        f"{len(eps)} episodes: {len(variants)} planners x {len(scenarios)} scenarios x "
         f"{len(seeds)} seeds -> {args.out}",
         file=sys.stderr,
     )
-    from evaluation.results_io import ResultsFileError
+    from evaluation.results_io import ResultsFileError, read_episodes
 
     try:
         rep = run_sweep(
@@ -190,48 +270,147 @@ def _sweep(args, planner_names, scenarios, seeds, title: str):
     from evaluation.report import write_report
 
     write_report(args.out, plots=not args.no_plots, title=title)
-    return rep
+    keys = {e.key for e in eps}
+    return [r for r in read_episodes(args.out / "episodes.csv") if
+            (r["label"], r["scenario"], r["seed"]) in keys]
+
+
+def _exit_status(rows) -> int:
+    """1 if any episode of the sweep has an error (each distinct one printed once, whole)."""
+    from evaluation.report import format_errors
+
+    if any(r["error"] for r in rows):
+        print(format_errors(rows), file=sys.stderr)
+        return 1
+    return 0
 
 
 def cmd_bench(args) -> int:
-    planner_names = _planners(args.planners)
+    if args.sweep is not None:
+        _apply_sweep_file(args)
+    for flag in ("planners", "scenarios", "out"):
+        if getattr(args, flag) is None:
+            raise CliError(f"--{flag} is required (on the command line or in the --sweep file)")
+    variants = args.variants if args.variants is not None else _planners(args.planners)
     scenarios = _scenarios(args.scenarios)
     seeds = _seeds(args.seeds)
-    _sweep(args, planner_names, scenarios, seeds, "Benchmark summary")
+    rows = _sweep(args, variants, scenarios, seeds, "Benchmark summary")
     print((args.out / "summary.md").read_text().split("\n## Figures")[0])
-    return 0
+    return _exit_status(rows)
+
+
+# bench options a sweep file may set (the flag's dest name; `planners` may also be a table)
+_SWEEP_KEYS = (
+    "planners", "scenarios", "seeds", "out", "workers", "backend", "ray_address",
+    "episode_timeout", "time_limit", "stuck_window", "stuck_progress", "planner_config",
+    "no_plots",
+)
+
+
+def _apply_sweep_file(args) -> None:
+    """Fill the bench options from a TOML sweep file; the command line wins where given."""
+    import tomllib
+
+    from evaluation.variants import PlannerVariant, VariantError, check_unique, parse_variant
+
+    path = Path(args.sweep)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise CliError(f"sweep file {str(path)!r}: {exc}") from None
+    unknown = sorted(set(doc) - set(_SWEEP_KEYS))
+    if unknown:
+        raise CliError(f"sweep file {str(path)!r}: unknown key(s) {unknown}; valid: "
+                       f"{list(_SWEEP_KEYS)}")
+    given = set(args.explicit)
+    for key, value in doc.items():
+        if key in given or key == "planners":
+            continue
+        if key == "out":
+            value = Path(value)
+        if key == "planner_config" and isinstance(value, dict):
+            value = json.dumps(value)
+        if key == "scenarios" and isinstance(value, list):
+            value = ",".join(str(v) for v in value)
+        if key == "seeds" and isinstance(value, list):
+            value = ",".join(str(v) for v in value)
+        setattr(args, key, value)
+    if "planners" in doc and "planners" not in given:
+        items = doc["planners"]
+        try:
+            if isinstance(items, str):
+                args.planners = items
+            elif isinstance(items, list) and all(isinstance(t, str) for t in items):
+                args.planners = ",".join(items)
+            elif isinstance(items, list) and all(isinstance(t, dict) for t in items):
+                variants = []
+                for t in items:
+                    bad = sorted(set(t) - {"label", "name", "overrides"})
+                    if bad or "name" not in t:
+                        raise VariantError(f"[[planners]] entry {t} needs 'name' and may have "
+                                           f"'label' and 'overrides' (not {bad})")
+                    variants.append(PlannerVariant(t.get("label", t["name"]), t["name"],
+                                                   _flatten(t.get("overrides", {}))))
+                check_unique(variants)
+                _planners(",".join(v.name for v in dict.fromkeys(variants)))  # names exist
+                args.variants, args.planners = variants, ",".join(v.label for v in variants)
+            else:
+                raise VariantError("'planners' must be a string, a list of strings, or "
+                                   "[[planners]] tables with name, label, overrides")
+            if args.variants is None:
+                for t in args.planners.split(","):
+                    parse_variant(t)
+        except VariantError as exc:
+            raise CliError(f"sweep file {str(path)!r}: {exc}") from None
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    """{"sh": {"order": 6}} -> {"sh.order": 6} (TOML tables to dotted override keys)."""
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
 
 
 def cmd_gap(args) -> int:
     from evaluation.gap_experiment import gap_label, parse_widths, write_gap_report
 
-    planner_names = _planners(args.planners)
+    variants = _planners(args.planners)
     try:
         gaps, boxes = parse_widths(args.gap_widths), parse_widths(args.box_widths)
     except ValueError as exc:
         raise CliError(str(exc)) from None
     scenarios = _scenarios(",".join(gap_label(g, w) for w in boxes for g in gaps))
-    _sweep(args, planner_names, scenarios, _seeds(args.seeds), "Gap sweep summary")
+    rows = _sweep(args, variants, scenarios, _seeds(args.seeds), "Gap sweep summary")
     write_gap_report(args.out, reliable=args.reliable)
     print((args.out / "gap_summary.md").read_text())
-    return 0
+    return _exit_status(rows)
 
 
 def cmd_run(args) -> int:
     from dataclasses import replace
 
+    from evaluation.field_metrics import ReferenceCache, add_field_metrics
     from evaluation.report import write_report
     from evaluation.results_io import CsvAppender, safe_name, save_trajectory, trajectory_path
     from evaluation.sweep import EpisodeSpec, run_spec, safe_call
 
-    planner = _planners(args.planner)[0]
+    variant = _planners(args.planner)[0]
     scenario = _scenarios(args.scenario)[0]
-    cfg = replace(_rollout_configs(args, [planner])[planner], render=args.video, reuse=False)
-    spec = EpisodeSpec(planner, scenario, int(args.seed), cfg)
+    cfg = replace(_rollout_configs(args, [variant])[variant.label], render=args.video,
+                  reuse=False)
+    cfg = replace(cfg, planner_config={**cfg.planner_config, **variant.overrides})
+    label = "" if variant.label == variant.name else variant.label
+    spec = EpisodeSpec(variant.name, scenario, int(args.seed), cfg, label)
     result = safe_call(run_spec, spec)
+    add_field_metrics(result, ReferenceCache(args.out / "reference_paths.json"))
     if result.trajectory:
         save_trajectory(
-            trajectory_path(args.out, planner, scenario.label, spec.seed), result.trajectory
+            trajectory_path(args.out, result.label, scenario.label, spec.seed), result.trajectory
         )
     with CsvAppender(args.out / "episodes.csv") as csv_out:
         csv_out.append(result)
@@ -239,12 +418,12 @@ def cmd_run(args) -> int:
     if args.video and result.frames:
         import imageio.v2 as imageio
 
-        path = args.out / f"{safe_name(planner)}_{safe_name(scenario.label)}_{spec.seed}.gif"
+        path = args.out / f"{safe_name(result.label)}_{safe_name(scenario.label)}_{spec.seed}.gif"
         dt = float(result.trajectory.get("decision_dt", 0.1))
         imageio.mimsave(path, result.frames, duration=1000 * dt, loop=0)
         print(f"video: {path}", file=sys.stderr)
     for k, v in result.row().items():
-        print(f"{k:>16}: {v}")
+        print(f"{k:>22}: {v}")
     return 0 if not result.error else 1
 
 
@@ -259,6 +438,31 @@ def cmd_report(args) -> int:
 
         write_gap_report(args.dir)
     print((args.dir / "summary.md").read_text().split("\n## Figures")[0])
+    return 0
+
+
+def cmd_list(args) -> int:
+    from evaluation.catalog import describe_planners, describe_scenarios
+
+    from evaluation.plugins import load_planner_plugins
+
+    load_planner_plugins()
+    if args.what in ("all", "planners"):
+        print(describe_planners())
+    if args.what in ("all", "scenarios"):
+        print(describe_scenarios())
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from evaluation.catalog import validate_scenario_file
+
+    try:
+        text = validate_scenario_file(args.file, out=args.out, seed=args.seed,
+                                      resolution_m=args.resolution)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    print(text)
     return 0
 
 
@@ -283,13 +487,22 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="sh-gym", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
     b = sub.add_parser("bench", help="every planner on every scenario and seed")
-    _add_sweep_args(b)
+    _add_sweep_args(b, planners_default=None, required=False)
     b.add_argument(
         "--scenarios",
-        required=True,
-        help="comma-separated built-in names (NarrowGap, Forest, ...) or .json paths",
+        default=None,
+        help="comma-separated built-in names with optional :key=value parameters "
+        "(NarrowGap:gap_width=0.8), plug-in generators (entry point name or "
+        "package.module:generator) or .json paths (labelled by their stem)",
     )
-    b.set_defaults(func=cmd_bench)
+    b.add_argument(
+        "--sweep",
+        type=Path,
+        default=None,
+        help="TOML sweep file: planners, scenarios, seeds, out and other bench options "
+        "(options given on the command line win); see README 'Sweep files'",
+    )
+    b.set_defaults(func=cmd_bench, variants=None)
     g = sub.add_parser("gap-sweep", aliases=["gap"], help="success vs gap width on NarrowGap")
     _add_sweep_args(g)
     g.add_argument("--gap-widths", default="0.3:1.6:0.1", help="m; list or start:stop:step")
@@ -303,21 +516,43 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=cmd_gap)
     r = sub.add_parser("run", help="one episode with its plots (and a GIF with --video)")
     _add_rollout_args(r)
-    r.add_argument("--planner", required=True)
-    r.add_argument("--scenario", required=True)
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--planner", required=True, help="one planner item, e.g. sh-mpc or "
+                   "L6=sh-mpc:sh.order=6 or package.module:factory")
+    r.add_argument("--scenario", required=True, help="one scenario item (as in bench)")
+    r.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
     r.add_argument("--video", action="store_true", help="render rgb_array frames to a GIF")
     r.set_defaults(func=cmd_run)
     rep = sub.add_parser("report", help="redraw summary.md/csv and plots from DIR")
-    rep.add_argument("dir", type=Path)
+    rep.add_argument("dir", type=Path, help="a sweep directory (with episodes.csv)")
     rep.add_argument("--gap", action="store_true", help="also the gap-experiment report")
-    rep.add_argument("--no-plots", action="store_true")
+    rep.add_argument("--no-plots", action="store_true", help="tables only")
     rep.set_defaults(func=cmd_report)
+    ls = sub.add_parser("list", help="registered planners and scenarios (with parameters)")
+    ls.add_argument("what", nargs="?", choices=("all", "planners", "scenarios"), default="all",
+                    help="what to list (default all)")
+    ls.set_defaults(func=cmd_list)
+    v = sub.add_parser("validate", help="check a scenario file and write a preview PNG")
+    v.add_argument("file", help="a scenario .json file (or a built-in name with parameters)")
+    v.add_argument("--out", type=Path, default=None,
+                   help="preview PNG path (default: ./<stem>_preview.png)")
+    v.add_argument("--seed", type=int, default=0, help="seed for a built-in generator (default 0)")
+    v.add_argument("--resolution", type=float, default=None,
+                   help="reference-path voxel size in m (default 0.15)")
+    v.set_defaults(func=cmd_validate)
     d = sub.add_parser("demo", help=f"small bench: all planners on {DEMO_SCENARIOS}")
     _add_sweep_args(d, planners_default="all")
-    d.set_defaults(func=cmd_demo, workers=2)
+    d.set_defaults(func=cmd_demo, workers=2, sweep=None, variants=None)
     sub.add_parser("train", help="train an RL policy (planners.rl.cli)", add_help=False)
     return ap
+
+
+def _explicit_dests(parser: argparse.ArgumentParser, argv: list[str]) -> set[str]:
+    """Dest names of the options given on the command line (for sweep-file precedence)."""
+    out = set()
+    for action in parser._subparsers._group_actions[0].choices["bench"]._actions:
+        if any(a == o or a.startswith(o + "=") for a in argv for o in action.option_strings):
+            out.add(action.dest)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -325,7 +560,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if argv and argv[0] == "train":
             return cmd_train(argv[1:])
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        args.explicit = _explicit_dests(parser, argv) if args.command == "bench" else set()
         return args.func(args)
     except CliError as exc:
         print(f"sh-gym: error: {exc}", file=sys.stderr)

@@ -3,7 +3,9 @@
 Per episode, from its trajectory and the scenario's reference (`evaluation.shortest_path`,
 computed once per scenario and seed and cached):
 
-- `shortest_path_m` L*: the shortest collision-free path for the agent radius.
+- `shortest_path_m` L*: the shortest collision-free path for the agent radius from the
+  start to the goal region (the ball of the goal tolerance, where an episode succeeds),
+  i.e. the shortest path to the goal centre less the tolerance.
 - `optimality_factor` = flown path length / L* (successful episodes; NaN otherwise).
   AvoidBench reports the path excess factor, optimality factor - 1.
 - `mission_progress`: 1 on success, else the share of the geodesic distance to the
@@ -132,12 +134,12 @@ class ReferenceCache:
         return ref
 
 
-def _progress(ref: Reference, pos: np.ndarray) -> float:
-    d0 = ref.field.at(pos[0])
+def _progress(ref: Reference, pos: np.ndarray, tol: float) -> float:
+    d0 = ref.field.at(pos[0]) - tol
     if not (math.isfinite(d0) and d0 > 0):
         return math.nan
     for p in pos[::-1][:50]:  # after a collision the last point may touch an obstacle
-        d = ref.field.at(p)
+        d = ref.field.at(p) - tol
         if math.isfinite(d):
             return float(min(1.0, max(0.0, 1.0 - d / d0)))
     return math.nan
@@ -154,7 +156,8 @@ def add_field_metrics(result: EpisodeResult, cache: ReferenceCache) -> EpisodeRe
     plan = np.asarray(tr.get("plan_ms", []), float)
     result.plan_ms_mean = float(plan.mean()) if plan.size else math.nan
     ref = cache.get(tr, label=result.scenario, need_field=not result.success)
-    L = ref.length_m
+    tol = float(tr.get("goal_tolerance", 0.0))
+    L = max(0.0, ref.length_m - tol)
     result.shortest_path_m = L
     result.relative_gap = ref.relative_gap
     result.traversability = ref.traversability
@@ -165,5 +168,5 @@ def add_field_metrics(result: EpisodeResult, cache: ReferenceCache) -> EpisodeRe
             if result.time_to_goal_s > 0:
                 result.avg_goal_velocity_mps = L / result.time_to_goal_s
     elif ref.field is not None:
-        result.mission_progress = _progress(ref, np.asarray(tr["pos"], float))
+        result.mission_progress = _progress(ref, np.asarray(tr["pos"], float), tol)
     return result

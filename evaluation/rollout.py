@@ -348,6 +348,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         "solver_status": np.asarray(status, dtype=str),
         "terminal_info_json": np.array(json.dumps(_plain(info), default=_json_default)),
         "goal": goal_world,
+        "goal_tolerance": np.float64(pi.goal_tolerance),
         "agent_radius": np.float64(pi.agent_radius),
         "bounds_min": np.asarray(pi.bounds_min, dtype=float),
         "bounds_max": np.asarray(pi.bounds_max, dtype=float),
