@@ -74,8 +74,16 @@ def _planners(text: str | list) -> list[PlannerVariant]:
 
 def _plugin_item(item: str) -> tuple[str, str]:
     """("package.module:attr", rest) if `item` starts with an import path, else ("", item)."""
+    from evaluation.variants import is_module_name
+    from sh_gym.scenarios import scenario_names
+
     parts = item.split(":")
-    if len(parts) >= 2 and "." in parts[0] and "=" not in parts[1] and "/" not in parts[0]:
+    if (
+        len(parts) >= 2
+        and is_module_name(parts[0])
+        and parts[1].isidentifier()
+        and parts[0] not in scenario_names()
+    ):
         return f"{parts[0]}:{parts[1]}", ":".join(parts[2:])
     return "", item
 
@@ -202,7 +210,12 @@ def _add_sweep_args(
         default=1,
         help="parallel episodes (local processes or Ray tasks); 0 = in this process",
     )
-    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="local worker processes (default) or Ray tasks (pip install 'sh-gym[ray]')",
+    )
     p.add_argument(
         "--ray-address",
         default=None,
@@ -352,7 +365,7 @@ def _apply_sweep_file(args) -> None:
                     variants.append(PlannerVariant(t.get("label", t["name"]), t["name"],
                                                    _flatten(t.get("overrides", {}))))
                 check_unique(variants)
-                _planners(",".join(v.name for v in dict.fromkeys(variants)))  # names exist
+                _planners(",".join(dict.fromkeys(v.name for v in variants)))  # names exist
                 args.variants, args.planners = variants, ",".join(v.label for v in variants)
             else:
                 raise VariantError("'planners' must be a string, a list of strings, or "

@@ -13,7 +13,7 @@ parameters::
     PF=my_pkg.planners:make_pf:gain=2    an import path with a label and an override
 
 Values are parsed as int, float, true/false, none, else kept as strings. Labels may
-not contain `,`, `:`, `=` or whitespace. The config hash (12 hex digits of SHA-256)
+not contain `,`, `=` or whitespace. The config hash (12 hex digits of SHA-256)
 covers the planner, its overrides and the rollout settings that change results, so a
 resumed sweep can refuse rows of a label that was run with another configuration.
 """
@@ -27,7 +27,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-_LABEL_RE = re.compile(r"^[^\s,:=]+$")
+_LABEL_RE = re.compile(r"^[^\s,=]+$")
 
 
 class VariantError(ValueError):
@@ -66,8 +66,8 @@ class PlannerVariant:
     def __post_init__(self) -> None:
         if not isinstance(self.label, str) or not _LABEL_RE.match(self.label or ""):
             raise VariantError(
-                f"planner label {self.label!r} must be non-empty, without whitespace, ',', ':' "
-                "or '='"
+                f"planner label {self.label!r} must be non-empty, without whitespace, ',' "
+                "or '=' (an import path's ':' is allowed)"
             )
         if not isinstance(self.name, str) or not self.name.strip():
             raise VariantError(f"planner name of label {self.label!r} is empty")
@@ -93,6 +93,11 @@ def _value_text(v: Any) -> str:
     return "none" if v is None else str(v).lower() if isinstance(v, bool) else str(v)
 
 
+def is_module_name(text: str) -> bool:
+    """Whether `text` is a dotted Python module name (`pkg.mod`), as in an import path."""
+    return bool(text) and all(p.isidentifier() for p in text.split("."))
+
+
 def parse_variant(text: str) -> PlannerVariant:
     """Parse one `[LABEL=]NAME[:key=value...]` item (see the module docstring)."""
     item = text.strip()
@@ -104,8 +109,8 @@ def parse_variant(text: str) -> PlannerVariant:
         label, item = item[:eq].strip(), item[eq + 1 :].strip()
     parts = [p.strip() for p in item.split(":")]
     name, rest = parts[0], parts[1:]
-    if rest and "=" not in rest[0]:  # module:attr, an import path
-        name, rest = f"{name}:{rest[0]}", rest[1:]
+    if rest and "=" not in rest[0] and is_module_name(name) and rest[0].isidentifier():
+        name, rest = f"{name}:{rest[0]}", rest[1:]  # module:attr, an import path
     if not name:
         raise VariantError(f"planner item {text!r} has no planner name")
     overrides: dict[str, Any] = {}
