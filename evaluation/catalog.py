@@ -32,9 +32,9 @@ def _planner_line(factory) -> str:
         except ImportError as exc:
             return f"(cannot import {module}: {exc})"
         obj = getattr(mod, attr, None)
-        return _first_line(getattr(mod, "__doc__", None)) or _first_line(getattr(obj, "__doc__", ""))
+        return _first_line(mod.__doc__) or _first_line(getattr(obj, "__doc__", ""))
     mod = importlib.import_module(factory.__module__) if hasattr(factory, "__module__") else None
-    return _first_line(getattr(factory, "__doc__", None)) or _first_line(getattr(mod, "__doc__", ""))
+    return _first_line(factory.__doc__) or _first_line(getattr(mod, "__doc__", ""))
 
 
 def describe_planners() -> str:

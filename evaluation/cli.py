@@ -47,7 +47,6 @@ class CliError(Exception):
 def _planners(text: str | list) -> list[PlannerVariant]:
     """Planner items -> variants; every name registered, an entry point or importable."""
     import planners
-
     from evaluation.plugins import PluginError, ensure_planner, load_planner_plugins
     from evaluation.variants import PlannerVariant, VariantError, parse_variants
 
@@ -153,7 +152,9 @@ def _rollout_configs(args, variants: list[PlannerVariant]) -> dict[str, RolloutC
 
     try:
         return {
-            v.label: RolloutConfig(planner_config=base(v), time_limit_s=args.time_limit, stuck=stuck)
+            v.label: RolloutConfig(
+                planner_config=base(v), time_limit_s=args.time_limit, stuck=stuck
+            )
             for v in variants
         }
     except ValueError as exc:
@@ -168,8 +169,7 @@ def _seeds(text: str) -> list[int]:
 
 
 def _add_rollout_args(p: argparse.ArgumentParser, out_required: bool = True) -> None:
-    p.add_argument("--out", required=out_required, type=Path, default=None,
-                   help="output directory")
+    p.add_argument("--out", required=out_required, type=Path, default=None, help="output directory")
     p.add_argument(
         "--time-limit",
         type=float,
@@ -284,8 +284,11 @@ def _sweep(args, variants, scenarios, seeds, title: str):
 
     write_report(args.out, plots=not args.no_plots, title=title)
     keys = {e.key for e in eps}
-    return [r for r in read_episodes(args.out / "episodes.csv") if
-            (r["label"], r["scenario"], r["seed"]) in keys]
+    return [
+        r
+        for r in read_episodes(args.out / "episodes.csv")
+        if (r["label"], r["scenario"], r["seed"]) in keys
+    ]
 
 
 def _exit_status(rows) -> int:
@@ -314,8 +317,18 @@ def cmd_bench(args) -> int:
 
 # bench options a sweep file may set (the flag's dest name; `planners` may also be a table)
 _SWEEP_KEYS = (
-    "planners", "scenarios", "seeds", "out", "workers", "backend", "ray_address",
-    "episode_timeout", "time_limit", "stuck_window", "stuck_progress", "planner_config",
+    "planners",
+    "scenarios",
+    "seeds",
+    "out",
+    "workers",
+    "backend",
+    "ray_address",
+    "episode_timeout",
+    "time_limit",
+    "stuck_window",
+    "stuck_progress",
+    "planner_config",
     "no_plots",
 )
 
@@ -333,8 +346,9 @@ def _apply_sweep_file(args) -> None:
         raise CliError(f"sweep file {str(path)!r}: {exc}") from None
     unknown = sorted(set(doc) - set(_SWEEP_KEYS))
     if unknown:
-        raise CliError(f"sweep file {str(path)!r}: unknown key(s) {unknown}; valid: "
-                       f"{list(_SWEEP_KEYS)}")
+        raise CliError(
+            f"sweep file {str(path)!r}: unknown key(s) {unknown}; valid: {list(_SWEEP_KEYS)}"
+        )
     given = set(args.explicit)
     for key, value in doc.items():
         if key in given or key == "planners":
@@ -360,16 +374,23 @@ def _apply_sweep_file(args) -> None:
                 for t in items:
                     bad = sorted(set(t) - {"label", "name", "overrides"})
                     if bad or "name" not in t:
-                        raise VariantError(f"[[planners]] entry {t} needs 'name' and may have "
-                                           f"'label' and 'overrides' (not {bad})")
-                    variants.append(PlannerVariant(t.get("label", t["name"]), t["name"],
-                                                   _flatten(t.get("overrides", {}))))
+                        raise VariantError(
+                            f"[[planners]] entry {t} needs 'name' and may have "
+                            f"'label' and 'overrides' (not {bad})"
+                        )
+                    variants.append(
+                        PlannerVariant(
+                            t.get("label", t["name"]), t["name"], _flatten(t.get("overrides", {}))
+                        )
+                    )
                 check_unique(variants)
                 _planners(",".join(dict.fromkeys(v.name for v in variants)))  # names exist
                 args.variants, args.planners = variants, ",".join(v.label for v in variants)
             else:
-                raise VariantError("'planners' must be a string, a list of strings, or "
-                                   "[[planners]] tables with name, label, overrides")
+                raise VariantError(
+                    "'planners' must be a string, a list of strings, or "
+                    "[[planners]] tables with name, label, overrides"
+                )
             if args.variants is None:
                 for t in args.planners.split(","):
                     parse_variant(t)
@@ -414,8 +435,7 @@ def cmd_run(args) -> int:
 
     variant = _planners(args.planner)[0]
     scenario = _scenarios(args.scenario)[0]
-    cfg = replace(_rollout_configs(args, [variant])[variant.label], render=args.video,
-                  reuse=False)
+    cfg = replace(_rollout_configs(args, [variant])[variant.label], render=args.video, reuse=False)
     cfg = replace(cfg, planner_config={**cfg.planner_config, **variant.overrides})
     label = "" if variant.label == variant.name else variant.label
     spec = EpisodeSpec(variant.name, scenario, int(args.seed), cfg, label)
@@ -456,7 +476,6 @@ def cmd_report(args) -> int:
 
 def cmd_list(args) -> int:
     from evaluation.catalog import describe_planners, describe_scenarios
-
     from evaluation.plugins import load_planner_plugins
 
     load_planner_plugins()
@@ -471,8 +490,9 @@ def cmd_validate(args) -> int:
     from evaluation.catalog import validate_scenario_file
 
     try:
-        text = validate_scenario_file(args.file, out=args.out, seed=args.seed,
-                                      resolution_m=args.resolution)
+        text = validate_scenario_file(
+            args.file, out=args.out, seed=args.seed, resolution_m=args.resolution
+        )
     except ValueError as exc:
         raise CliError(str(exc)) from None
     print(text)
@@ -529,8 +549,11 @@ def build_parser() -> argparse.ArgumentParser:
     g.set_defaults(func=cmd_gap)
     r = sub.add_parser("run", help="one episode with its plots (and a GIF with --video)")
     _add_rollout_args(r)
-    r.add_argument("--planner", required=True, help="one planner item, e.g. sh-mpc or "
-                   "L6=sh-mpc:sh.order=6 or package.module:factory")
+    r.add_argument(
+        "--planner",
+        required=True,
+        help="one planner item, e.g. sh-mpc or L6=sh-mpc:sh.order=6 or package.module:factory",
+    )
     r.add_argument("--scenario", required=True, help="one scenario item (as in bench)")
     r.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
     r.add_argument("--video", action="store_true", help="render rgb_array frames to a GIF")
@@ -541,16 +564,26 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--no-plots", action="store_true", help="tables only")
     rep.set_defaults(func=cmd_report)
     ls = sub.add_parser("list", help="registered planners and scenarios (with parameters)")
-    ls.add_argument("what", nargs="?", choices=("all", "planners", "scenarios"), default="all",
-                    help="what to list (default all)")
+    ls.add_argument(
+        "what",
+        nargs="?",
+        choices=("all", "planners", "scenarios"),
+        default="all",
+        help="what to list (default all)",
+    )
     ls.set_defaults(func=cmd_list)
     v = sub.add_parser("validate", help="check a scenario file and write a preview PNG")
     v.add_argument("file", help="a scenario .json file (or a built-in name with parameters)")
-    v.add_argument("--out", type=Path, default=None,
-                   help="preview PNG path (default: ./<stem>_preview.png)")
+    v.add_argument(
+        "--out", type=Path, default=None, help="preview PNG path (default: ./<stem>_preview.png)"
+    )
     v.add_argument("--seed", type=int, default=0, help="seed for a built-in generator (default 0)")
-    v.add_argument("--resolution", type=float, default=None,
-                   help="reference-path voxel size in m (default 0.15)")
+    v.add_argument(
+        "--resolution",
+        type=float,
+        default=None,
+        help="reference-path voxel size in m (default 0.15)",
+    )
     v.set_defaults(func=cmd_validate)
     d = sub.add_parser("demo", help=f"small bench: all planners on {DEMO_SCENARIOS}")
     _add_sweep_args(d, planners_default="all")

@@ -7,6 +7,7 @@
   (stacked, one episode) and the distribution of every stage over all steps.
 - `rates.png`: success and collision rates per planner and scenario with 95 %
   Wilson intervals.
+- `success_vs_gap.png`: success against relative gap size (`evaluation.plot_gap`).
 """
 
 from __future__ import annotations
@@ -280,7 +281,9 @@ def draw_all(out: Path, rows: list[dict[str, Any]], summary: list[dict[str, Any]
     (out / "plots").mkdir(parents=True, exist_ok=True)
     planners = list(dict.fromkeys(r["label"] for r in rows))
     colors = planner_colors(planners)
-    figs = [rates(out, summary, colors)]
+    from evaluation.plot_gap import success_vs_gap
+
+    figs = [rates(out, summary, colors), success_vs_gap(out, rows, colors)]
     for sc in dict.fromkeys(r["scenario"] for r in rows):
         figs.append(portrait(out, sc, rows, colors))
     for p in planners:

@@ -8,8 +8,10 @@ metrics (AvoidBench; `evaluation.field_metrics`).
 
 Honest seeds: episodes of one label and scenario that are identical (every outcome
 and metric apart from timing equal, as when a scenario has no randomness) count as
-one trial; rates and intervals are over trials, and a single trial gets no interval. Everything is recomputed from `episodes.csv` (and the trajectory files for
-the plots), so `sh-gym report DIR` redraws a finished or half-finished sweep.
+one trial; rates and intervals are over trials, and a single trial gets no interval.
+
+Everything is recomputed from `episodes.csv` (and the trajectory files for the
+plots), so `sh-gym report DIR` redraws a finished or half-finished sweep.
 """
 
 from __future__ import annotations
@@ -180,9 +182,7 @@ def summary_markdown(summary: list[dict[str, Any]], title: str = "Benchmark summ
         lines.append(
             f"| {s['scenario']} | {s['label']} | {n} | {rate} | {_pct(s['collision_rate'])} "
             f"| {_pct(s['timeout_rate'])} | {_pct(s['stuck_rate'])} | {_pct(s['other_rate'])} "
-            f"| {s['errors']} | "
-            + " | ".join(_fmt(s[f"{c}_median"]) for c in _OUR_COLUMNS)
-            + " |"
+            f"| {s['errors']} | " + " | ".join(_fmt(s[f"{c}_median"]) for c in _OUR_COLUMNS) + " |"
         )
     lines += [
         "",

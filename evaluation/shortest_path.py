@@ -263,9 +263,7 @@ def compute_reference(
     dist = np.full(shape, np.inf)
     dist[free] = dist_nodes + float(np.linalg.norm(origin + h * g_snap[0] - goal))
     fld = DistanceField(origin, h, shape, clear, free, dist, static, r, bounds)
-    best = min(
-        s_snap, key=lambda c: dist[tuple(c)] + float(np.linalg.norm(origin + h * c - start))
-    )
+    best = min(s_snap, key=lambda c: dist[tuple(c)] + float(np.linalg.norm(origin + h * c - start)))
     if not math.isfinite(dist[tuple(best)]):
         none.field = fld
         return none

@@ -28,8 +28,8 @@ from multiprocessing.connection import wait
 from pathlib import Path
 from typing import Any
 
-from evaluation.field_metrics import ReferenceCache, add_field_metrics
 from evaluation.metrics import EpisodeResult
+from evaluation.plugins import ensure_planner, ensure_scenario
 from evaluation.results_io import (
     CsvAppender,
     atomic_write_text,
@@ -38,7 +38,6 @@ from evaluation.results_io import (
     save_trajectory,
     trajectory_path,
 )
-from evaluation.plugins import ensure_planner, ensure_scenario
 from evaluation.rollout import RolloutConfig, ScenarioRef, run_episode
 from evaluation.variants import PlannerVariant, config_hash
 
@@ -108,9 +107,7 @@ def episode_list(
             cfg = config.get(v.label, RolloutConfig()) if isinstance(config, dict) else config
             cfg = cfg or RolloutConfig()
             if v.overrides:
-                cfg = dataclasses.replace(
-                    cfg, planner_config={**cfg.planner_config, **v.overrides}
-                )
+                cfg = dataclasses.replace(cfg, planner_config={**cfg.planner_config, **v.overrides})
             label = "" if v.label == v.name else v.label
             out.extend(EpisodeSpec(v.name, sc, s, cfg, label) for s in seeds)
     return out
@@ -187,7 +184,11 @@ class _Recorder:
         field_metrics: bool = True,
     ):
         self.out_dir = out_dir
-        self.references = ReferenceCache(out_dir / "reference_paths.json") if field_metrics else None
+        self.references = None
+        if field_metrics:  # imported here: workers never need scipy.sparse / ndimage
+            from evaluation.field_metrics import ReferenceCache
+
+            self.references = ReferenceCache(out_dir / "reference_paths.json")
         self.csv = csv
         self.report = report
         self.bar = None
@@ -198,6 +199,8 @@ class _Recorder:
 
     def __call__(self, result: EpisodeResult) -> None:
         if self.references is not None:
+            from evaluation.field_metrics import add_field_metrics
+
             add_field_metrics(result, self.references)
         if result.trajectory:
             path = trajectory_path(self.out_dir, result.label, result.scenario, result.seed)

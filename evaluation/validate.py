@@ -71,8 +71,9 @@ def validate_planners(
                 problems.append(f"planner {label!r}: {exc}")
                 continue
             except Exception as exc:  # the planner's own message names the bad key or value
-                problems.append(f"planner {label!r} ({name} with {cfg.planner_config}): "
-                                f"{_message(exc)}")
+                problems.append(
+                    f"planner {label!r} ({name} with {cfg.planner_config}): {_message(exc)}"
+                )
                 continue
             close = getattr(planner, "close", None)
             if callable(close):

@@ -119,8 +119,7 @@ def parse_variant(text: str) -> PlannerVariant:
         key = key.strip()
         if not sep or not key:
             raise VariantError(
-                f"planner option {opt!r} in {text!r} must be key=value "
-                "(e.g. L6=sh-mpc:sh.order=6)"
+                f"planner option {opt!r} in {text!r} must be key=value (e.g. L6=sh-mpc:sh.order=6)"
             )
         if key in overrides:
             raise VariantError(f"planner option {key!r} given twice in {text!r}")

@@ -55,6 +55,6 @@ def _register_all() -> list[str]:
 ENV_IDS: tuple[str, ...] = tuple(_register_all())
 
 # after the built-ins, so a plug-in cannot take their names
-from sh_gym.registration import register_scenario  # noqa: E402
+from sh_gym.registration import register_scenario as register_scenario  # noqa: E402
 
 PLUGIN_SCENARIOS: tuple[str, ...] = tuple(_load_plugins())

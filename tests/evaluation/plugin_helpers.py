@@ -1,4 +1,4 @@
-"""Planner factories reached by import path in the CLI tests (`tests.evaluation.plugin_helpers:...`)."""
+"""Planner factories the CLI tests reach by import path (`tests.evaluation.plugin_helpers:X`)."""
 
 from __future__ import annotations
 

@@ -38,8 +38,9 @@ def _installed_plugin(tmp_path: Path) -> Path:
     site = tmp_path / "site"
     dist = site / "shgym_example_plugin-0.1.0.dist-info"
     dist.mkdir(parents=True)
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: shgym-example-plugin\n"
-                                   "Version: 0.1.0\n")
+    (dist / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: shgym-example-plugin\nVersion: 0.1.0\n"
+    )
     (dist / "entry_points.txt").write_text(
         "[sh_gym.planners]\n"
         "potential-field = shgym_example_plugin.potential_field:make_potential_field\n\n"
@@ -53,12 +54,24 @@ def test_plugin_package_through_the_cli_with_two_workers(tmp_path):
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(PLUGIN_SRC), str(ROOT)])}
     out = tmp_path / "out"
     cmd = [
-        sys.executable, "-m", "evaluation", "bench",
-        "--planners", "potential-field,"
-        "PF2=shgym_example_plugin.potential_field:make_potential_field:speed=0.8",
-        "--scenarios", "Room:n_pillars=2,shgym_example_plugin.room:ROOM:n_pillars=3",
-        "--seeds", "0-1", "--workers", "2", "--time-limit", "4", "--out", str(out),
-        "--no-progress", "--no-plots",
+        sys.executable,
+        "-m",
+        "evaluation",
+        "bench",
+        "--planners",
+        "potential-field,PF2=shgym_example_plugin.potential_field:make_potential_field:speed=0.8",
+        "--scenarios",
+        "Room:n_pillars=2,shgym_example_plugin.room:ROOM:n_pillars=3",
+        "--seeds",
+        "0-1",
+        "--workers",
+        "2",
+        "--time-limit",
+        "4",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--no-plots",
     ]
     proc = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -74,19 +87,34 @@ def test_plugin_package_through_the_cli_with_two_workers(tmp_path):
     assert by["PF2"]["planner"] == "shgym_example_plugin.potential_field:make_potential_field"
     assert by["potential-field"]["config_hash"] != by["PF2"]["config_hash"]
     # the gym id from the entry point, in a fresh interpreter
-    code = "import gymnasium as gym, sh_gym; e = gym.make('ShGym/Room-v0', n_pillars=1); " \
-           "print(e.reset(seed=3)[0]['goal'].shape); e.close()"
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                          timeout=120)
+    code = (
+        "import gymnasium as gym, sh_gym; e = gym.make('ShGym/Room-v0', n_pillars=1); "
+        "print(e.reset(seed=3)[0]['goal'].shape); e.close()"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0 and "(3,)" in proc.stdout, proc.stderr[-2000:]
 
 
 def test_variants_of_one_planner_in_one_sweep_and_resume_checks_config(tmp_path, capsys):
     scen = _scenario_file(tmp_path)
     out = tmp_path / "out"
-    argv = ["bench", "--planners", "fast=goal-seeker,slow=goal-seeker:cruise_speed=0.8",
-            "--scenarios", str(scen), "--seeds", "0", "--workers", "0", "--out", str(out),
-            "--no-progress", "--no-plots"]
+    argv = [
+        "bench",
+        "--planners",
+        "fast=goal-seeker,slow=goal-seeker:cruise_speed=0.8",
+        "--scenarios",
+        str(scen),
+        "--seeds",
+        "0",
+        "--workers",
+        "0",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--no-plots",
+    ]
     assert cli_main(argv) == 0
     rows = {r["label"]: r for r in read_episodes(out / "episodes.csv")}
     assert set(rows) == {"fast", "slow"} and rows["fast"]["scenario"] == "open_room"  # stem
@@ -110,9 +138,9 @@ def test_sweep_file(tmp_path):
     study = tmp_path / "study.toml"
     study.write_text(
         f'scenarios = ["{scen}"]\nseeds = "0"\nout = "{tmp_path / "o"}"\nworkers = 0\n'
-        'no_plots = true\n'
+        "no_plots = true\n"
         '[[planners]]\nlabel = "slow"\nname = "goal-seeker"\n'
-        '[planners.overrides]\ncruise_speed = 0.8\n'
+        "[planners.overrides]\ncruise_speed = 0.8\n"
         '[[planners]]\nname = "goal-seeker"\n'
     )
     assert cli_main(["bench", "--sweep", str(study), "--no-progress"]) == 0
@@ -131,11 +159,24 @@ def test_sweep_file(tmp_path):
         ("goal-seeker", "NarrowGap:gap_width=-1", ["gap_width"]),
     ],
 )
-def test_bad_parameters_are_caught_before_the_first_episode(tmp_path, capsys, planners,
-                                                            scenarios, expect):
+def test_bad_parameters_are_caught_before_the_first_episode(
+    tmp_path, capsys, planners, scenarios, expect
+):
     out = tmp_path / "out"
-    argv = ["bench", "--planners", planners, "--scenarios", scenarios, "--seeds", "0-3",
-            "--workers", "0", "--out", str(out), "--no-progress"]
+    argv = [
+        "bench",
+        "--planners",
+        planners,
+        "--scenarios",
+        scenarios,
+        "--seeds",
+        "0-3",
+        "--workers",
+        "0",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
     assert cli_main(argv) == 2
     err = capsys.readouterr().err
     for word in expect:
@@ -145,15 +186,28 @@ def test_bad_parameters_are_caught_before_the_first_episode(tmp_path, capsys, pl
 
 def test_errored_episodes_give_exit_1_and_each_distinct_error_once_whole(tmp_path, capsys):
     scen = _scenario_file(tmp_path)
-    argv = ["bench", "--planners", "R=tests.evaluation.plugin_helpers:make_raiser,goal-seeker",
-            "--scenarios", str(scen), "--seeds", "0-2", "--workers", "0",
-            "--out", str(tmp_path / "out"), "--no-progress", "--no-plots"]
+    argv = [
+        "bench",
+        "--planners",
+        "R=tests.evaluation.plugin_helpers:make_raiser,goal-seeker",
+        "--scenarios",
+        str(scen),
+        "--seeds",
+        "0-2",
+        "--workers",
+        "0",
+        "--out",
+        str(tmp_path / "out"),
+        "--no-progress",
+        "--no-plots",
+    ]
     assert cli_main(argv) == 1
     err = capsys.readouterr().err
     assert err.count(LONG) == 1 and "3 episode(s)" in err and "1 distinct error" in err
     rows = read_episodes(tmp_path / "out" / "episodes.csv")
-    assert sum(bool(r["error"]) for r in rows) == 3 and all(LONG in r["error"] for r in rows
-                                                             if r["error"])
+    assert sum(bool(r["error"]) for r in rows) == 3 and all(
+        LONG in r["error"] for r in rows if r["error"]
+    )
     assert LONG in (tmp_path / "out" / "summary.md").read_text()
     # resuming a sweep that holds errors still says so
     assert cli_main(argv) == 1
@@ -162,8 +216,21 @@ def test_errored_episodes_give_exit_1_and_each_distinct_error_once_whole(tmp_pat
 def test_identical_episodes_count_as_one_trial(tmp_path, capsys):
     """A JSON scenario without randomness: three seeds, one trial, no interval."""
     scen = _scenario_file(tmp_path)
-    argv = ["bench", "--planners", "goal-seeker", "--scenarios", str(scen), "--seeds", "0-2",
-            "--workers", "0", "--out", str(tmp_path / "out"), "--no-progress", "--no-plots"]
+    argv = [
+        "bench",
+        "--planners",
+        "goal-seeker",
+        "--scenarios",
+        str(scen),
+        "--seeds",
+        "0-2",
+        "--workers",
+        "0",
+        "--out",
+        str(tmp_path / "out"),
+        "--no-progress",
+        "--no-plots",
+    ]
     assert cli_main(argv) == 0
     md = (tmp_path / "out" / "summary.md").read_text()
     assert "| open_room | goal-seeker | 1 (3) | 100 [one trial] |" in md
@@ -178,8 +245,15 @@ def test_identical_episodes_count_as_one_trial(tmp_path, capsys):
 def test_list_and_validate(tmp_path, capsys):
     assert cli_main(["list"]) == 0
     text = capsys.readouterr().out
-    for word in ("goal-seeker", "sh-mpc", "alias of ellipsoid-tangent", "NarrowGap",
-                 "gap_width=0.9", "Forest", "density=0.3"):
+    for word in (
+        "goal-seeker",
+        "sh-mpc",
+        "alias of ellipsoid-tangent",
+        "NarrowGap",
+        "gap_width=0.9",
+        "Forest",
+        "density=0.3",
+    ):
         assert word in text
     scen = _scenario_file(tmp_path)
     png = tmp_path / "prev.png"

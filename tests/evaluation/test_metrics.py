@@ -41,10 +41,13 @@ def test_schema_is_the_issues_metric_names_plus_keys_and_error():
         *FIELD_COLUMNS,
         "error",
     ]
-    assert list(FIELD_COLUMNS) == (
-        "plan_ms_mean shortest_path_m optimality_factor mission_progress "
-        "avg_goal_velocity_mps relative_gap traversability"
-    ).split()
+    assert (
+        list(FIELD_COLUMNS)
+        == (
+            "plan_ms_mean shortest_path_m optimality_factor mission_progress "
+            "avg_goal_velocity_mps relative_gap traversability"
+        ).split()
+    )
     assert HEADER_LINE == ",".join(CSV_COLUMNS) + "\n"
 
 

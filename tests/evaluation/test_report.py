@@ -92,3 +92,15 @@ def test_markdown_never_rounds_a_rare_collision_to_zero():
     assert cells[5] == "0.3"  # collision %: 1 of 300
     assert cells[4].startswith("99.7 [")  # success %
     assert cells[6] == "0"  # timeout %: exactly none
+
+
+def test_success_vs_gap_bins_pool_scenarios():
+    from evaluation.plot_gap import gap_bins
+
+    rows = []
+    for i, (gap, ok) in enumerate([(1.2, 0), (1.3, 1), (2.2, 1), (2.25, 1), (12.0, 1)]):
+        r = EpisodeResult(planner="a", scenario=f"S{i % 2}", seed=i, success=bool(ok))
+        r.relative_gap = gap
+        rows.append(r.row())
+    nan = EpisodeResult(planner="a", scenario="S", seed=9).row()  # no reference: left out
+    assert gap_bins(rows + [nan], "a") == [(1.25, 2, 1), (2.225, 2, 2), (12.0, 1, 1)]

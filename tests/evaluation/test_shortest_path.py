@@ -46,7 +46,12 @@ def test_wall_with_a_gap_gives_the_gap_as_narrowest_passage():
         Box(center=(5, 2.6, 1.5), half_extents=(0.2, 2.0, 1.5)),
     ]
     ref = compute_reference(
-        wall, (1, -1.5, 1.5), (9, -1.5, 1.5), (0, -4.6, 0), (10, 4.6, 3), R_AGENT,
+        wall,
+        (1, -1.5, 1.5),
+        (9, -1.5, 1.5),
+        (0, -4.6, 0),
+        (10, 4.6, 3),
+        R_AGENT,
         GridConfig(resolution_m=0.1),
     )
     # start and goal 1.5 m off the gap's axis: detour through the gap's lower edge at
@@ -72,7 +77,9 @@ def test_traversability_of_an_empty_square_by_hand():
     assert ref.traversability == pytest.approx(mean / (2 * R_AGENT), rel=1e-9)
     # a checkpoint within 0.15 m of an obstacle scores 0
     post = Cylinder(center=(0.5, 0.5, 1.0), radius=0.4, height=2.0)
-    ref2 = compute_reference([post], (1.5, 0.3, 1.0), (1.5, 1.7, 1.0), (0, 0, 0), (2, 2, 2), R_AGENT)
+    ref2 = compute_reference(
+        [post], (1.5, 0.3, 1.0), (1.5, 1.7, 1.0), (0, 0, 0), (2, 2, 2), R_AGENT
+    )
     assert ref2.traversability < ref.traversability * 0.8
 
 

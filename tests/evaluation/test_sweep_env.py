@@ -11,7 +11,7 @@ from evaluation.results_io import load_trajectory, read_episodes, trajectory_pat
 from evaluation.rollout import RolloutConfig, resolve_scenario
 from evaluation.sweep import episode_list, run_sweep
 
-TIMING = ("plan_ms_p50", "plan_ms_p95", "plan_ms_max")
+TIMING = ("plan_ms_p50", "plan_ms_p95", "plan_ms_max", "plan_ms_mean")
 
 
 def _strip(rows):
@@ -78,7 +78,7 @@ def test_cli_bench_end_to_end_and_resume(tmp_path, capsys):
     assert cli_main(argv) == 0
     rows = {(r["scenario"], r["seed"]): r for r in read_episodes(out / "episodes.csv")}
     assert len(rows) == 4
-    assert rows[(str(scen), 0)]["success"]  # nothing in its way
+    assert rows[("two_boxes", 0)]["success"]  # nothing in its way (labelled by the stem)
     assert rows[("NarrowGap", 0)]["collision"]  # it flies into the box it starts behind
     for name in (
         "summary.md",
