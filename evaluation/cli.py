@@ -335,7 +335,10 @@ _SWEEP_KEYS = (
 
 def _apply_sweep_file(args) -> None:
     """Fill the bench options from a TOML sweep file; the command line wins where given."""
-    import tomllib
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
 
     from evaluation.variants import PlannerVariant, VariantError, check_unique, parse_variant
 
