@@ -27,13 +27,13 @@ episode of the sweep has an error, and prints each distinct error once, whole.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
 
+from evaluation.items import ItemError, parse_planner_items, parse_scenario_items
 from evaluation.metrics import StuckRule
-from evaluation.rollout import RolloutConfig, ScenarioRef, resolve_scenario
+from evaluation.rollout import RolloutConfig, ScenarioRef
 from evaluation.sweep import episode_list, parse_seeds, run_sweep
 from evaluation.variants import PlannerVariant
 
@@ -45,89 +45,17 @@ class CliError(Exception):
 
 
 def _planners(text: str | list) -> list[PlannerVariant]:
-    """Planner items -> variants; every name registered, an entry point or importable."""
-    import planners
-    from evaluation.plugins import PluginError, ensure_planner, load_planner_plugins
-    from evaluation.variants import PlannerVariant, VariantError, parse_variants
-
-    load_planner_plugins()
     try:
-        if isinstance(text, str) and text.strip() == "all":
-            variants = [PlannerVariant(n, n) for n in planners.distinct()]  # aliases once
-        else:
-            variants = parse_variants(text)
-    except VariantError as exc:
+        return parse_planner_items(text)
+    except ItemError as exc:
         raise CliError(str(exc)) from None
-    if not variants:
-        raise CliError(f"no planners given; registered: {', '.join(planners.registered())}")
-    problems = []
-    for v in variants:
-        try:
-            ensure_planner(v.name)
-        except PluginError as exc:
-            problems.append(str(exc))
-    if problems:
-        raise CliError("\n".join(dict.fromkeys(problems)))
-    return variants
-
-
-def _plugin_item(item: str) -> tuple[str, str]:
-    """("package.module:attr", rest) if `item` starts with an import path, else ("", item)."""
-    from evaluation.variants import is_module_name
-    from sh_gym.scenarios import scenario_names
-
-    parts = item.split(":")
-    if (
-        len(parts) >= 2
-        and is_module_name(parts[0])
-        and parts[1].isidentifier()
-        and parts[0] not in scenario_names()
-    ):
-        return f"{parts[0]}:{parts[1]}", ":".join(parts[2:])
-    return "", item
 
 
 def _scenarios(text: str | list) -> list[ScenarioRef]:
-    import gymnasium as gym
-
-    import sh_gym  # noqa: F401  (registers the ids)
-    from sh_gym.registration import import_generator
-    from sh_gym.scenarios.types import ScenarioError
-
-    items = text.split(",") if isinstance(text, str) else [str(t) for t in text]
-    refs = []
-    for item in (s.strip() for s in items):
-        if not item:
-            continue
-        try:
-            plugin, rest = _plugin_item(item)
-            if plugin:
-                gen = import_generator(plugin)
-                ref = resolve_scenario(":".join(filter(None, [gen.name, rest])))
-                ref = dataclasses.replace(ref, plugin=plugin)
-            else:
-                ref = resolve_scenario(item)
-            gym.spec(ref.env_id)
-        except ScenarioError as exc:
-            raise CliError(f"scenario {item!r}: {exc}") from None
-        except gym.error.Error as exc:
-            ids = sorted(
-                i.split("/")[1].rsplit("-v", 1)[0] for i in gym.registry if i.startswith("ShGym/")
-            )
-            raise CliError(f"scenario {item!r}: {exc}; built-in: {', '.join(ids)}") from None
-        except ValueError as exc:
-            raise CliError(f"scenario {item!r}: {exc}") from None
-        refs.append(ref)
-    if not refs:
-        raise CliError("no scenarios given")
-    labels = [r.label for r in refs]
-    twice = sorted({x for x in labels if labels.count(x) > 1})
-    if twice:
-        raise CliError(
-            f"scenario label(s) {twice} given twice (JSON files are labelled by their stem); "
-            "rename one of the files"
-        )
-    return refs
+    try:
+        return parse_scenario_items(text)
+    except ItemError as exc:
+        raise CliError(str(exc)) from None
 
 
 def _rollout_configs(args, variants: list[PlannerVariant]) -> dict[str, RolloutConfig]:
@@ -315,102 +243,21 @@ def cmd_bench(args) -> int:
     return _exit_status(rows)
 
 
-# bench options a sweep file may set (the flag's dest name; `planners` may also be a table)
-_SWEEP_KEYS = (
-    "planners",
-    "scenarios",
-    "seeds",
-    "out",
-    "workers",
-    "backend",
-    "ray_address",
-    "episode_timeout",
-    "time_limit",
-    "stuck_window",
-    "stuck_progress",
-    "planner_config",
-    "no_plots",
-)
-
-
 def _apply_sweep_file(args) -> None:
     """Fill the bench options from a TOML sweep file; the command line wins where given."""
-    try:
-        import tomllib
-    except ImportError:  # Python 3.10
-        import tomli as tomllib
+    from evaluation.sweep_file import SweepFileError, load_sweep_file
 
-    from evaluation.variants import PlannerVariant, VariantError, check_unique, parse_variant
-
-    path = Path(args.sweep)
     try:
-        doc = tomllib.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise CliError(f"sweep file {str(path)!r}: {exc}") from None
-    unknown = sorted(set(doc) - set(_SWEEP_KEYS))
-    if unknown:
-        raise CliError(
-            f"sweep file {str(path)!r}: unknown key(s) {unknown}; valid: {list(_SWEEP_KEYS)}"
-        )
+        options, variants = load_sweep_file(args.sweep)
+    except SweepFileError as exc:
+        raise CliError(str(exc)) from None
     given = set(args.explicit)
-    for key, value in doc.items():
-        if key in given or key == "planners":
-            continue
-        if key == "out":
-            value = Path(value)
-        if key == "planner_config" and isinstance(value, dict):
-            value = json.dumps(value)
-        if key == "scenarios" and isinstance(value, list):
-            value = ",".join(str(v) for v in value)
-        if key == "seeds" and isinstance(value, list):
-            value = ",".join(str(v) for v in value)
-        setattr(args, key, value)
-    if "planners" in doc and "planners" not in given:
-        items = doc["planners"]
-        try:
-            if isinstance(items, str):
-                args.planners = items
-            elif isinstance(items, list) and all(isinstance(t, str) for t in items):
-                args.planners = ",".join(items)
-            elif isinstance(items, list) and all(isinstance(t, dict) for t in items):
-                variants = []
-                for t in items:
-                    bad = sorted(set(t) - {"label", "name", "overrides"})
-                    if bad or "name" not in t:
-                        raise VariantError(
-                            f"[[planners]] entry {t} needs 'name' and may have "
-                            f"'label' and 'overrides' (not {bad})"
-                        )
-                    variants.append(
-                        PlannerVariant(
-                            t.get("label", t["name"]), t["name"], _flatten(t.get("overrides", {}))
-                        )
-                    )
-                check_unique(variants)
-                _planners(",".join(dict.fromkeys(v.name for v in variants)))  # names exist
-                args.variants, args.planners = variants, ",".join(v.label for v in variants)
-            else:
-                raise VariantError(
-                    "'planners' must be a string, a list of strings, or "
-                    "[[planners]] tables with name, label, overrides"
-                )
-            if args.variants is None:
-                for t in args.planners.split(","):
-                    parse_variant(t)
-        except VariantError as exc:
-            raise CliError(f"sweep file {str(path)!r}: {exc}") from None
-
-
-def _flatten(d: dict, prefix: str = "") -> dict:
-    """{"sh": {"order": 6}} -> {"sh.order": 6} (TOML tables to dotted override keys)."""
-    out = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
+    for key, value in options.items():
+        if key not in given:
+            setattr(args, key, value)
+    if variants is not None and "planners" not in given:
+        _planners(",".join(dict.fromkeys(v.name for v in variants)))  # the names exist
+        args.variants = variants
 
 
 def cmd_gap(args) -> int:
