@@ -75,36 +75,57 @@ class Reference:
     field: DistanceField | None = None
 
 
-class DistanceField:
-    """Geodesic distance (m) to the goal on the free voxels; `at(p)` for any point."""
+@dataclass
+class VoxelScene:
+    """The voxelised scene: grid origin (m), edge h (m), shape, clearance of every voxel
+    centre (m, to static obstacles and floor), the free mask (clearance >= radius), and
+    what exact segment checks need (static obstacles, radius, bounds)."""
 
-    def __init__(self, origin, h, shape, clear, free, dist, static, radius, bounds):
-        self.origin, self.h, self.shape = origin, h, shape
-        self.clear, self.free, self.dist = clear, free, dist
-        self.static, self.radius, self.bounds = static, radius, bounds
+    origin: np.ndarray
+    h: float
+    shape: tuple[int, int, int]
+    clear: np.ndarray
+    free: np.ndarray
+    static: list
+    radius: float
+    bounds: tuple[np.ndarray, np.ndarray]
 
-    def center(self, idx: np.ndarray) -> np.ndarray:
+    def center(self, idx) -> np.ndarray:
         return self.origin + self.h * np.asarray(idx, dtype=float)
 
-    def at(self, p) -> float:
-        """Distance to the goal from point p: min over nearby free voxels v with a clear
-        segment p-v of |p - v| + dist(v); inf if none within 2 voxels."""
+    def near_free(self, p) -> np.ndarray:
+        """Free voxels within 2 voxels of p (index rows (k, 3)), nearest first."""
         p = np.asarray(p, dtype=float)
         base = np.round((p - self.origin) / self.h).astype(int)
         rng = np.arange(-2, 3)
         cand = base + np.stack(np.meshgrid(rng, rng, rng, indexing="ij"), -1).reshape(-1, 3)
-        ok = np.all((cand >= 0) & (cand < self.shape), axis=1)
-        cand = cand[ok]
+        cand = cand[np.all((cand >= 0) & (cand < self.shape), axis=1)]
         cand = cand[self.free[tuple(cand.T)]]
+        return cand[np.argsort(np.linalg.norm(self.center(cand) - p, axis=1))]
+
+    def reachable(self, p, idx) -> bool:
+        """Whether the segment from p to voxel idx keeps the radius (within one voxel)."""
+        return segment_clear(self.static, p, self.center(idx), self.radius, self.bounds, self.h)
+
+
+class DistanceField:
+    """Geodesic distance (m) to the goal on the free voxels of `scene`; `at(p)` anywhere."""
+
+    def __init__(self, scene: VoxelScene, dist: np.ndarray):
+        self.scene, self.dist = scene, dist
+
+    def at(self, p) -> float:
+        """min over free voxels v within 2 voxels of p, reachable from p in a straight
+        line, of |p - v| + dist(v); inf if there is none."""
+        sc = self.scene
+        cand = sc.near_free(p)
         if not len(cand):
             return math.inf
-        d = self.dist[tuple(cand.T)]
-        c = self.center(cand)
-        total = d + np.linalg.norm(c - p, axis=1)
+        total = self.dist[tuple(cand.T)] + np.linalg.norm(sc.center(cand) - p, axis=1)
         for i in np.argsort(total):
             if not math.isfinite(total[i]):
                 break
-            if segment_clear(self.static, p, c[i], self.radius, self.bounds, tol=self.h):
+            if sc.reachable(p, cand[i]):
                 return float(total[i])
         return math.inf
 
@@ -152,17 +173,6 @@ def _graph(free: np.ndarray, h: float):
     n = int(free.sum())
     r, c, ww = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
     return node, coo_matrix((ww, (r, c)), shape=(n, n)).tocsr()
-
-
-def _snap(field_free, node, origin, h, shape, p, static, radius, bounds):
-    """Free voxel nodes near p (within 2 voxels) with a clear segment to p."""
-    base = np.round((np.asarray(p) - origin) / h).astype(int)
-    rng = np.arange(-2, 3)
-    cand = base + np.stack(np.meshgrid(rng, rng, rng, indexing="ij"), -1).reshape(-1, 3)
-    cand = cand[np.all((cand >= 0) & (cand < shape), axis=1)]
-    cand = cand[field_free[tuple(cand.T)]]
-    cand = cand[np.argsort(np.linalg.norm(origin + h * cand - p, axis=1))]
-    return [c for c in cand if segment_clear(static, p, origin + h * c, radius, bounds, tol=h)]
 
 
 def _string_pull(pts: np.ndarray, static, radius, bounds) -> np.ndarray:
@@ -249,20 +259,21 @@ def compute_reference(
     origin, shape, axes = _grid(bounds, h, cfg.max_voxels)
     centres = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     clear = np.minimum(min_signed_distance(static, centres), centres[:, 2]).reshape(shape)
-    free = clear >= r
+    scene = VoxelScene(origin, h, shape, clear, clear >= r, static, r, bounds)
+    free = scene.free
     node, graph = _graph(free, h)
     trav = traversability(static, bounds, float(start[2]), r)
     gap = 2.0 * _bottleneck(clear, start, goal, origin, h, r)
     none = Reference(math.inf, np.zeros((0, 3)), gap, gap / (2 * r), trav)
-    g_snap = _snap(free, node, origin, h, shape, goal, static, r, bounds)
-    s_snap = _snap(free, node, origin, h, shape, start, static, r, bounds)
+    g_snap = [c for c in scene.near_free(goal) if scene.reachable(goal, c)]
+    s_snap = [c for c in scene.near_free(start) if scene.reachable(start, c)]
     if not g_snap or not s_snap:
         return none
     gnode = node[tuple(g_snap[0])]
     dist_nodes, pred = dijkstra(graph, directed=False, indices=gnode, return_predecessors=True)
     dist = np.full(shape, np.inf)
     dist[free] = dist_nodes + float(np.linalg.norm(origin + h * g_snap[0] - goal))
-    fld = DistanceField(origin, h, shape, clear, free, dist, static, r, bounds)
+    fld = DistanceField(scene, dist)
     best = min(s_snap, key=lambda c: dist[tuple(c)] + float(np.linalg.norm(origin + h * c - start)))
     if not math.isfinite(dist[tuple(best)]):
         none.field = fld
