@@ -130,13 +130,20 @@ def read_episodes(path: str | os.PathLike) -> list[dict[str, Any]]:
     header = next(reader, None)
     if header is None:
         return []
-    if tuple(header) != CSV_COLUMNS:
-        raise ResultsFileError(f"{path} has columns {header}, expected {list(CSV_COLUMNS)}")
+    header = tuple(header)
+    # An older schema (no label, config hash or field metrics) is read with those
+    # columns at their defaults, so old sweep directories can still be reported.
+    older = header != CSV_COLUMNS and set(header) <= set(CSV_COLUMNS) and "planner" in header
+    if header != CSV_COLUMNS and not older:
+        raise ResultsFileError(f"{path} has columns {list(header)}, expected {list(CSV_COLUMNS)}")
     rows: dict[tuple, dict[str, Any]] = {}
     for values in reader:
-        if len(values) != len(CSV_COLUMNS):
+        if len(values) != len(header):
             continue
-        row = {c: parse_value(c, v) for c, v in zip(CSV_COLUMNS, values, strict=True)}
+        text = dict(zip(header, values, strict=True))
+        if older and not text.get("label"):
+            text["label"] = text["planner"]
+        row = {c: parse_value(c, text.get(c, "")) for c in CSV_COLUMNS}
         rows[(row["label"], row["scenario"], row["seed"])] = row
     return list(rows.values())
 

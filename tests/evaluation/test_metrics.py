@@ -138,3 +138,15 @@ def test_wilson_contains_the_rate_exactly_at_the_ends():
             lo, hi = wilson_interval(k, n)
             assert 0.0 <= lo <= k / n <= hi <= 1.0
         assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0
+
+
+def test_an_older_episodes_csv_is_still_read(tmp_path):
+    old = ["planner", "scenario", "seed", *ISSUE_METRICS, "error"]
+    path = tmp_path / "episodes.csv"
+    row = ["sh-mpc", "NarrowGap", "3", "1", "0", "0", "0", "90", "9", "12.5", "0.2", "1.3"]
+    path.write_text(",".join(old) + "\n" + ",".join(row + ["1", "2", "3", "0", "0", ""]) + "\n")
+    (r,) = read_episodes(path)
+    assert (r["label"], r["planner"], r["seed"], r["success"]) == ("sh-mpc", "sh-mpc", 3, True)
+    assert r["path_length_m"] == 12.5 and math.isnan(r["optimality_factor"])
+    with pytest.raises(ResultsFileError):
+        CsvAppender(path)  # but never appended to
