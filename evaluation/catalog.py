@@ -24,35 +24,69 @@ def _first_line(doc: str | None) -> str:
     return ""
 
 
-def _planner_line(factory) -> str:
+def _planner_line(entry) -> str:
+    """The registered doc, else the first docstring line of the factory's module."""
+    if getattr(entry, "doc", ""):
+        return _first_line(entry.doc)
+    factory = getattr(entry, "factory", entry)
     if isinstance(factory, str):
-        module, _, attr = factory.partition(":")
+        module = factory.partition(":")[0]
         try:
-            mod = importlib.import_module(module)
+            return _first_line(importlib.import_module(module).__doc__)
         except ImportError as exc:
             return f"(cannot import {module}: {exc})"
-        obj = getattr(mod, attr, None)
-        return _first_line(mod.__doc__) or _first_line(getattr(obj, "__doc__", ""))
     mod = importlib.import_module(factory.__module__) if hasattr(factory, "__module__") else None
     return _first_line(factory.__doc__) or _first_line(getattr(mod, "__doc__", ""))
 
 
+def _key(entry) -> tuple:
+    preset = tuple(sorted(getattr(entry, "preset", {}).items()))
+    return (getattr(entry, "factory", entry), getattr(entry, "config", None), preset)
+
+
 def describe_planners() -> str:
-    """One line per registered planner."""
+    """One line per registered planner (aliases and presets marked, knob counts)."""
     import planners
     from planners.registry import _REGISTRY
 
-    first: dict[object, str] = {}
-    lines = ["Planners (sh-gym bench --planners NAME[:key=value...]):"]
-    width = max(len(n) for n in planners.registered())
-    for name in planners.registered():
-        factory = _REGISTRY[name]
-        if factory in first:
-            lines.append(f"  {name:<{width}}  alias of {first[factory]}")
+    first: dict[tuple, str] = {}
+    names = planners.registered()
+    lines = ["Planners (sh-gym bench --planners [LABEL=]NAME[:key=value...]):"]
+    width = max(len(n) for n in names)
+    for name in names:
+        entry = _REGISTRY[name]
+        key = _key(entry)
+        if key in first:
+            lines.append(f"  {name:<{width}}  alias of {first[key]}")
             continue
-        first[factory] = name
-        lines.append(f"  {name:<{width}}  {_planner_line(factory)}")
+        first[key] = name
+        line = _planner_line(entry)
+        preset = getattr(entry, "preset", {})
+        if preset:
+            line += f" Preset: {dict(preset)}."
+        try:
+            n = len(planners.describe(name))
+        except Exception as exc:  # an optional stack (torch) missing: say so, go on
+            n, line = 0, line + f" ({type(exc).__name__}: {exc})"
+        if n:
+            line += f" [{n} knobs: sh-gym list {name}]"
+        lines.append(f"  {name:<{width}}  {line}")
     lines.append("  (or an import path package.module:factory; entry point group sh_gym.planners)")
+    return "\n".join(lines)
+
+
+def describe_planner(name: str) -> str:
+    """Every config knob of planner `name`: dotted key, default, unit, one line of doc."""
+    import planners
+
+    knobs = planners.describe(name)
+    if not knobs:
+        return f"{name}: no config knobs (keyword arguments go to its factory as they are)"
+    width = max(len(k.name) for k in knobs)
+    lines = [f"{name}: override as {name}:KEY=VALUE (e.g. L=...:{knobs[0].name}=...)"]
+    for k in knobs:
+        unit = f" {k.unit}" if k.unit else ""
+        lines.append(f"  {k.name:<{width}}  = {k.default!r}{unit}  {k.doc}")
     return "\n".join(lines)
 
 

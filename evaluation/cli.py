@@ -333,6 +333,16 @@ def cmd_list(args) -> int:
         print(describe_planners())
     if args.what in ("all", "scenarios"):
         print(describe_scenarios())
+    if args.what not in ("all", "planners", "scenarios"):
+        import planners
+        from evaluation.catalog import describe_planner
+        from evaluation.plugins import PluginError, ensure_planner
+
+        try:
+            ensure_planner(args.what)
+        except PluginError as exc:
+            raise CliError(f"{exc}; or list all, planners or scenarios") from None
+        print(describe_planner(args.what) if args.what in planners.registered() else "")
     return 0
 
 
@@ -417,9 +427,8 @@ def build_parser() -> argparse.ArgumentParser:
     ls.add_argument(
         "what",
         nargs="?",
-        choices=("all", "planners", "scenarios"),
         default="all",
-        help="what to list (default all)",
+        help="all (default), planners, scenarios, or a planner name for its config knobs",
     )
     ls.set_defaults(func=cmd_list)
     v = sub.add_parser("validate", help="check a scenario file and write a preview PNG")

@@ -42,19 +42,11 @@ _MEMORY = 8  # references with distance fields kept in memory (LRU)
 
 
 def obstacles_from_json(items: list[dict[str, Any]]) -> list:
-    """Static obstacles from a trajectory's `obstacles_json` (moving ones are dropped)."""
-    from sh_gym.scenarios.types import Box, Cylinder, Sphere
+    """Static obstacles from a trajectory's `obstacles_json` (moving ones are dropped),
+    rebuilt through the primitive registry (`sh_gym.scenarios.primitives`)."""
+    from sh_gym.scenarios.primitives import obstacle_from_record
 
-    classes = {"box": Box, "cylinder": Cylinder, "sphere": Sphere}
-    out = []
-    for d in items:
-        if d.get("motion") is not None or d.get("velocity") is not None:
-            continue
-        cls = classes.get(str(d.get("type", "")).lower())
-        if cls is None:
-            raise ValueError(f"unknown obstacle type {d.get('type')!r}; known: {sorted(classes)}")
-        out.append(cls(**{k: v for k, v in d.items() if k not in ("type", "motion")}))
-    return out
+    return [obstacle_from_record(d) for d in items if d.get("motion") is None]
 
 
 def _scene(traj: dict[str, Any]) -> dict[str, Any]:

@@ -217,7 +217,7 @@ def _bottleneck(clear, start, goal, origin, h, radius) -> float:
 
 def traversability(static, bounds, altitude: float, radius: float) -> float:
     """AvoidBench's traversability on our geometry (see module docstring)."""
-    from sh_gym.sim.raycast import cast_rays
+    from sh_gym.scenarios.raycast import cast_rays
 
     lo, hi = (np.asarray(b, float) for b in bounds)
     xs = np.arange(lo[0] + TRAV_SPACING_M / 2, hi[0], TRAV_SPACING_M)

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import multiprocessing as mp
 import os
@@ -65,12 +66,40 @@ class EpisodeSpec:
         return (self.row_label, self.scenario.label, int(self.seed))
 
     def config_record(self) -> dict[str, Any]:
-        """What configures this label's episodes: planner, overrides, rollout settings."""
-        return {"planner": self.planner, **_config_record(self.config)}
+        """What configures this label's episodes: the planner, the rollout settings and the
+        planner config. For a planner registered with a config class that is the full
+        config the overrides resolve to (`planners.config_of`; so `sh.order=4` given
+        explicitly hashes like the default 4, and a changed default changes the hash);
+        otherwise the overrides as given."""
+        rec = {"planner": self.planner, **_config_record(self.config)}
+        overrides = json.dumps(self.config.planner_config, sort_keys=True, default=str)
+        resolved = resolved_config(self.planner, overrides)
+        if resolved is not None:
+            del rec["planner_config"]
+            rec["resolved"] = resolved
+        return rec
 
     @property
     def config_hash(self) -> str:
         return config_hash(self.config_record())
+
+
+@functools.lru_cache(maxsize=64)
+def resolved_config(planner: str, overrides_json: str) -> Any:
+    """`planners.config_of(planner, **overrides)` as plain JSON data; None for a planner
+    without a config class, one not registered in this process, or bad overrides (which
+    the up-front validation reports)."""
+    import planners
+
+    if planner not in planners.registered():
+        return None
+    try:
+        cfg = planners.config_of(planner, **json.loads(overrides_json))
+    except Exception:
+        return None
+    if cfg is None or not dataclasses.is_dataclass(cfg):
+        return None
+    return json.loads(json.dumps(dataclasses.asdict(cfg), sort_keys=True, default=str))
 
 
 EpisodeFn = Callable[[EpisodeSpec], EpisodeResult]

@@ -275,3 +275,28 @@ def test_every_flag_has_help():
         for action in sub._actions:
             if action.option_strings and action.dest != "help" or action.dest == "dir":
                 assert action.help, f"sh-gym {name} {action.option_strings or action.dest}"
+
+
+def test_dotted_overrides_reach_the_nested_planner_config(tmp_path, capsys):
+    """`L2=sh-mpc:sh.order=2` builds SH-MPC with order 2 (planners.make's dotted keys) next
+    to the default in one sweep; a misspelt dotted key is refused before any episode."""
+    import planners
+    from evaluation.sweep import resolved_config
+
+    scen = _scenario_file(tmp_path)
+    out = tmp_path / "out"
+    argv = ["bench", "--planners", "L2=sh-mpc:sh.order=2,sh-mpc", "--scenarios", str(scen),
+            "--seeds", "0", "--workers", "0", "--time-limit", "1.5", "--out", str(out),
+            "--no-progress", "--no-plots"]
+    assert cli_main(argv) == 0
+    rows = {r["label"]: r for r in read_episodes(out / "episodes.csv")}
+    assert set(rows) == {"L2", "sh-mpc"} and rows["L2"]["planner"] == "sh-mpc"
+    assert rows["L2"]["config_hash"] != rows["sh-mpc"]["config_hash"]
+    assert resolved_config("sh-mpc", '{"sh.order": 2}')["sh"]["order"] == 2
+    assert planners.config_of("sh-mpc").sh.order != 2  # the variant differs from the default
+    argv[2] = "L2=sh-mpc:sh.ordr=2"
+    argv[-3] = str(tmp_path / "bad")
+    assert cli_main(argv) == 2
+    err = capsys.readouterr().err
+    assert "'L2'" in err and "sh.ordr" in err and "sh.order" in err
+    assert not (tmp_path / "bad" / "episodes.csv").exists()
