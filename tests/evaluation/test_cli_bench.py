@@ -285,9 +285,23 @@ def test_dotted_overrides_reach_the_nested_planner_config(tmp_path, capsys):
 
     scen = _scenario_file(tmp_path)
     out = tmp_path / "out"
-    argv = ["bench", "--planners", "L2=sh-mpc:sh.order=2,sh-mpc", "--scenarios", str(scen),
-            "--seeds", "0", "--workers", "0", "--time-limit", "1.5", "--out", str(out),
-            "--no-progress", "--no-plots"]
+    argv = [
+        "bench",
+        "--planners",
+        "L2=sh-mpc:sh.order=2,sh-mpc",
+        "--scenarios",
+        str(scen),
+        "--seeds",
+        "0",
+        "--workers",
+        "0",
+        "--time-limit",
+        "1.5",
+        "--out",
+        str(out),
+        "--no-progress",
+        "--no-plots",
+    ]
     assert cli_main(argv) == 0
     rows = {r["label"]: r for r in read_episodes(out / "episodes.csv")}
     assert set(rows) == {"L2", "sh-mpc"} and rows["L2"]["planner"] == "sh-mpc"
