@@ -80,7 +80,7 @@ def main(argv=None) -> int:
     for case in args.cases:
         scen, kwargs, n, planner_kwargs = CASES[case]
         n = args.seeds or n
-        env = gym.make(f"ShGym/{scen}-v0", **kwargs)
+        env = gym.make(f"ShGym/{scen}-v1", **kwargs)
         env.reset(seed=0)
         for name in args.planners:
             if planner_kwargs and name not in BASELINES:

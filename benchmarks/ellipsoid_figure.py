@@ -57,7 +57,7 @@ def main(argv=None) -> int:
         (("default gap 0.90 m", {}), (f"gap {WIDE_GAP:.3f} m", {"gap_width": WIDE_GAP})),
         strict=True,
     ):
-        env = gym.make("ShGym/NarrowGap-v0", **kw)
+        env = gym.make("ShGym/NarrowGap-v1", **kw)
         env.reset(seed=args.seed)
         it = env.unwrapped.planner_interface()
         spec = env.unwrapped.spec_scenario

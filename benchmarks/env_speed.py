@@ -1,6 +1,6 @@
 """Env throughput on one core: steps/s and real-time factor, lidar scan time, reset time.
 
-    python benchmarks/env_speed.py [--env ShGym/NarrowGap-v0 ...] [--steps 500] [--repeats 7]
+    python benchmarks/env_speed.py [--env ShGym/NarrowGap-v1 ...] [--steps 500] [--repeats 7]
                                    [--json results/env_speed.json]
 
 For each env id: `repeats` runs of `steps` env steps with random velocity actions
@@ -100,7 +100,7 @@ def bench_env(env_id: str, steps: int, repeats: int, seed: int = 0) -> dict:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--env", nargs="+", default=["ShGym/NarrowGap-v0", "ShGym/Forest-v0", "ShGym/Dynamic-v0"]
+        "--env", nargs="+", default=["ShGym/NarrowGap-v1", "ShGym/Forest-v1", "ShGym/Dynamic-v1"]
     )
     parser.add_argument("--steps", type=int, default=500)
     parser.add_argument("--repeats", type=int, default=7)

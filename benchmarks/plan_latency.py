@@ -117,7 +117,7 @@ def main(argv=None) -> int:
         from sh_gym.sim.lidar import LidarConfig
 
         lidar = LidarConfig(noise_std=args.lidar_noise)
-        env = gym.make(f"ShGym/{scen}-v0", lidar=lidar, **args.env_kwargs)
+        env = gym.make(f"ShGym/{scen}-v1", lidar=lidar, **args.env_kwargs)
         env.reset(seed=args.first_seed)  # the interface is read after a reset
         for solver in args.solvers:
             t0 = time.perf_counter()

@@ -9,7 +9,7 @@
     sh-gym demo --out results  (what `make demo` runs)
     sh-gym train ...           (planners.rl.cli:train_main)
 
-Scenario names are built-in ids (`NarrowGap` -> ShGym/NarrowGap-v0, with optional
+Scenario names are built-in ids (`NarrowGap` -> ShGym/NarrowGap-v1, with optional
 `:key=value` kwargs, e.g. `NarrowGap:gap_width=0.8`) or paths to JSON scenario
 files. Everything is validated before the first episode starts.
 """

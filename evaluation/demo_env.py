@@ -1,4 +1,4 @@
-"""Environment demo without a planner: a scripted velocity command through ShGym/NarrowGap-v0.
+"""Environment demo without a planner: a scripted velocity command through ShGym/NarrowGap-v1.
 
     python -m evaluation.demo_env --out results [--seed 0] [--camera chase|top_down]
 
@@ -35,7 +35,7 @@ def scripted_velocity(pos: np.ndarray, gap_y: float, gap_x: float, goal: np.ndar
 
 def run(out: str, seed: int = 0, camera: str = "chase", max_frames: int = 400) -> dict:
     os.makedirs(out, exist_ok=True)
-    env = gym.make("ShGym/NarrowGap-v0", render_mode="rgb_array", camera=camera)
+    env = gym.make("ShGym/NarrowGap-v1", render_mode="rgb_array", camera=camera)
     obs, info = env.reset(seed=seed)
     pi = env.unwrapped.planner_interface()
     spec = env.unwrapped.spec_scenario

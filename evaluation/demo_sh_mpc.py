@@ -62,7 +62,7 @@ def run_episode(seed: int, noise: float):
     import sh_gym  # noqa: F401
     from sh_gym.sim.lidar import LidarConfig
 
-    env = gym.make("ShGym/NarrowGap-v0", lidar=LidarConfig(noise_std=noise))
+    env = gym.make("ShGym/NarrowGap-v1", lidar=LidarConfig(noise_std=noise))
     obs, _ = env.reset(seed=seed)
     iface = env.unwrapped.planner_interface()
     planner = planners.make("sh-mpc", env)

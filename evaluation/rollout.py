@@ -34,7 +34,7 @@ from evaluation.metrics import (
 )
 
 ENV_NAMESPACE = "ShGym"
-FILE_ENV_ID = "ShGym/Scenario-v0"
+FILE_ENV_ID = "ShGym/Scenario-v1"
 
 
 @dataclass(frozen=True)
@@ -68,9 +68,9 @@ def _parse_literal(text: str) -> Any:
 def resolve_scenario(spec: str | dict | ScenarioRef) -> ScenarioRef:
     """Turn a scenario argument into a ScenarioRef, validating scenario files now.
 
-    - "NarrowGap" -> ShGym/NarrowGap-v0; "NarrowGap:gap_width=0.8:box_width=1" adds kwargs.
-    - "ShGym/NarrowGap-v0" (a full id) is used as is.
-    - "path/to/file.json" -> ShGym/Scenario-v0 with the file's contents; a missing
+    - "NarrowGap" -> ShGym/NarrowGap-v1; "NarrowGap:gap_width=0.8:box_width=1" adds kwargs.
+    - "ShGym/NarrowGap-v1" (a full id) is used as is.
+    - "path/to/file.json" -> ShGym/Scenario-v1 with the file's contents; a missing
       or malformed file raises `sh_gym.scenarios.types.ScenarioError` naming it.
     - a dict is a scenario in the file format.
     """
@@ -89,7 +89,7 @@ def resolve_scenario(spec: str | dict | ScenarioRef) -> ScenarioRef:
         if not sep or not key:
             raise ValueError(f"scenario option {opt!r} in {text!r} must be key=value")
         kwargs[key.strip()] = _parse_literal(value.strip())
-    env_id = name if "/" in name else f"{ENV_NAMESPACE}/{name}-v0"
+    env_id = name if "/" in name else f"{ENV_NAMESPACE}/{name}-v1"
     return ScenarioRef(text, env_id, kwargs)
 
 

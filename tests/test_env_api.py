@@ -37,14 +37,14 @@ def fly(env, velocity, steps):
 
 
 def test_every_builtin_scenario_is_registered():
-    ids = {f"ShGym/{n}-v0" for n in scenario_names()} | {"ShGym/Scenario-v0"}
+    ids = {f"ShGym/{n}-v1" for n in scenario_names()} | {"ShGym/Scenario-v1"}
     assert ids == set(sh_gym.ENV_IDS)
     for env_id in ids:
         assert env_id in gym.registry
 
 
 def test_spaces_and_observation_contents():
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     try:
         obs, info = env.reset(seed=3)
         assert env.observation_space.contains(obs)
@@ -103,14 +103,14 @@ def test_physics_rate_must_be_a_multiple_of_the_decision_rate():
 
 
 def test_scenario_kwargs_reach_the_generator():
-    env = gym.make("ShGym/NarrowGap-v0", gap_width=0.8)
+    env = gym.make("ShGym/NarrowGap-v1", gap_width=0.8)
     try:
         env.reset(seed=0)
         assert env.unwrapped.spec_scenario.metadata["gap_width"] == pytest.approx(0.8)
     finally:
         env.close()
     with pytest.raises((TypeError, ValueError)):
-        gym.make("ShGym/NarrowGap-v0", no_such_parameter=1.0)
+        gym.make("ShGym/NarrowGap-v1", no_such_parameter=1.0)
 
 
 def test_collision_terminates_with_penalty():
@@ -251,7 +251,7 @@ def test_determinism_rollout(env_id):
 
 
 def test_async_vector_env_steps():
-    envs = gym.make_vec("ShGym/NarrowGap-v0", num_envs=2, vectorization_mode="async")
+    envs = gym.make_vec("ShGym/NarrowGap-v1", num_envs=2, vectorization_mode="async")
     try:
         obs, info = envs.reset(seed=[1, 2])
         assert obs["lidar"].shape == (2, 1024) and obs["state"].shape == (2, 13)
@@ -295,7 +295,7 @@ def test_scenario_v0_takes_a_dict_and_rejects_a_malformed_one():
         "time_limit": 2.0,
         "obstacles": [{"type": "box", "center": [4, 2, 1.5], "half_extents": [0.5, 0.5, 1.5]}],
     }
-    env = gym.make("ShGym/Scenario-v0", scenario=scenario)
+    env = gym.make("ShGym/Scenario-v1", scenario=scenario)
     try:
         env.reset(seed=0)
         pi = env.unwrapped.planner_interface()
@@ -307,7 +307,7 @@ def test_scenario_v0_takes_a_dict_and_rejects_a_malformed_one():
         env.close()
     bad = dict(scenario, goal={"tolerance": 0.3})
     with pytest.raises(ScenarioError, match="goal"):
-        gym.make("ShGym/Scenario-v0", scenario=bad)
+        gym.make("ShGym/Scenario-v1", scenario=bad)
 
 
 def test_import_sh_gym_loads_no_simulator():
@@ -316,7 +316,7 @@ def test_import_sh_gym_loads_no_simulator():
 
     code = (
         "import sys, sh_gym, sh_gym.envs, gymnasium as gym; "
-        "assert 'ShGym/NarrowGap-v0' in gym.registry; "
+        "assert 'ShGym/NarrowGap-v1' in gym.registry; "
         "print('pybullet' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

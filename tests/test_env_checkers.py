@@ -53,7 +53,7 @@ def test_passive_render_check_for_rgb_array():
 
     with warnings.catch_warnings():
         _filters()
-        env = gym.make("ShGym/NarrowGap-v0", render_mode="rgb_array", render_size=(64, 48))
+        env = gym.make("ShGym/NarrowGap-v1", render_mode="rgb_array", render_size=(64, 48))
         try:
             env.reset(seed=0)
             env_render_passive_checker(env.unwrapped)

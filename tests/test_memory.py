@@ -14,13 +14,13 @@ psutil = pytest.importorskip("psutil")
 def test_500_make_reset_close_cycles_grow_rss_less_than_50_mb():
     proc = psutil.Process()
     for _ in range(20):  # warm up caches and allocator pools
-        env = gym.make("ShGym/NarrowGap-v0")
+        env = gym.make("ShGym/NarrowGap-v1")
         env.reset(seed=0)
         env.close()
     gc.collect()
     before = proc.memory_info().rss
     for i in range(500):
-        env = gym.make("ShGym/NarrowGap-v0")
+        env = gym.make("ShGym/NarrowGap-v1")
         env.reset(seed=i)
         env.close()
     gc.collect()
@@ -29,7 +29,7 @@ def test_500_make_reset_close_cycles_grow_rss_less_than_50_mb():
 
 
 def test_envs_in_one_process_do_not_interfere():
-    a, b = gym.make("ShGym/NarrowGap-v0"), gym.make("ShGym/NarrowGap-v0")
+    a, b = gym.make("ShGym/NarrowGap-v1"), gym.make("ShGym/NarrowGap-v1")
     try:
         obs_a, _ = a.reset(seed=5)
         obs_b, _ = b.reset(seed=5)
@@ -37,7 +37,7 @@ def test_envs_in_one_process_do_not_interfere():
             obs_a, *_ = a.step(np.array([1.0, 0, 0, 0], np.float32))
             obs_b, *_ = b.step(np.zeros(4, np.float32))
         assert obs_a["state"][0] > obs_b["state"][0] + 0.5
-        ref = gym.make("ShGym/NarrowGap-v0")
+        ref = gym.make("ShGym/NarrowGap-v1")
         obs_r, _ = ref.reset(seed=5)
         for _ in range(10):
             obs_r, *_ = ref.step(np.zeros(4, np.float32))

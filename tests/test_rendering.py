@@ -9,7 +9,7 @@ import sh_gym  # noqa: F401
 
 @pytest.mark.parametrize("camera", ["chase", "top_down"])
 def test_rgb_array_frames(camera):
-    env = gym.make("ShGym/NarrowGap-v0", render_mode="rgb_array", camera=camera)
+    env = gym.make("ShGym/NarrowGap-v1", render_mode="rgb_array", camera=camera)
     try:
         env.reset(seed=0)
         frame = env.render()
@@ -26,14 +26,14 @@ def test_views_differ_and_no_render_mode_returns_none():
     frames = {}
     for camera in ("chase", "top_down"):
         env = gym.make(
-            "ShGym/NarrowGap-v0", render_mode="rgb_array", camera=camera, render_size=(96, 64)
+            "ShGym/NarrowGap-v1", render_mode="rgb_array", camera=camera, render_size=(96, 64)
         )
         env.reset(seed=0)
         frames[camera] = env.render()
         env.close()
     assert frames["chase"].shape == (64, 96, 3)
     assert np.abs(frames["chase"].astype(int) - frames["top_down"]).mean() > 5
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     env.reset(seed=0)
     assert env.render() is None
     env.close()
@@ -42,16 +42,16 @@ def test_views_differ_and_no_render_mode_returns_none():
 @pytest.mark.filterwarnings("ignore:.*render_mode='ansi'")
 def test_bad_render_arguments_raise():
     with pytest.raises(ValueError):
-        gym.make("ShGym/NarrowGap-v0", render_mode="ansi").unwrapped  # noqa: B018
+        gym.make("ShGym/NarrowGap-v1", render_mode="ansi").unwrapped  # noqa: B018
     with pytest.raises(ValueError):
-        gym.make("ShGym/NarrowGap-v0", camera="fisheye")
+        gym.make("ShGym/NarrowGap-v1", camera="fisheye")
 
 
 def test_record_video(tmp_path):
     pytest.importorskip("moviepy")
     from gymnasium.wrappers import RecordVideo
 
-    env = gym.make("ShGym/NarrowGap-v0", render_mode="rgb_array", render_size=(96, 64))
+    env = gym.make("ShGym/NarrowGap-v1", render_mode="rgb_array", render_size=(96, 64))
     folder = tmp_path / "videos"
     env = RecordVideo(env, str(folder), episode_trigger=lambda i: True, disable_logger=True)
     try:
@@ -67,7 +67,7 @@ def test_record_video(tmp_path):
 def test_plot_episode_writes_a_png(tmp_path):
     from sh_gym.plotting import plot_episode
 
-    env = gym.make("ShGym/Dynamic-v0")
+    env = gym.make("ShGym/Dynamic-v1")
     obs, _ = env.reset(seed=0)
     path = [obs["state"][:3].copy()]
     for _ in range(10):

@@ -226,8 +226,8 @@ class ShapedReward(gym.Wrapper):
 
 
 def scenario_id(name: str) -> str:
-    """ "Forest" -> "ShGym/Forest-v0"; a full id passes through."""
-    return name if "/" in name else f"ShGym/{name}-v0"
+    """ "Forest" -> "ShGym/Forest-v1"; a full id passes through."""
+    return name if "/" in name else f"ShGym/{name}-v1"
 
 
 class MixedScenarioEnv(gym.Env):

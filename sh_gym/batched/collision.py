@@ -24,9 +24,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from sh_gym.batched import params as P
+from sh_gym.batched.quat import quat_to_matrix
 
 BOX, CYLINDER, SPHERE, CAPSULE = 0, 1, 2, 3
 KINDS = {"box": BOX, "cylinder": CYLINDER, "sphere": SPHERE, "capsule": CAPSULE}
@@ -70,16 +71,16 @@ def margin(kind, s):
 
 
 @njit(cache=True)
-def _nearest_on_simplex(W, n):
+def _nearest_on_simplex(W, n, idx, e, g, h, r, mu):
     """Nearest point to the origin on the hull of W[:n]; W is reduced to the face holding it.
 
     Returns (x, y, z, n_new); n_new == 4 means the origin lies inside the tetrahedron.
+    idx (4,), e, g, h (3, 3), r, mu (3,) are scratch.
     """
     best = np.inf
     bx = by = bz = 0.0
     best_mask = 0
     for mask in range(1, 1 << n):
-        idx = np.empty(4, np.int64)
         k = 0
         for j in range(n):
             if mask & (1 << j):
@@ -99,18 +100,14 @@ def _nearest_on_simplex(W, n):
             px, py, pz = o0 + t * ex, o1 + t * ey, o2 + t * ez
         else:
             # solve G mu = -E^T w0 with E = [w_j - w0]
-            e = np.empty((3, 3))
             for a in range(k - 1):
                 for b in range(3):
                     e[a, b] = W[idx[a + 1], b] - W[idx[0], b]
             m = k - 1
-            g = np.empty((3, 3))
-            r = np.empty(3)
             for a in range(m):
                 r[a] = -(e[a, 0] * o0 + e[a, 1] * o1 + e[a, 2] * o2)
                 for b in range(m):
                     g[a, b] = e[a, 0] * e[b, 0] + e[a, 1] * e[b, 1] + e[a, 2] * e[b, 2]
-            mu = np.empty(3)
             if m == 2:
                 det = g[0, 0] * g[1, 1] - g[0, 1] * g[1, 0]
                 scale = g[0, 0] * g[1, 1]
@@ -128,7 +125,7 @@ def _nearest_on_simplex(W, n):
                 if abs(det) <= 1e-12 * scale or scale == 0.0:
                     continue
                 for a in range(3):
-                    h = g.copy()
+                    h[:, :] = g
                     for b in range(3):
                         h[b, a] = r[b]
                     mu[a] = (
@@ -164,9 +161,16 @@ def _nearest_on_simplex(W, n):
 
 
 @njit(cache=True)
-def core_distance(ka, ca, Ra, sa, kb, cb, Rb, sb):
-    """Distance (m, >= 0) between the cores of shapes a and b (0 where they overlap)."""
+def core_distance(ka, ca, Ra, sa, kb, cb, Rb, sb, bound=np.inf):
+    """Distance (m, >= 0) between the cores of shapes a and b (0 where they overlap).
+
+    Stops early, returning a lower bound above `bound`, once the distance is known to
+    exceed `bound` (a separating plane that far out has been found).
+    """
     W = np.empty((4, 3))
+    idx = np.empty(4, np.int64)
+    e, g, h = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    r, mu = np.empty(3), np.empty(3)
     ax, ay, az = _support(ka, ca, Ra, sa, 1.0, 0.0, 0.0)
     bx, by, bz = _support(kb, cb, Rb, sb, -1.0, 0.0, 0.0)
     vx, vy, vz = ax - bx, ay - by, az - bz
@@ -179,7 +183,10 @@ def core_distance(ka, ca, Ra, sa, kb, cb, Rb, sb):
         ax, ay, az = _support(ka, ca, Ra, sa, -vx, -vy, -vz)
         bx, by, bz = _support(kb, cb, Rb, sb, vx, vy, vz)
         wx, wy, wz = ax - bx, ay - by, az - bz
-        if vv - (vx * wx + vy * wy + vz * wz) <= 1e-14 + 1e-10 * vv:
+        vw = vx * wx + vy * wy + vz * wz
+        if vw > 0.0 and vw * vw > bound * bound * vv:
+            return vw / math.sqrt(vv)  # the plane through w normal to v separates by more
+        if vv - vw <= 1e-12 + 1e-9 * vv:
             break
         dup = False
         for j in range(n):
@@ -189,10 +196,31 @@ def core_distance(ka, ca, Ra, sa, kb, cb, Rb, sb):
             break
         W[n, 0], W[n, 1], W[n, 2] = wx, wy, wz
         n += 1
-        vx, vy, vz, n = _nearest_on_simplex(W, n)
+        vx, vy, vz, n = _nearest_on_simplex(W, n, idx, e, g, h, r, mu)
         if n == 4:
             return 0.0
     return math.sqrt(vx * vx + vy * vy + vz * vz)
+
+
+@njit(cache=True)
+def signed_distance(kind, c, R, s, px, py, pz):
+    """Signed distance (m) from point p (world) to a shape (its core grown by its margin)."""
+    dx, dy, dz = px - c[0], py - c[1], pz - c[2]
+    lx = R[0] * dx + R[3] * dy + R[6] * dz
+    ly = R[1] * dx + R[4] * dy + R[7] * dz
+    lz = R[2] * dx + R[5] * dy + R[8] * dz
+    if kind == BOX:
+        qx, qy, qz = abs(lx) - s[0], abs(ly) - s[1], abs(lz) - s[2]
+        ox, oy, oz = max(qx, 0.0), max(qy, 0.0), max(qz, 0.0)
+        return math.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0)
+    if kind == CYLINDER:
+        qr = math.hypot(lx, ly) - s[0]
+        qz = abs(lz) - s[1]
+        return math.hypot(max(qr, 0.0), max(qz, 0.0)) + min(max(qr, qz), 0.0)
+    if kind == SPHERE:
+        return math.sqrt(lx * lx + ly * ly + lz * lz) - s[0]
+    z = lz - min(max(lz, -s[1]), s[1])  # capsule: distance to the axis segment
+    return math.sqrt(lx * lx + ly * ly + z * z) - s[0]
 
 
 @njit(cache=True)
@@ -213,8 +241,11 @@ def drone_parts(pos, R, prm, rotors, kinds, centres, sizes):
 
 
 @njit(cache=True)
-def drone_obstacle_distance(pos, R, prm, rotors, ok, oc, orot, osz):
-    """Distance (m) from the drone's collision shape at (pos, R) to one obstacle."""
+def drone_obstacle_distance(pos, R, prm, rotors, ok, oc, orot, osz, bound=np.inf):
+    """Distance (m) from the drone's collision shape at (pos, R) to one obstacle.
+
+    Exact up to `bound`: a distance above `bound` may come back as any value > `bound`.
+    """
     kinds = np.empty(5, np.int64)
     centres = np.empty((5, 3))
     sizes = np.empty((5, 3))
@@ -222,7 +253,8 @@ def drone_obstacle_distance(pos, R, prm, rotors, ok, oc, orot, osz):
     best = np.inf
     mb = margin(ok, osz)
     for j in range(5):
-        d = core_distance(kinds[j], centres[j], R, sizes[j], ok, oc, orot, osz) - mb
+        lim = min(best, bound) + mb
+        d = core_distance(kinds[j], centres[j], R, sizes[j], ok, oc, orot, osz, lim) - mb
         if d < best:
             best = d
     return best
@@ -248,7 +280,11 @@ def floor_penetrates(pos, R, prm, rotors):
 
 @njit(cache=True)
 def drone_contact(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr):
-    """Whether the drone's collision shape penetrates the floor or any obstacle."""
+    """Whether the drone's collision shape penetrates the floor or any obstacle.
+
+    Obstacles farther than the shape's enclosing ball (centre distance minus bounding
+    radius, then the exact distance of the centre) are skipped before GJK.
+    """
     if floor_penetrates(pos, R, prm, rotors):
         return True
     reach = prm[P.SHAPE_R]
@@ -256,7 +292,10 @@ def drone_contact(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr):
         dx, dy, dz = oc[m, 0] - pos[0], oc[m, 1] - pos[1], oc[m, 2] - pos[2]
         if math.sqrt(dx * dx + dy * dy + dz * dz) - obr[m] - reach > 0.0:
             continue
-        if drone_obstacle_distance(pos, R, prm, rotors, okind[m], oc[m], orot[m], osz[m]) <= 0.0:
+        if signed_distance(okind[m], oc[m], orot[m], osz[m], pos[0], pos[1], pos[2]) > reach:
+            continue
+        d = drone_obstacle_distance(pos, R, prm, rotors, okind[m], oc[m], orot[m], osz[m], 0.0)
+        if d <= 0.0:
             return True
     return False
 
@@ -265,22 +304,39 @@ def drone_contact(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr):
 def drone_clearance(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr):
     """Distance (m) from the drone's collision shape to the nearest obstacle (floor excluded).
 
-    `inf` with no obstacles; bounding balls prune the exact distances (as the PyBullet
-    env's `World.clearance` does).
+    `inf` with no obstacles. The exact distance of the drone's centre to each obstacle
+    bounds the shape's distance from above, and that minus the enclosing ball's radius
+    from below; GJK measures only the obstacles the bounds cannot rule out.
     """
     if n_obs == 0:
         return np.inf
-    upper = np.inf
+    sd = np.empty(n_obs)
+    best = np.inf
     for m in range(n_obs):
-        dx, dy, dz = oc[m, 0] - pos[0], oc[m, 1] - pos[1], oc[m, 2] - pos[2]
-        upper = min(upper, math.sqrt(dx * dx + dy * dy + dz * dz))
-    best = upper
+        sd[m] = signed_distance(okind[m], oc[m], orot[m], osz[m], pos[0], pos[1], pos[2])
+        best = min(best, sd[m])
     reach = prm[P.SHAPE_R]
     for m in range(n_obs):
-        dx, dy, dz = oc[m, 0] - pos[0], oc[m, 1] - pos[1], oc[m, 2] - pos[2]
-        if math.sqrt(dx * dx + dy * dy + dz * dz) - obr[m] - reach > best:
+        if sd[m] - reach > best:
             continue
-        d = drone_obstacle_distance(pos, R, prm, rotors, okind[m], oc[m], orot[m], osz[m])
+        d = drone_obstacle_distance(pos, R, prm, rotors, okind[m], oc[m], orot[m], osz[m], best)
         if d < best:
             best = d
     return best
+
+
+@njit(cache=True, parallel=True)
+def clearance_worlds(pos, quat, prm, rotors, active, n_obs, okind, oc, orot, osz, obr, out):
+    """`drone_clearance` (m) of every active world into out (N,)."""
+    for i in prange(pos.shape[0]):
+        if active[i]:
+            out[i] = _clearance_q(
+                pos[i], quat[i], prm, rotors, n_obs[i], okind[i], oc[i], orot[i], osz[i], obr[i]
+            )
+
+
+@njit(cache=True)
+def _clearance_q(pos, q, prm, rotors, n_obs, okind, oc, orot, osz, obr):
+    R = np.empty(9)
+    quat_to_matrix(q, R)
+    return drone_clearance(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr)

@@ -35,23 +35,10 @@ from numba import njit, prange
 
 from sh_gym.batched import params as P
 from sh_gym.batched.collision import drone_contact
+from sh_gym.batched.quat import quat_to_matrix
 from sh_gym.batched.scene import update_centres
 
 VELOCITY, THRUST_RATES = 0, 1
-
-
-@njit(cache=True, inline="always")
-def quat_to_matrix(q, R):
-    """Row-major body->world rotation (9,) of quaternion q (x, y, z, w), as Bullet computes it."""
-    x, y, z, w = q[0], q[1], q[2], q[3]
-    s = 2.0 / (x * x + y * y + z * z + w * w)
-    xs, ys, zs = x * s, y * s, z * s
-    wx, wy, wz = w * xs, w * ys, w * zs
-    xx, xy, xz = x * xs, x * ys, x * zs
-    yy, yz, zz = y * ys, y * zs, z * zs
-    R[0], R[1], R[2] = 1.0 - (yy + zz), xy - wz, xz + wy
-    R[3], R[4], R[5] = xy + wz, 1.0 - (xx + zz), yz - wx
-    R[6], R[7], R[8] = xz - wy, yz + wx, 1.0 - (xx + yy)
 
 
 @njit(cache=True, inline="always")
@@ -198,6 +185,32 @@ def _integrate_quat(q, w, dt):
     q[0], q[1], q[2], q[3] = nx / n, ny / n, nz / n, ns / n
 
 
+@njit(cache=True)
+def advance_world(
+    prm, rotors, mixer, substeps, mode, cmd,
+    pos, vel, quat, ang, rotor, yaw_des, t,
+    n_obs, okind, oc0, oc, orot, osz, obr, omk, omv, omext,
+):  # fmt: skip
+    """One world's decision step (arrays of that world; `yaw_des`, `t` are (1,) views).
+
+    Returns True when the drone touched an obstacle or the floor (stopping at that
+    physics step).
+    """
+    R = np.empty(9)
+    thr = np.empty(4)
+    for _ in range(substeps):
+        quat_to_matrix(quat, R)
+        hit = drone_contact(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr)
+        yaw_des[0] = physics_step(
+            prm, rotors, mixer, pos, vel, quat, ang, rotor, yaw_des[0], cmd, mode, R, thr
+        )
+        t[0] += prm[P.DT]
+        update_centres(n_obs, oc0, omk, omv, omext, t[0], oc)
+        if hit:
+            return True
+    return False
+
+
 @njit(cache=True, parallel=True)
 def step_worlds(
     prm, rotors, mixer, substeps, mode, cmd, active,
@@ -208,26 +221,15 @@ def step_worlds(
 
     `cmd` (N, 4) scaled commands; `active` (N,) bool; obstacle arrays of
     `sh_gym.batched.scene.Scene`. Sets `collided[i]` when world i's drone touches an
-    obstacle or the floor (and stops that world at that physics step).
+    obstacle or the floor (and stops that world at that physics step). The per-world
+    work is a serial function: numba's parallel transforms made it 30x slower inline.
     """
-    n = pos.shape[0]
-    for i in prange(n):
+    for i in prange(pos.shape[0]):
         collided[i] = False
-        if not active[i]:
-            continue
-        R = np.empty(9)
-        thr = np.empty(4)
-        for _ in range(substeps):
-            quat_to_matrix(quat[i], R)
-            hit = drone_contact(
-                pos[i], R, prm, rotors, n_obs[i], okind[i], oc[i], orot[i], osz[i], obr[i]
-            )
-            yaw_des[i] = physics_step(
-                prm, rotors, mixer, pos[i], vel[i], quat[i], ang[i], rotor[i], yaw_des[i],
-                cmd[i], mode, R, thr,
+        if active[i]:
+            collided[i] = advance_world(
+                prm, rotors, mixer, substeps, mode, cmd[i],
+                pos[i], vel[i], quat[i], ang[i], rotor[i], yaw_des[i : i + 1], t[i : i + 1],
+                n_obs[i], okind[i], oc0[i], oc[i], orot[i], osz[i], obr[i], omk[i], omv[i],
+                omext[i],
             )  # fmt: skip
-            t[i] += prm[P.DT]
-            update_centres(n_obs[i], oc0[i], omk[i], omv[i], omext[i], t[i], oc[i])
-            if hit:
-                collided[i] = True
-                break

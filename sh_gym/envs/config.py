@@ -6,6 +6,8 @@ import enum
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 
 class ActionType(str, enum.Enum):
     """What the env's `Box(-1, 1, (4,))` action means.
@@ -39,15 +41,37 @@ class RewardConfig:
         collision: penalty (subtracted) when the drone touches an obstacle or the floor.
         control: weight of the control-effort penalty -control * mean(action^2).
         success: bonus when the goal is reached.
+        out_of_bounds: penalty (subtracted) when the drone's centre leaves the scenario's
+            bounds without a collision in the same step; None (the default) means the
+            same as `collision`, so flying out of the volume is no cheaper than crashing.
     """
 
     progress: float = 1.0
     collision: float = 10.0
     control: float = 0.01
     success: float = 10.0
+    out_of_bounds: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("progress", "collision", "control", "success"):
+        if self.out_of_bounds is None:
+            object.__setattr__(self, "out_of_bounds", self.collision)
+        for name in ("progress", "collision", "control", "success", "out_of_bounds"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"RewardConfig.{name} must be a finite number >= 0, got {v!r}")
+
+    def terms(self, progress, collided, out_of_bounds, success, effort) -> dict:
+        """The named reward terms (`reward_<name>`), for one env (scalars) or N (arrays).
+
+        progress: decrease of the distance to the goal (m); collided, out_of_bounds,
+        success: bools; effort: mean(action^2). Both simulation backends call this, and
+        the reward is the sum of the terms in this order.
+        """
+        oob_only = np.logical_and(out_of_bounds, np.logical_not(collided))
+        return {
+            "reward_progress": self.progress * progress,
+            "reward_collision": np.where(collided, -self.collision, 0.0),
+            "reward_out_of_bounds": np.where(oob_only, -self.out_of_bounds, 0.0),
+            "reward_control": -self.control * effort,
+            "reward_success": np.where(success, self.success, 0.0),
+        }

@@ -10,20 +10,15 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from sh_gym.contract import STATE_DIM, ActionScaling, ClosedLoopModel, PlannerInterface
+from sh_gym.contract import ActionScaling, ClosedLoopModel, PlannerInterface
 from sh_gym.envs.camera import camera_fov, camera_pose
 from sh_gym.envs.config import ActionType, CameraView, RewardConfig
+from sh_gym.envs.spaces import POS_LIMIT, action_space, observation_space, state_high
 from sh_gym.identify import IDENTIFIED
 from sh_gym.scenarios.types import ScenarioSpec, at_time
 from sh_gym.sim.controller import ControllerGains, RateController, VelocityController
 from sh_gym.sim.quadrotor import GRAVITY, MotorModel, QuadrotorParams
-
-# Generous observation bounds; observations are clipped into them.
-POS_LIMIT = 1000.0  # m
-VEL_LIMIT = 50.0  # m/s
-ANG_VEL_LIMIT = 100.0  # rad/s
 
 
 class ResetNeededError(gym.error.ResetNeeded, RuntimeError):
@@ -32,6 +27,40 @@ class ResetNeededError(gym.error.ResetNeeded, RuntimeError):
 
 class EnvClosedError(gym.error.ClosedEnvironmentError, RuntimeError):
     """Any call after `close` (a `gymnasium.error.ClosedEnvironmentError`, `RuntimeError`)."""
+
+
+def check_rates(physics_hz, decision_hz, v_max, yaw_rate_max) -> int:
+    """Validate the env's rates (Hz) and command scales; returns the substeps per decision."""
+    if not (physics_hz > 0 and decision_hz > 0):
+        raise ValueError("physics_hz and decision_hz must be positive")
+    ratio = physics_hz / decision_hz
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(
+            f"physics_hz ({physics_hz}) must be an integer multiple of decision_hz ({decision_hz})"
+        )
+    if not (v_max > 0 and yaw_rate_max > 0):
+        raise ValueError("v_max and yaw_rate_max must be positive")
+    return int(round(ratio))
+
+
+def resolve_fixed_scenario(scenario, scenario_params: Mapping) -> ScenarioSpec | None:
+    """The scenario if it is fixed (file, dict, spec); None for a built-in generator,
+    whose parameters are checked here with a throwaway generator."""
+    from sh_gym import scenarios
+
+    s = scenario
+    if isinstance(s, ScenarioSpec):
+        spec = s
+    elif isinstance(s, str) and s in scenarios.scenario_names():
+        scenarios.make_scenario(s, np.random.default_rng(0), **scenario_params)
+        return None
+    else:
+        spec = scenarios.load_scenario(s)
+    if scenario_params:
+        raise TypeError(
+            f"scenario parameters {sorted(scenario_params)} only apply to a built-in scenario name"
+        )
+    return spec
 
 
 class DroneNavEnv(gym.Env):
@@ -74,7 +103,9 @@ class DroneNavEnv(gym.Env):
     ## Rewards
     Sum of named terms, each in `info` as `reward_<name>` (weights: `RewardConfig`):
     `progress` = decrease of the distance to the goal (m) x 1.0; `collision` = -10
-    on contact; `control` = -0.01 x mean(action^2); `success` = +10 on reaching the goal.
+    on contact; `out_of_bounds` = -10 (default: the collision penalty) on leaving the
+    bounds without a contact; `control` = -0.01 x mean(action^2); `success` = +10 on
+    reaching the goal.
 
     ## Starting State
     At rest at the scenario's start position and yaw, rotors at hover speed.
@@ -105,6 +136,10 @@ class DroneNavEnv(gym.Env):
     - `reward`: a `RewardConfig`; `airframe`: `QuadrotorParams`; `gains`: `ControllerGains`.
 
     ## Version History
+    - v1: an out-of-bounds penalty (`RewardConfig.out_of_bounds`, by default equal to the
+      collision penalty, -10): a PPO policy had learned to leave the flight volume at
+      2.3 s (return +0.17 against -10 for a crash). The ids gained a batched
+      `vector_entry_point` (`sh_gym.batched`); dynamics and observations are unchanged.
     - v0: initial release.
     """
 
@@ -132,16 +167,7 @@ class DroneNavEnv(gym.Env):
 
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
-        if not (physics_hz > 0 and decision_hz > 0):
-            raise ValueError("physics_hz and decision_hz must be positive")
-        ratio = physics_hz / decision_hz
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(
-                f"physics_hz ({physics_hz}) must be an integer multiple of decision_hz "
-                f"({decision_hz})"
-            )
-        if not (v_max > 0 and yaw_rate_max > 0):
-            raise ValueError("v_max and yaw_rate_max must be positive")
+        ratio = check_rates(physics_hz, decision_hz, v_max, yaw_rate_max)
         self.render_mode = render_mode
         self.camera = CameraView(camera)
         self.render_size = (int(render_size[0]), int(render_size[1]))
@@ -149,7 +175,7 @@ class DroneNavEnv(gym.Env):
         self.action_scaling = ActionScaling(v_max=float(v_max), yaw_rate_max=float(yaw_rate_max))
         self.physics_hz = float(physics_hz)
         self.decision_hz = float(decision_hz)
-        self.substeps = int(round(ratio))
+        self.substeps = ratio
         self.metadata = {**type(self).metadata, "render_fps": self.decision_hz}
         self.reward_config = reward if reward is not None else RewardConfig()
         self.airframe = airframe if airframe is not None else QuadrotorParams()
@@ -160,19 +186,11 @@ class DroneNavEnv(gym.Env):
         self._scenario_params = dict(scenario_params)
         self._fixed_spec = self._resolve_fixed_scenario()
 
-        max_range = float(self._lidar_spec.max_range)
-        hi = np.full(STATE_DIM, 0.0, dtype=np.float32)
-        hi[0:3], hi[3:6], hi[6:10], hi[10:13] = POS_LIMIT, VEL_LIMIT, 1.0, ANG_VEL_LIMIT
-        n_rays = len(self._lidar_spec.directions)
-        self.observation_space = spaces.Dict(
-            {
-                "state": spaces.Box(-hi, hi, dtype=np.float32),
-                "goal": spaces.Box(-2 * POS_LIMIT, 2 * POS_LIMIT, (3,), dtype=np.float32),
-                "lidar": spaces.Box(0.0, max_range, (n_rays,), dtype=np.float32),
-            }
+        self.observation_space = observation_space(
+            len(self._lidar_spec.directions), self._lidar_spec.max_range
         )
-        self.action_space = spaces.Box(-1.0, 1.0, (4,), dtype=np.float32)
-        self._state_hi = hi
+        self.action_space = action_space()
+        self._state_hi = state_high()
 
         from sh_gym.sim.world import World
 
@@ -202,24 +220,7 @@ class DroneNavEnv(gym.Env):
         return IDENTIFIED
 
     def _resolve_fixed_scenario(self) -> ScenarioSpec | None:
-        """The scenario if it is fixed (file, dict, spec); None for a built-in generator."""
-        from sh_gym import scenarios
-
-        s = self._scenario_arg
-        if isinstance(s, ScenarioSpec):
-            spec = s
-        elif isinstance(s, str) and s in scenarios.scenario_names():
-            # validate the generator's parameters now, with a throwaway generator
-            scenarios.make_scenario(s, np.random.default_rng(0), **self._scenario_params)
-            return None
-        else:
-            spec = scenarios.load_scenario(s)
-        if self._scenario_params:
-            raise TypeError(
-                f"scenario parameters {sorted(self._scenario_params)} only apply to a "
-                "built-in scenario name"
-            )
-        return spec
+        return resolve_fixed_scenario(self._scenario_arg, self._scenario_params)
 
     # ------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -273,7 +274,7 @@ class DroneNavEnv(gym.Env):
         distance = float(np.linalg.norm(self._goal - self._pos))
         success = (not collided) and distance <= self.spec_scenario.goal_tolerance
         out_of_bounds = bool(np.any(pos < self._bounds_min) or np.any(pos > self._bounds_max))
-        reward, terms = self._get_reward(a, distance, collided, success)
+        reward, terms = self._get_reward(a, distance, collided, out_of_bounds, success)
         self._distance = distance
         terminated = bool(success or collided or out_of_bounds)
         truncated = bool(not terminated and self._steps >= self._max_steps)
@@ -410,15 +411,12 @@ class DroneNavEnv(gym.Env):
         return {"state": state, "goal": goal, "lidar": lidar}
 
     def _get_reward(
-        self, a: np.ndarray, distance: float, collided: bool, success: bool
+        self, a: np.ndarray, distance: float, collided: bool, out_of_bounds: bool, success: bool
     ) -> tuple[float, dict[str, float]]:
-        w = self.reward_config
-        terms = {
-            "reward_progress": w.progress * (self._distance - distance),
-            "reward_collision": -w.collision if collided else 0.0,
-            "reward_control": -w.control * float(np.mean(a * a)),
-            "reward_success": w.success if success else 0.0,
-        }
+        raw = self.reward_config.terms(
+            self._distance - distance, collided, out_of_bounds, success, float(np.mean(a * a))
+        )
+        terms = {k: float(v) for k, v in raw.items()}
         return float(sum(terms.values())), terms
 
     def _base_info(self, collision: bool, out_of_bounds: bool, success: bool, world=None):

@@ -1,6 +1,6 @@
 """Parameter dataclasses of the built-in scenarios (one frozen dataclass per scenario).
 
-Every field is a typed keyword with a default; `gym.make("ShGym/<Name>-v0", **kwargs)`
+Every field is a typed keyword with a default; `gym.make("ShGym/<Name>-v1", **kwargs)`
 passes its kwargs here. Units: metres, seconds; densities per m^2 (Forest) or per m^3
 (Clutter). Values are coerced to the annotated type (ints accepted for floats) and
 validated in `__post_init__`; a bad value raises `ScenarioError` naming the parameter.

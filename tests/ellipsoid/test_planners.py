@@ -32,7 +32,7 @@ def _episode(env, planner, seed):
 
 @pytest.fixture(scope="module")
 def narrow_gap():
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     env.reset(seed=0)
     yield env
     env.close()
@@ -78,7 +78,7 @@ def test_default_gap_is_not_passed_and_nothing_collides(name):
     """Seed 1, 12 s: every baseline ends stuck at the mouth of the gap (timeout), where
     the two inflated ellipsoids overlap (their lens at y = 0 starts at x ~ 5.52 m), no
     collision. (The full 30 s episodes on 10 seeds are the slow test below.)"""
-    env = gym.make("ShGym/NarrowGap-v0", time_limit=12.0)
+    env = gym.make("ShGym/NarrowGap-v1", time_limit=12.0)
     env.reset(seed=0)
     info, timeout, obs = _episode(env, planners.make(name, env), seed=1)
     env.close()
@@ -90,7 +90,7 @@ def test_default_gap_is_not_passed_and_nothing_collides(name):
 def test_wide_gap_passed_on_a_seed(name):
     """Seed 3 (start in line with a box, goal straight behind it): passes with the shared
     lidar local goal."""
-    env = gym.make("ShGym/NarrowGap-v0", gap_width=WIDE_GAP)
+    env = gym.make("ShGym/NarrowGap-v1", gap_width=WIDE_GAP)
     env.reset(seed=0)
     info, _, _ = _episode(env, planners.make(name, env), seed=3)
     env.close()
@@ -126,7 +126,7 @@ def test_local_goal_turns_the_blocked_goal_and_can_be_switched_off(narrow_gap):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", BASELINES)
 def test_default_gap_ten_seeds_fail_safely(name):
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     env.reset(seed=0)
     planner = planners.make(name, env)
     runs = [_episode(env, planner, seed) for seed in range(10)]
@@ -138,7 +138,7 @@ def test_default_gap_ten_seeds_fail_safely(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", BASELINES)
 def test_wide_gap_ten_of_ten(name):
-    env = gym.make("ShGym/NarrowGap-v0", gap_width=WIDE_GAP)
+    env = gym.make("ShGym/NarrowGap-v1", gap_width=WIDE_GAP)
     env.reset(seed=0)
     planner = planners.make(name, env)
     results = [_episode(env, planner, seed)[0] for seed in range(10)]
@@ -150,7 +150,7 @@ def test_wide_gap_ten_of_ten(name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", BASELINES)
 def test_forest_low_density(name):
-    env = gym.make("ShGym/Forest-v0", density=0.1)
+    env = gym.make("ShGym/Forest-v1", density=0.1)
     env.reset(seed=0)
     planner = planners.make(name, env)
     results = [_episode(env, planner, seed)[0] for seed in range(20)]

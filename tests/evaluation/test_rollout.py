@@ -127,10 +127,10 @@ def test_planner_that_raises_is_a_failed_row_and_the_sweep_goes_on(tmp_path):
 
 def test_resolve_scenario_names_and_kwargs():
     ref = resolve_scenario("NarrowGap")
-    assert (ref.label, ref.env_id, ref.kwargs) == ("NarrowGap", "ShGym/NarrowGap-v0", {})
+    assert (ref.label, ref.env_id, ref.kwargs) == ("NarrowGap", "ShGym/NarrowGap-v1", {})
     ref = resolve_scenario("NarrowGap:gap_width=0.8:box_width=1")
     assert ref.kwargs == {"gap_width": 0.8, "box_width": 1}
-    assert resolve_scenario("ShGym/Forest-v0").env_id == "ShGym/Forest-v0"
+    assert resolve_scenario("ShGym/Forest-v1").env_id == "ShGym/Forest-v1"
     with pytest.raises(ValueError, match="key=value"):
         resolve_scenario("NarrowGap:oops")
 
@@ -147,7 +147,7 @@ def test_scenario_files_validated_up_front(tmp_path):
     good = tmp_path / "good.json"
     good.write_text(json.dumps(GOOD))
     ref = resolve_scenario(str(good))
-    assert ref.env_id == "ShGym/Scenario-v0" and ref.kwargs["scenario"] == GOOD
+    assert ref.env_id == "ShGym/Scenario-v1" and ref.kwargs["scenario"] == GOOD
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({**GOOD, "obstacles": [{"type": "box", "center": [1, 2]}]}))
     with pytest.raises(ScenarioError, match="bad.json"):

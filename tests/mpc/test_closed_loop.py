@@ -13,7 +13,7 @@ pytest.importorskip("pybullet")
 def make_env(seed: int = 0, noise: float = 0.02):
     from sh_gym.sim.lidar import LidarConfig
 
-    env = gym.make("ShGym/NarrowGap-v0", lidar=LidarConfig(noise_std=noise))
+    env = gym.make("ShGym/NarrowGap-v1", lidar=LidarConfig(noise_std=noise))
     obs, _ = env.reset(seed=seed)
     return env, obs
 
@@ -74,7 +74,7 @@ WALL_START = {
 def test_start_inside_the_erosion_radius_escapes_then_reaches_the_goal():
     from sh_gym.sim.lidar import LidarConfig
 
-    env = gym.make("ShGym/Scenario-v0", scenario=WALL_START, lidar=LidarConfig(noise_std=0.02))
+    env = gym.make("ShGym/Scenario-v1", scenario=WALL_START, lidar=LidarConfig(noise_std=0.02))
     obs, _ = env.reset(seed=0)
     planner = planners.make("sh-mpc", env)
     info = rollout(env, planner, obs)

@@ -11,7 +11,7 @@ import sh_gym  # noqa: F401
 
 @pytest.mark.parametrize("name", ["sh-mpc", "ellipsoid-mpc"])
 def test_bounds_are_those_of_the_current_episode(name):
-    env = gym.make("ShGym/Corridor-v0")
+    env = gym.make("ShGym/Corridor-v1")
     try:
         env.reset(seed=0)
         planner = planners.make(name, env)

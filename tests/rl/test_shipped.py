@@ -23,7 +23,7 @@ pytestmark = pytest.mark.rl
 # easy scenario: sparse clutter (half the default density); seeds 0..5 are held out from
 # training. When committed, both policies reached the goal on 6 of these 6 seeds (PPO at
 # 240k steps, SAC at 90k); SAC did not yet fly through forests at all (see the README).
-EASY = ("ShGym/Clutter-v0", {"density": 0.04})
+EASY = ("ShGym/Clutter-v1", {"density": 0.04})
 SEEDS = range(6)
 MIN_SUCCESSES = {"sac": 5, "ppo": 5}
 

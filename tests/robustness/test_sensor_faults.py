@@ -30,7 +30,7 @@ FALLBACKS = {f.value for f in Fallback}
 
 
 def _fly(planner_name: str, fault: dict, **config):
-    env = LidarFaults(gym.make("ShGym/NarrowGap-v0"), seed=7, **fault)
+    env = LidarFaults(gym.make("ShGym/NarrowGap-v1"), seed=7, **fault)
     try:
         obs, _ = env.reset(seed=0)
         planner = planners.make(planner_name, env, **config)
@@ -52,7 +52,7 @@ def _fly(planner_name: str, fault: dict, **config):
 
 
 def test_wrapper_faults_are_seeded_and_do_what_they_say():
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     try:
         clean, _ = env.reset(seed=0)
         rmax, rmin = LidarFaults(env).max_range, LidarFaults(env).min_range
@@ -91,7 +91,7 @@ def test_wrapper_faults_are_seeded_and_do_what_they_say():
     ],
 )
 def test_wrapper_rejects_bad_settings(kwargs, match):
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     try:
         with pytest.raises(ValueError, match=match):
             LidarFaults(env, **kwargs)
@@ -137,7 +137,7 @@ def test_lidar_ellipsoid_baseline_survives_and_records(fault):
 
 @pytest.fixture(scope="module")
 def clean_scan():
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     obs, _ = env.reset(seed=0)
     yield obs["lidar"].copy(), env.unwrapped.planner_interface().lidar, env
     env.close()
