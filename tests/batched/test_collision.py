@@ -1,0 +1,96 @@
+"""Exact distance and contact between the drone's collision shape and the primitives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sh_gym.batched import collision as C
+from sh_gym.batched import params as P
+from sh_gym.batched.quat import quat_to_matrix
+from sh_gym.batched.scene import Scene, UnsupportedPrimitiveError
+from sh_gym.scenarios.geometry import signed_distance
+from sh_gym.scenarios.types import Box, Cylinder, ScenarioSpec
+from sh_gym.sim.controller import ControllerGains
+from sh_gym.sim.quadrotor import QuadrotorParams
+
+AIRFRAME = QuadrotorParams()
+PRM, ROTORS, _ = P.pack(AIRFRAME, ControllerGains(), 240.0)
+
+
+def _rot(yaw: float) -> np.ndarray:
+    R = np.empty(9)
+    quat_to_matrix(np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)]), R)
+    return R
+
+
+def test_distance_to_a_sphere_equals_the_analytic_one():
+    # yawed drone: its parts are a yawed box and vertical disks, whose exact signed
+    # distance fields (sh_gym.scenarios.geometry) give the reference
+    rng = np.random.default_rng(0)
+    worst = 0.0
+    for _ in range(200):
+        yaw = rng.uniform(-3, 3)
+        R = _rot(yaw)
+        pos = np.array([0.0, 0.0, 1.5])
+        c = pos + rng.normal(size=3) * 0.3
+        r = rng.uniform(0.05, 0.3)
+        d = C.drone_obstacle_distance(pos, R, PRM, ROTORS, C.SPHERE, c, np.eye(3).ravel(),
+                                      np.array([r, 0.0, 0.0]))  # fmt: skip
+        h = AIRFRAME.rotor_disk_height()
+        rm = R.reshape(3, 3)
+        parts = [Box(tuple(pos), AIRFRAME.body_half_extents, yaw=yaw)] + [
+            Cylinder(tuple(pos + rm @ np.array([x, y, h])), AIRFRAME.prop_radius, 0.01)
+            for x, y in AIRFRAME.rotor_positions
+        ]
+        ref = min(float(signed_distance(p, c)[0]) for p in parts) - r
+        if ref > 0:
+            worst = max(worst, abs(d - ref))
+        else:
+            assert d <= 1e-9
+    assert worst < 1e-8
+
+
+def test_contact_against_pybullet_on_static_boxes():
+    """PyBullet reports a box contact exactly when a part penetrates (measured in sh_gym.sim)."""
+    from sh_gym.sim.world import World
+
+    world = World(AIRFRAME, 240.0, visual=False)
+    try:
+        box = Box((0.0, 0.0, 1.5), (0.5, 0.5, 1.5))
+        scene = Scene(1)
+        scene.set_world(0, ScenarioSpec("b", (0, 0, 1), (5, 0, 1), (box,)))
+        n_obs, okind, _, oc, orot, osz, obr, *_ = scene.arrays()
+        for gap in (0.01, 0.001, -0.001, -0.01):
+            x = -(0.5 + AIRFRAME.rotor_positions[2][0] + AIRFRAME.prop_radius + gap)
+            world.reset([box], (x, 0.0, 1.5), 0.0)
+            world.client.setGravity(0, 0, 0)
+            world.step()  # contacts are computed at the pose before the step
+            pos = np.array([x, 0.0, 1.5])
+            ours = C.drone_contact(pos, _rot(0.0), PRM, ROTORS, n_obs[0], okind[0], oc[0],
+                                   orot[0], osz[0], obr[0])  # fmt: skip
+            assert ours == world.in_contact() == (gap < 0)
+            d = C.drone_clearance(pos, _rot(0.0), PRM, ROTORS, n_obs[0], okind[0], oc[0],
+                                  orot[0], osz[0], obr[0])  # fmt: skip
+            assert d == pytest.approx(max(gap, 0.0), abs=1e-9)
+    finally:
+        world.close()
+
+
+def test_floor_contact():
+    pos = np.array([0.0, 0.0, AIRFRAME.body_half_extents[2] - 1e-4])
+    assert C.floor_penetrates(pos, _rot(0.0), PRM, ROTORS)
+    pos[2] = AIRFRAME.body_half_extents[2] + 1e-4 + 0.03
+    assert not C.floor_penetrates(pos, _rot(0.0), PRM, ROTORS)
+
+
+def test_a_primitive_without_a_batched_kernel_is_a_clear_error():
+    class Torus:
+        center = (0.0, 0.0, 1.0)
+        motion = None
+
+    scene = Scene(1)
+    spec = ScenarioSpec("t", (0, 0, 1), (5, 0, 1), (Torus(),))
+    with pytest.raises(UnsupportedPrimitiveError, match="Torus.*supported: \\['Box'"):
+        scene.set_world(0, spec)
+    assert issubclass(UnsupportedPrimitiveError, ValueError)
