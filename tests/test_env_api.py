@@ -164,6 +164,9 @@ def test_leaving_the_bounds_terminates():
         env.reset(seed=0)
         obs, reward, term, trunc, info = fly(env, [0, 0, 2.0], 40)
         assert term and info["out_of_bounds"] and not info["is_success"]
+        # v1: leaving the flight volume costs the collision penalty
+        assert info["reward_out_of_bounds"] == -10.0 and info["reward_collision"] == 0.0
+        assert reward < -9.0
     finally:
         env.close()
 
@@ -188,7 +191,7 @@ def test_reward_terms_add_up_and_info_is_fresh():
         _, r2, _, _, info2 = env.step(env.action_scaling.to_action([1.0, 0, 0]))
         for r, info in ((r1, info1), (r2, info2)):
             terms = [v for k, v in info.items() if k.startswith("reward_")]
-            assert len(terms) == 4 and r == pytest.approx(sum(terms))
+            assert len(terms) == 5 and r == pytest.approx(sum(terms))
         assert info1 is not info2 and info0 is not info1
         assert info2["reward_progress"] > 0  # flying towards the goal
         assert info2["reward_control"] < 0

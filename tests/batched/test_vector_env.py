@@ -117,22 +117,19 @@ def test_disabled_autoreset_needs_a_masked_reset():
 
 
 def test_out_of_bounds_is_penalised_like_a_collision():
-    envs = _make(n=1)
+    envs = _make(n=2)
     envs.reset(seed=0)
-    down = np.float32([[0, 0, -1, 0]])
-    ends = []
-    for _ in range(40):
-        _, rew, term, _, info = envs.step(down)
-        if term[0]:
-            ends.append((info["collision"][0], info["out_of_bounds"][0], rew[0]))
+    act = np.float32([[0, 0, 1, 0], [0, 0, -1, 0]])  # up out of the volume; into the floor
+    ended = {}
+    for _ in range(60):
+        _, rew, term, _, info = envs.step(act)
+        for i in np.flatnonzero(term):
+            ended.setdefault(int(i), (info["out_of_bounds"][i], info["collision"][i], rew[i],
+                                      info["reward_out_of_bounds"][i]))  # fmt: skip
+        if len(ended) == 2:
             break
-    assert ends and ends[0][0]  # flying into the floor is a collision
-    assert ends[0][2] < -9
-    # a bounds exit: the reward term (both backends share RewardConfig.terms)
-    from sh_gym.envs.config import RewardConfig
-
-    t = RewardConfig().terms(0.0, False, True, False, 0.0)
-    assert t["reward_out_of_bounds"] == -10.0 and RewardConfig(collision=3).out_of_bounds == 3
+    assert ended[0][:2] == (True, False) and ended[0][3] == -10.0 and ended[0][2] < -9
+    assert ended[1][1] and ended[1][3] == 0.0 and ended[1][2] < -9  # a crash: no double penalty
 
 
 def test_bad_input_is_a_clear_error():
