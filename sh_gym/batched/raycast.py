@@ -6,6 +6,12 @@ evaluated in each primitive's frame (`scene.Scene.orot`), and the same culling: 
 obstacle beyond range is skipped, and only rays inside the cone its bounding ball
 subtends (and, for vertical cylinders, the heading wedge of its axis circle) are tested.
 
+The cone test runs only on the rays of the body-frame bins (`ray_bins`: bands of body z
+by azimuth sectors) that the cone can reach, so the work per obstacle scales with the
+rays it subtends rather than with all rays. Vertical cylinders and capsules (Forest's
+trees: tall, so their bounding balls are wide) instead take the rays whose world-frame
+heading falls in the azimuth sectors of their wedge.
+
 `scan_worlds(...)` writes distances (m) into `out` (N, n_rays): the first surface along
 each world-frame ray (body directions rotated by the drone's attitude), `inf` beyond
 `max_range`; 0 on every ray when the sensor is at or below the floor, and 0 on rays that
@@ -106,19 +112,98 @@ def _vertical(rot):
     return rot[8] == 1.0 and rot[2] == 0.0 and rot[5] == 0.0
 
 
+def ray_bins(dirs: np.ndarray, bands: int = 16, sectors: int = 32):
+    """Bins of fixed body-frame rays (n, 3) for cone culling: `bands` equal-height bands of
+    body z, each cut into `sectors` azimuth sectors. Returns (start (bands*sectors + 1,),
+    rays (n,)) int64: the rays of bin k*sectors + b are rays[start[kb]:start[kb + 1]]."""
+    d = np.asarray(dirs, dtype=float)
+    band = np.minimum((d[:, 2] + 1.0) * 0.5 * bands, bands - 1).astype(np.int64)
+    az = (np.arctan2(d[:, 1], d[:, 0]) + math.pi) / (2 * math.pi) * sectors
+    sector = np.minimum(az, sectors - 1).astype(np.int64) % sectors
+    key = band * sectors + sector
+    rays = np.argsort(key, kind="stable").astype(np.int64)
+    start = np.searchsorted(key[rays], np.arange(bands * sectors + 1)).astype(np.int64)
+    return start, rays
+
+
+_SECTORS = 64  # world-azimuth sectors for vertical cylinders and capsules
+
+
+@njit(cache=True, inline="always")
+def _diamond(x, y):
+    """A cheap angle of (x, y) in [0, 4), increasing with atan2(y, x) taken in [0, 2 pi)."""
+    if y >= 0.0:
+        return y / (x + y) if x >= 0.0 else 1.0 - x / (-x + y)
+    return 2.0 - y / (-x - y) if x < 0.0 else 3.0 + x / (x - y)
+
+
 @njit(cache=True)
-def _cast_one(o, R, dirs, max_range, n_obs, okind, oc, orot, osz, obr, out, wd):
+def _sort_by_azimuth(wd, sec, sec_start, sec_rays):
+    """Counting sort of the non-vertical world rays into `_SECTORS` azimuth sectors."""
+    nr = wd.shape[1]
+    sec_start[:] = 0
+    for j in range(nr):
+        if wd[3, j] > 0.0:
+            k = min(int(_diamond(wd[0, j], wd[1, j]) * (_SECTORS / 4.0)), _SECTORS - 1)
+        else:
+            k = -1  # vertical: no heading (never meets a vertical cylinder from outside)
+        sec[j] = k
+        if k >= 0:
+            sec_start[k + 1] += 1
+    for k in range(_SECTORS):
+        sec_start[k + 1] += sec_start[k]
+    fill = sec_start[:-1].copy()
+    for j in range(nr):
+        k = sec[j]
+        if k >= 0:
+            sec_rays[fill[k]] = j
+            fill[k] += 1
+
+
+@njit(cache=True, inline="always")
+def _sector_of(angle):
+    a = angle % (2 * math.pi)
+    return min(int(_diamond(math.cos(a), math.sin(a)) * (_SECTORS / 4.0)), _SECTORS - 1)
+
+
+@njit(cache=True)
+def _test_ray(j, wd, inside, ux, uy, uz, cos_half, wcos, hx, hy, kind, rot, size, lx, ly, lz, out):
+    dx, dy, dz = wd[0, j], wd[1, j], wd[2, j]
+    if not inside and ux * dx + uy * dy + uz * dz < cos_half:
+        return
+    if wcos > -2.0 and wd[3, j] > 0.0 and (hx * dx + hy * dy) * wd[3, j] < wcos:
+        return
+    ldx = rot[0] * dx + rot[3] * dy + rot[6] * dz
+    ldy = rot[1] * dx + rot[4] * dy + rot[7] * dz
+    ldz = rot[2] * dx + rot[5] * dy + rot[8] * dz
+    t = ray_primitive(kind, rot, size, lx, ly, lz, ldx, ldy, ldz)
+    if t < out[j]:
+        out[j] = t
+
+
+@njit(cache=True)
+def _cast_one(o, R, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot, osz, obr,
+              out, wd):  # fmt: skip
     nr = dirs.shape[0]
-    for j in range(nr):  # world-frame ray directions
+    sec = np.empty(nr, np.int64)
+    sec_start = np.empty(_SECTORS + 1, np.int64)
+    sec_rays = np.empty(nr, np.int64)
+    n_bins = bin_start.shape[0] - 1
+    bands = 16
+    sectors = n_bins // bands
+    for j in range(nr):  # world-frame ray directions, and 1 / their horizontal length
         bx, by, bz = dirs[j, 0], dirs[j, 1], dirs[j, 2]
         wd[0, j] = R[0] * bx + R[1] * by + R[2] * bz
         wd[1, j] = R[3] * bx + R[4] * by + R[5] * bz
         wd[2, j] = R[6] * bx + R[7] * by + R[8] * bz
+        hn = math.sqrt(wd[0, j] * wd[0, j] + wd[1, j] * wd[1, j])
+        wd[3, j] = 1.0 / hn if hn > 0.0 else 0.0
     if o[2] <= 0.0:
         out[:] = 0.0
         return
     for j in range(nr):
         out[j] = o[2] / -wd[2, j] if wd[2, j] < 0.0 else np.inf
+    sorted_az = False
     for m in range(n_obs):
         rx, ry, rz = oc[m, 0] - o[0], oc[m, 1] - o[1], oc[m, 2] - o[2]
         dist = math.sqrt(rx * rx + ry * ry + rz * rz)
@@ -133,9 +218,8 @@ def _cast_one(o, R, dirs, max_range, n_obs, okind, oc, orot, osz, obr, out, wd):
             ux, uy, uz = rx / dist, ry / dist, rz / dist
         kind, rot, size = okind[m], orot[m], osz[m]
         # wedge of a vertical cylinder's (or capsule's) axis circle
-        wedge = (kind == CYLINDER or kind == CAPSULE) and _vertical(rot)
         wcos, hx, hy = -2.0, 0.0, 0.0
-        if wedge:
+        if (kind == CYLINDER or kind == CAPSULE) and _vertical(rot):
             dxy = math.sqrt(rx * rx + ry * ry)
             if dxy > size[0]:
                 wcos = math.sqrt(min(max(1.0 - (size[0] / dxy) ** 2, 0.0), 1.0)) - 1e-9
@@ -145,41 +229,80 @@ def _cast_one(o, R, dirs, max_range, n_obs, okind, oc, orot, osz, obr, out, wd):
         lx = rot[0] * px + rot[3] * py + rot[6] * pz
         ly = rot[1] * px + rot[4] * py + rot[7] * pz
         lz = rot[2] * px + rot[5] * py + rot[8] * pz
-        for j in range(nr):
-            dx, dy, dz = wd[0, j], wd[1, j], wd[2, j]
-            if not inside and ux * dx + uy * dy + uz * dz < cos_half:
-                continue
-            if wcos > -2.0:
-                hn = math.sqrt(dx * dx + dy * dy)
-                if hn > 0.0 and (hx * dx + hy * dy) / hn < wcos:
-                    continue
-            ldx = rot[0] * dx + rot[3] * dy + rot[6] * dz
-            ldy = rot[1] * dx + rot[4] * dy + rot[7] * dz
-            ldz = rot[2] * dx + rot[5] * dy + rot[8] * dz
-            t = ray_primitive(kind, rot, size, lx, ly, lz, ldx, ldy, ldz)
-            if t < out[j]:
-                out[j] = t
+        if wcos > -2.0:  # a vertical cylinder or capsule seen from outside its circle
+            if not sorted_az:
+                _sort_by_azimuth(wd, sec, sec_start, sec_rays)
+                sorted_az = True
+            centre = math.atan2(hy, hx)
+            half = math.acos(min(wcos + 1e-9, 1.0)) + 1e-6
+            s0, s1 = _sector_of(centre - half), _sector_of(centre + half)
+            n_sec = (s1 - s0) % _SECTORS + 1
+            if half > 0.5 * math.pi:
+                n_sec = _SECTORS
+            for ss in range(s0, s0 + n_sec):
+                k = ss % _SECTORS
+                for q in range(sec_start[k], sec_start[k + 1]):
+                    _test_ray(sec_rays[q], wd, inside, ux, uy, uz, cos_half, wcos, hx, hy,
+                              kind, rot, size, lx, ly, lz, out)  # fmt: skip
+            continue
+        if inside or cos_half <= 0.0:
+            for j in range(nr):
+                _test_ray(j, wd, inside, ux, uy, uz, cos_half, wcos, hx, hy, kind, rot, size,
+                          lx, ly, lz, out)  # fmt: skip
+            continue
+        # the cone's axis in the body frame, and the bins it can reach (with a margin)
+        bxu = R[0] * ux + R[3] * uy + R[6] * uz
+        byu = R[1] * ux + R[4] * uy + R[7] * uz
+        bzu = R[2] * ux + R[5] * uy + R[8] * uz
+        beta = math.acos(min(max(bzu, -1.0), 1.0))
+        theta = math.acos(min(cos_half, 1.0)) + 1e-6
+        z_lo = math.cos(min(math.pi, beta + theta)) - 1e-9
+        z_hi = math.cos(max(0.0, beta - theta)) + 1e-9
+        k0 = min(max(int(math.floor((z_lo + 1.0) * 0.5 * bands)), 0), bands - 1)
+        k1 = min(max(int(math.floor((z_hi + 1.0) * 0.5 * bands)), 0), bands - 1)
+        if beta - theta <= 0.0 or beta + theta >= math.pi:
+            b0, b1 = 0, sectors - 1
+        else:
+            half = math.asin(min(1.0, math.sin(theta) / math.sin(beta))) + 1e-6
+            phi = math.atan2(byu, bxu) + math.pi
+            scale = sectors / (2 * math.pi)
+            b0 = int(math.floor((phi - half) * scale))
+            b1 = int(math.floor((phi + half) * scale))
+            if b1 - b0 + 1 >= sectors:
+                b0, b1 = 0, sectors - 1
+        for k in range(k0, k1 + 1):
+            for bb in range(b0, b1 + 1):
+                b = bb % sectors
+                kb = k * sectors + b
+                for q in range(bin_start[kb], bin_start[kb + 1]):
+                    _test_ray(bin_rays[q], wd, inside, ux, uy, uz, cos_half, wcos, hx, hy,
+                              kind, rot, size, lx, ly, lz, out)  # fmt: skip
     for j in range(nr):
         if out[j] > max_range:
             out[j] = np.inf
 
 
 @njit(cache=True, parallel=True)
-def scan_worlds(pos, quat, dirs, max_range, active, n_obs, okind, oc, orot, osz, obr, out):
+def scan_worlds(pos, quat, dirs, bins, max_range, active, n_obs, okind, oc, orot, osz, obr,
+                out):  # fmt: skip
     """Ray distances (m) for every active world into `out` (N, n_rays); see the module doc.
 
-    `dirs` (n_rays, 3) body-frame unit rays; `pos` (N, 3), `quat` (N, 4) x, y, z, w.
+    `dirs` (n_rays, 3) body-frame unit rays, `bins` = `ray_bins(dirs)`; `pos` (N, 3),
+    `quat` (N, 4) x, y, z, w.
     """
+    bin_start, bin_rays = bins
     n = pos.shape[0]
     for i in prange(n):
         if active[i]:
-            _scan_world(pos[i], quat[i], dirs, max_range, n_obs[i], okind[i], oc[i], orot[i],
-                        osz[i], obr[i], out[i])  # fmt: skip
+            _scan_world(pos[i], quat[i], dirs, bin_start, bin_rays, max_range, n_obs[i],
+                        okind[i], oc[i], orot[i], osz[i], obr[i], out[i])  # fmt: skip
 
 
 @njit(cache=True)
-def _scan_world(o, q, dirs, max_range, n_obs, okind, oc, orot, osz, obr, out):
+def _scan_world(o, q, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot, osz, obr,
+                out):  # fmt: skip
     R = np.empty(9)
     quat_to_matrix(q, R)
-    wd = np.empty((3, dirs.shape[0]))
-    _cast_one(o, R, dirs, max_range, n_obs, okind, oc, orot, osz, obr, out, wd)
+    wd = np.empty((4, dirs.shape[0]))
+    _cast_one(o, R, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot, osz, obr,
+              out, wd)  # fmt: skip

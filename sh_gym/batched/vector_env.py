@@ -36,7 +36,7 @@ from gymnasium.vector.utils import batch_space
 from sh_gym.batched import params as P
 from sh_gym.batched.collision import clearance_worlds
 from sh_gym.batched.dynamics import THRUST_RATES, VELOCITY, step_worlds
-from sh_gym.batched.raycast import scan_worlds
+from sh_gym.batched.raycast import ray_bins, scan_worlds
 from sh_gym.batched.scene import Scene
 from sh_gym.envs.config import ActionType, RewardConfig
 from sh_gym.envs.spaces import POS_LIMIT, action_space, observation_space, state_high
@@ -118,6 +118,7 @@ class DroneNavVectorEnv(VectorEnv):
         self._prm, self._rotors, self._mixer = P.pack(self.airframe, self.gains, physics_hz)
         self.lidar_config = lidar
         self._dirs = np.ascontiguousarray(ray_directions(lidar))
+        self._bins = ray_bins(self._dirs)
         self._max_episode_steps = max_episode_steps
 
         self.single_observation_space = observation_space(len(self._dirs), lidar.max_range)
@@ -310,7 +311,7 @@ class DroneNavVectorEnv(VectorEnv):
         """Observations of the worlds in `mask` (the others are taken from `into`)."""
         cfg = self.lidar_config
         n_obs, okind, _, oc, orot, osz, obr, *_ = self.scene.arrays()
-        scan_worlds(self._pos, self._quat, self._dirs, cfg.max_range, mask,
+        scan_worlds(self._pos, self._quat, self._dirs, self._bins, cfg.max_range, mask,
                     n_obs, okind, oc, orot, osz, obr, self._ranges)  # fmt: skip
         raw = self._ranges
         hits = raw <= cfg.max_range

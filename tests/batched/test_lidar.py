@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from sh_gym import scenarios
-from sh_gym.batched.raycast import scan_worlds
+from sh_gym.batched.raycast import ray_bins, scan_worlds
 from sh_gym.batched.scene import Scene
 from sh_gym.sim.lidar import Lidar, LidarConfig
 from sh_gym.sim.raycast import PrimitiveRaycaster
@@ -27,7 +27,9 @@ def test_same_ranges_at_the_same_pose(name):
     dirs = np.ascontiguousarray(Lidar(LidarConfig()).directions)
     out = np.empty((n, len(dirs)))
     n_obs, okind, _, oc, orot, osz, obr, *_ = scene.arrays()
-    scan_worlds(pos, quat, dirs, 8.0, np.ones(n, bool), n_obs, okind, oc, orot, osz, obr, out)
+    bins = ray_bins(dirs)
+    scan_worlds(pos, quat, dirs, bins, 8.0, np.ones(n, bool), n_obs, okind, oc, orot, osz, obr,
+                out)  # fmt: skip
     hits = 0
     for i in range(n):
         rot = Rotation.from_quat(quat[i]).as_matrix()
@@ -49,6 +51,6 @@ def test_inactive_worlds_are_not_cast():
     pos = np.array([spec.start_position] * 2)
     quat = np.tile([0.0, 0.0, 0.0, 1.0], (2, 1))
     n_obs, okind, _, oc, orot, osz, obr, *_ = scene.arrays()
-    scan_worlds(pos, quat, dirs, 8.0, np.array([True, False]), n_obs, okind, oc, orot, osz, obr,
-                out)  # fmt: skip
+    scan_worlds(pos, quat, dirs, ray_bins(dirs), 8.0, np.array([True, False]), n_obs, okind, oc,
+                orot, osz, obr, out)  # fmt: skip
     assert (out[1] == -1.0).all() and (out[0] > 0).all()

@@ -1,0 +1,139 @@
+"""Env-steps/s of the batched backend at 1-256 worlds on 1 and 2 threads, beside PyBullet.
+
+    python benchmarks/batched_speed.py [--scenarios NarrowGap,Forest,Dynamic]
+        [--worlds 1,16,64,256] [--threads 1,2] [--seconds 3] [--json out.json]
+
+Every configuration runs the same policy (a seeded goal-seeking random walk, so episodes
+last and autoresets happen at a realistic rate; resets are included in the time) with
+the default observation (1024-ray lidar, 8 m), after a warm-up that excludes numba's
+JIT compile and cache load. The PyBullet env is measured in the same run: one env in
+this process, and stable-baselines3's `SubprocVecEnv` with 2 workers. Rates are
+env-steps (one decision of one world, 0.1 s of flight) per wall-clock second. The
+machine's load average is recorded: on a shared machine every rate is a lower bound.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import sh_gym  # noqa: F401  (registers the ids)
+
+
+def _policy(goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """(N, 4) float32 actions: toward the goal at 0.6 v_max plus noise."""
+    g = np.atleast_2d(goal)
+    toward = 0.6 * g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-9)
+    a = rng.normal(0.0, 0.3, (len(g), 4))
+    a[:, :3] += toward
+    return np.clip(a, -1, 1).astype(np.float32)
+
+
+def _timed_loop(step, seconds: float) -> tuple[int, float]:
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        n += step()
+    return n, time.perf_counter() - t0
+
+
+def bench_batched(env_id: str, worlds: int, threads: int, seconds: float) -> float:
+    import numba
+
+    numba.set_num_threads(threads)
+    envs = gym.make_vec(env_id, num_envs=worlds, vectorization_mode="vector_entry_point")
+    rng = np.random.default_rng(0)
+    obs, _ = envs.reset(seed=0)
+    state = {"obs": obs}
+    for _ in range(3):  # warm-up
+        state["obs"] = envs.step(_policy(state["obs"]["goal"], rng))[0]
+
+    def step() -> int:
+        state["obs"] = envs.step(_policy(state["obs"]["goal"], rng))[0]
+        return worlds
+
+    n, dt = _timed_loop(step, seconds)
+    envs.close()
+    return n / dt
+
+
+def bench_pybullet(env_id: str, seconds: float) -> float:
+    env = gym.make(env_id)
+    rng = np.random.default_rng(0)
+    state = {"obs": env.reset(seed=0)[0]}
+
+    def step() -> int:
+        obs, _, term, trunc, _ = env.step(_policy(state["obs"]["goal"], rng)[0])
+        state["obs"] = env.reset()[0] if term or trunc else obs
+        return 1
+
+    step()
+    n, dt = _timed_loop(step, seconds)
+    env.close()
+    return n / dt
+
+
+def bench_subproc(env_id: str, seconds: float, workers: int = 2) -> float:
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    venv = SubprocVecEnv([lambda: gym.make(env_id)] * workers, start_method="forkserver")
+    rng = np.random.default_rng(0)
+    state = {"obs": venv.reset()}
+
+    def step() -> int:
+        state["obs"] = venv.step(_policy(state["obs"]["goal"], rng))[0]
+        return workers
+
+    step()
+    n, dt = _timed_loop(step, seconds)
+    venv.close()
+    return n / dt
+
+
+def _cpu_model() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        return next(ln.split(":", 1)[1].strip() for ln in out.splitlines() if "Model name" in ln)
+    except Exception:
+        return platform.processor()
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenarios", default="NarrowGap,Forest,Dynamic")
+    ap.add_argument("--worlds", default="1,16,64,256")
+    ap.add_argument("--threads", default="1,2")
+    ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args(argv)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True).stdout.strip()  # fmt: skip
+    meta = {"cpu": _cpu_model(), "cores": os.cpu_count(), "commit": commit,
+            "load_before": os.getloadavg()}  # fmt: skip
+    rows = []
+    for name in args.scenarios.split(","):
+        env_id = f"ShGym/{name}-v1"
+        row = {"scenario": name, "pybullet_1": bench_pybullet(env_id, args.seconds),
+               "pybullet_subproc_2": bench_subproc(env_id, args.seconds)}  # fmt: skip
+        for t in (int(x) for x in args.threads.split(",")):
+            for w in (int(x) for x in args.worlds.split(",")):
+                row[f"batched_{w}w_{t}t"] = bench_batched(env_id, w, t, args.seconds)
+        best = max(v for k, v in row.items() if k.startswith("batched"))
+        row["best_over_pybullet_1"] = best / row["pybullet_1"]
+        rows.append(row)
+        print(json.dumps({k: (round(v, 1) if isinstance(v, float) else v) for k, v in row.items()}))
+    meta["load_after"] = os.getloadavg()
+    print(json.dumps(meta))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"meta": meta, "rows": rows}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
