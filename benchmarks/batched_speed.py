@@ -8,8 +8,9 @@ last and autoresets happen at a realistic rate; resets are included in the time)
 the default observation (1024-ray lidar, 8 m), after a warm-up that excludes numba's
 JIT compile and cache load. The PyBullet env is measured in the same run: one env in
 this process, and stable-baselines3's `SubprocVecEnv` with 2 workers. Rates are
-env-steps (one decision of one world, 0.1 s of flight) per wall-clock second. The
-machine's load average is recorded: on a shared machine every rate is a lower bound.
+env-steps (one decision of one world, 0.1 s of flight) per wall-clock second, and per
+CPU-second of this process (`_cpu`; robust to other load when one thread runs). The
+machine's load average is recorded: on a shared machine every wall rate is a lower bound.
 """
 
 from __future__ import annotations
@@ -36,14 +37,15 @@ def _policy(goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.clip(a, -1, 1).astype(np.float32)
 
 
-def _timed_loop(step, seconds: float) -> tuple[int, float]:
-    n, t0 = 0, time.perf_counter()
+def _timed_loop(step, seconds: float) -> tuple[int, float, float]:
+    """(env steps, wall s, CPU s of this process) of calling `step` for `seconds`."""
+    n, t0, c0 = 0, time.perf_counter(), time.process_time()
     while time.perf_counter() - t0 < seconds:
         n += step()
-    return n, time.perf_counter() - t0
+    return n, time.perf_counter() - t0, time.process_time() - c0
 
 
-def bench_batched(env_id: str, worlds: int, threads: int, seconds: float) -> float:
+def bench_batched(env_id: str, worlds: int, threads: int, seconds: float):
     import numba
 
     numba.set_num_threads(threads)
@@ -58,12 +60,12 @@ def bench_batched(env_id: str, worlds: int, threads: int, seconds: float) -> flo
         state["obs"] = envs.step(_policy(state["obs"]["goal"], rng))[0]
         return worlds
 
-    n, dt = _timed_loop(step, seconds)
+    n, dt, cpu = _timed_loop(step, seconds)
     envs.close()
-    return n / dt
+    return n / dt, n / cpu
 
 
-def bench_pybullet(env_id: str, seconds: float) -> float:
+def bench_pybullet(env_id: str, seconds: float):
     env = gym.make(env_id)
     rng = np.random.default_rng(0)
     state = {"obs": env.reset(seed=0)[0]}
@@ -74,12 +76,12 @@ def bench_pybullet(env_id: str, seconds: float) -> float:
         return 1
 
     step()
-    n, dt = _timed_loop(step, seconds)
+    n, dt, cpu = _timed_loop(step, seconds)
     env.close()
-    return n / dt
+    return n / dt, n / cpu
 
 
-def bench_subproc(env_id: str, seconds: float, workers: int = 2) -> float:
+def bench_subproc(env_id: str, seconds: float, workers: int = 2):
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     venv = SubprocVecEnv([lambda: gym.make(env_id)] * workers, start_method="forkserver")
@@ -91,9 +93,9 @@ def bench_subproc(env_id: str, seconds: float, workers: int = 2) -> float:
         return workers
 
     step()
-    n, dt = _timed_loop(step, seconds)
+    n, dt, _ = _timed_loop(step, seconds)  # the workers' CPU is not this process's
     venv.close()
-    return n / dt
+    return n / dt, float("nan")
 
 
 def _cpu_model() -> str:
@@ -119,12 +121,14 @@ def main(argv=None) -> None:
     rows = []
     for name in args.scenarios.split(","):
         env_id = f"ShGym/{name}-v1"
-        row = {"scenario": name, "pybullet_1": bench_pybullet(env_id, args.seconds),
-               "pybullet_subproc_2": bench_subproc(env_id, args.seconds)}  # fmt: skip
+        row = {"scenario": name}
+        row["pybullet_1"], row["pybullet_1_cpu"] = bench_pybullet(env_id, args.seconds)
+        row["pybullet_subproc_2"], _ = bench_subproc(env_id, args.seconds)
         for t in (int(x) for x in args.threads.split(",")):
             for w in (int(x) for x in args.worlds.split(",")):
-                row[f"batched_{w}w_{t}t"] = bench_batched(env_id, w, t, args.seconds)
-        best = max(v for k, v in row.items() if k.startswith("batched"))
+                wall, cpu = bench_batched(env_id, w, t, args.seconds)
+                row[f"batched_{w}w_{t}t"], row[f"batched_{w}w_{t}t_cpu"] = wall, cpu
+        best = max(v for k, v in row.items() if k.startswith("batched") and "cpu" not in k)
         row["best_over_pybullet_1"] = best / row["pybullet_1"]
         rows.append(row)
         print(json.dumps({k: (round(v, 1) if isinstance(v, float) else v) for k, v in row.items()}))
