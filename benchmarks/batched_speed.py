@@ -2,6 +2,7 @@
 
     python benchmarks/batched_speed.py [--scenarios NarrowGap,Forest,Dynamic]
         [--worlds 1,16,64,256] [--threads 1,2] [--seconds 3] [--json out.json]
+        [--threading-layer workqueue]
 
 Every configuration runs the same policy (a seeded goal-seeking random walk, so episodes
 last and autoresets happen at a realistic rate; resets are included in the time) with
@@ -113,7 +114,15 @@ def main(argv=None) -> None:
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--json", default=None)
+    ap.add_argument(
+        "--threading-layer",
+        default=None,
+        help="numba threading layer (omp, workqueue, tbb); workqueue does not spin-wait, "
+        "which matters on a machine shared with other work",
+    )
     args = ap.parse_args(argv)
+    if args.threading_layer:
+        os.environ["NUMBA_THREADING_LAYER"] = args.threading_layer
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()  # fmt: skip
     meta = {"cpu": _cpu_model(), "cores": os.cpu_count(), "commit": commit,
@@ -132,7 +141,10 @@ def main(argv=None) -> None:
         row["best_over_pybullet_1"] = best / row["pybullet_1"]
         rows.append(row)
         print(json.dumps({k: (round(v, 1) if isinstance(v, float) else v) for k, v in row.items()}))
+    import numba
+
     meta["load_after"] = os.getloadavg()
+    meta["numba_threading_layer"] = numba.threading_layer()
     print(json.dumps(meta))
     if args.json:
         with open(args.json, "w") as f:

@@ -31,7 +31,7 @@ class Comparison:
     max_position_error: float  # over every step, the last included
     max_position_error_before_end: float  # over the steps before the last one
     max_lidar_error_before_end: float  # over the rays of the steps before the last one
-    max_clearance_error: float  # PyBullet's getClosestPoints vs the exact GJK distance
+    max_clearance_error: float  # PyBullet's getClosestPoints vs exact GJK, before the end
     end_pybullet: str  # "success", "collision", "out_of_bounds", "truncated" or "running"
     end_batched: str
     end_step_pybullet: int
@@ -80,9 +80,9 @@ def compare(env_id: str, seed: int, steps: int = 100, **kwargs) -> Comparison:
             n = k + 1
             pos_err.append(float(np.linalg.norm(o_r["state"][:3] - o_b["state"][0, :3])))
             lidar_err.append(float(np.abs(o_r["lidar"] - o_b["lidar"][0]).max()))
-            if np.isfinite(i_r["min_clearance"]) and i_r["min_clearance"] > 0:
-                clear_err.append(abs(i_r["min_clearance"] - float(i_b["min_clearance"][0])))
             done_r, done_b = te_r or tr_r, bool(te_b[0] or tr_b[0])
+            if np.isfinite(i_r["min_clearance"]) and not (done_r or done_b):
+                clear_err.append(abs(i_r["min_clearance"] - float(i_b["min_clearance"][0])))
             if done_r:
                 end_r, step_r = _end(te_r, tr_r, i_r), n
             if done_b:
