@@ -24,3 +24,36 @@ def test_positions_and_episode_end_match_pybullet(name, seed):
     assert (c.end_pybullet, c.end_step_pybullet) == (c.end_batched, c.end_step_batched)
     # PyBullet's getClosestPoints is approximate (GJK with margins); ours is exact
     assert c.max_clearance_error <= 2e-3
+
+
+def test_thrust_rates_actions_match_pybullet():
+    c = compare("ShGym/NarrowGap-v1", 0, steps=30, action_type="thrust_rates")
+    assert c.max_position_error_before_end <= 1e-5
+    assert (c.end_pybullet, c.end_step_pybullet) == (c.end_batched, c.end_step_batched)
+
+
+def test_lidar_noise_is_drawn_as_the_pybullet_env_draws_it():
+    import gymnasium as gym
+    import numpy as np
+
+    from sh_gym.sim.lidar import LidarConfig
+
+    cfg = LidarConfig(noise_std=0.02, dropout=0.1)
+    ref = gym.make("ShGym/Forest-v1", lidar=cfg)
+    vec = gym.make_vec("ShGym/Forest-v1", num_envs=2, vectorization_mode="vector_entry_point",
+                       lidar=cfg)  # fmt: skip
+    o_r, _ = ref.reset(seed=8)
+    o_b, _ = vec.reset(seed=7)  # world 1 is seed 8
+    np.testing.assert_array_equal(o_r["lidar"], o_b["lidar"][1])
+    a = np.float32([0.5, 0, 0, 0])
+    o_r, *_ = ref.step(a)
+    o_b, *_ = vec.step(np.stack([a, a]))
+    np.testing.assert_array_equal(o_r["lidar"], o_b["lidar"][1])
+
+
+def test_import_sh_gym_loads_no_numba():
+    import subprocess
+    import sys
+
+    code = "import sys, sh_gym; assert 'numba' not in sys.modules and 'pybullet' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
