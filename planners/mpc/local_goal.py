@@ -27,35 +27,40 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planners.config import knob
 from planners.sh.preprocess import DirectionIndex, angular_margin, erode_geometric
 from planners.sh.sampling import angular_spacing
+from sh_gym.contract import ray_known
 
 __all__ = ["LocalGoalConfig", "ScanFreeDistances", "local_goal"]
 
 
 @dataclass(frozen=True)
 class LocalGoalConfig:
-    """Settings of the local-goal rule (SH-MPC's defaults).
+    """Settings of the local-goal rule (SH-MPC's defaults), a planner config section.
 
-    scale: the candidate point along ray i is scale * f_i (in (0, 1]; < 1 prefers rays
-    with room beyond the point). margin (m): the goal counts as inside the measured free
-    space only if it is this much short of it. clearance (m): extra erosion beyond the
-    agent radius. margin_scale: angular-resolution margin (see
+    enabled: steer the cost towards the local goal (else the env's goal). scale: the
+    candidate point along ray i is scale * f_i (in (0, 1]; < 1 prefers rays with room
+    beyond the point). margin_scale: angular-resolution margin (see
     `planners.sh.preprocess.angular_margin`; SH-MPC's fit uses 2). radius (m): radius of
-    concern R (ranges pulled in to R, free distances capped at R - r - clearance); None:
-    v_max * horizon + r, decided by the planner.
+    concern R (ranges pulled in to R); None: v_max * horizon + r, decided by the planner.
+    The goal's margin (m, the goal counts as inside the measured free space only if this
+    much short of it) and the erosion clearance beyond the agent radius (m) are the
+    planner's `margins.constraint` and `margins.safety` (one knob each, shared with the
+    constraint).
     """
 
-    scale: float = 0.8
-    margin: float = 0.05
-    clearance: float = 0.05
-    margin_scale: float = 2.0
-    radius: float | None = None
+    enabled: bool = knob(True, "-", "steer the cost towards the lidar local goal")
+    scale: float = knob(0.8, "", "fraction in (0, 1] of each ray's free distance it may use")
+    margin_scale: float = knob(2.0, "", "angular-resolution margin of the free distances")
+    radius: float | None = knob(
+        None, "m", "radius of concern of the free distances (None: v_max * horizon + r)"
+    )
 
     def __post_init__(self) -> None:
         if not (0.0 < self.scale <= 1.0):
             raise ValueError(f"scale must be in (0, 1], got {self.scale!r}")
-        for name in ("margin", "clearance", "margin_scale"):
+        for name in ("margin_scale",):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be >= 0, got {v!r}")
@@ -133,16 +138,20 @@ class ScanFreeDistances:
     def __call__(self, ranges: np.ndarray, rotation: np.ndarray | None = None):
         """(world-aligned directions (n, 3), free distances (n,) >= 0) for one scan.
 
-        ranges: (n,) m along the body-frame pattern (no-hit rays at max range; NaN or
-        negative count as no hit). rotation: (3, 3) body -> world (None: identity).
-        Erosion is rotation invariant, so it runs in the body frame.
+        ranges: (n,) m along the body-frame pattern (no-hit rays at max range). A NaN,
+        inf or negative range is unknown (`sh_gym.contract.ray_known`): it adds no
+        obstacle point and its own free distance is 0 (nothing proves it free).
+        rotation: (3, 3) body -> world (None: identity). Erosion is rotation invariant,
+        so it runs in the body frame.
         """
         rg = np.asarray(ranges, dtype=float).reshape(-1)
         if rg.shape[0] != self.directions.shape[0]:
             raise ValueError(f"need {self.directions.shape[0]} ranges, got {rg.shape[0]}")
-        rg = np.where(np.isfinite(rg) & (rg >= 0), np.minimum(rg, self.radius), self.radius)
+        known = ray_known(rg)
+        rg = np.where(known, np.minimum(rg, self.radius), self.radius)
         free = erode_geometric(self.index, self.directions, rg, self.agent_radius, self.cap)
         if self.margin_scale > 0:
             free = angular_margin(free, self.spacing, self.margin_scale)
+        free = np.where(known, free, 0.0)
         u = self.directions if rotation is None else self.directions @ np.asarray(rotation).T
         return u, np.maximum(free, 0.0)

@@ -1,6 +1,6 @@
 """The lidar of N worlds: exact ray casts over worlds x rays x primitives (numba).
 
-The same closed forms as `sh_gym.sim.raycast.PrimitiveRaycaster` (slabs for boxes and
+The same closed forms as `sh_gym.scenarios.raycast.PrimitiveRaycaster` (slabs for boxes and
 cylinder caps, quadratics for spheres and cylinder sides, the floor z = 0 solid below),
 evaluated in each primitive's frame (`scene.Scene.orot`), and the same culling: an
 obstacle beyond range is skipped, and only rays inside the cone its bounding ball

@@ -8,9 +8,12 @@ the bounding ball about the centre, and the motion: `omk` (0 static, 1 linear, 2
 bounce), `omv` velocity (m/s), `omext` bounce extent (m). Slots are added as scenarios
 with more obstacles arrive.
 
-Which primitive types the batched backend can simulate, and how each is packed, is the
-table `PACKERS` (one entry per primitive type; a type without one raises
-`UnsupportedPrimitiveError`).
+The batched kernels dispatch on an integer code per primitive type. `BATCHED_KERNELS`
+maps each registered primitive (`sh_gym.scenarios.primitives.PRIMITIVES`, by its `TYPE`)
+to its code and its size vector; the rotation comes from the primitive's own
+`orientation()` and the bounding ball from its `bounding_radius()`. A registered
+primitive without a batched kernel raises `UnsupportedPrimitiveError` naming it and
+listing those that have one.
 """
 
 from __future__ import annotations
@@ -21,51 +24,57 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit
 
-from sh_gym.batched.collision import KINDS
-from sh_gym.scenarios.geometry import bounding_radius
-from sh_gym.scenarios.types import Box, Cylinder, Obstacle, PathKind, ScenarioSpec, Sphere
+from sh_gym.batched.collision import BOX, CAPSULE, CYLINDER, SPHERE
+from sh_gym.scenarios.motion import PathKind
+from sh_gym.scenarios.primitives import PRIMITIVES, check_primitive
+from sh_gym.scenarios.types import Obstacle, ScenarioSpec
 
 STATIC, LINEAR, BOUNCE = 0, 1, 2
 _MOTION = {PathKind.LINEAR: LINEAR, PathKind.BOUNCE: BOUNCE}
+_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 
 
 class UnsupportedPrimitiveError(ValueError):
     """An obstacle type has no batched kernel; the message lists the supported types."""
 
 
-def _yaw_rot(yaw: float) -> tuple[float, ...]:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return (c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+# primitive TYPE -> (kernel code, size (3,) for `collision` and `raycast`); one line each
+BATCHED_KERNELS: dict[str, tuple[int, Callable]] = {
+    "box": (BOX, lambda o: tuple(o.half_extents)),
+    "cylinder": (CYLINDER, lambda o: (o.radius, 0.5 * o.height, 0.0)),
+    "sphere": (SPHERE, lambda o: (o.radius, 0.0, 0.0)),
+    "capsule": (CAPSULE, lambda o: (o.radius, o.half_length, 0.0)),
+}
 
 
-_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-
-
-def _pack_box(o: Box):
-    return KINDS["box"], _yaw_rot(o.yaw), tuple(o.half_extents)
-
-
-def _pack_cylinder(o: Cylinder):
-    return KINDS["cylinder"], _IDENTITY, (o.radius, 0.5 * o.height, 0.0)
-
-
-def _pack_sphere(o: Sphere):
-    return KINDS["sphere"], _IDENTITY, (o.radius, 0.0, 0.0)
-
-
-# primitive type -> (kind code, rotation (9,), size (3,))
-PACKERS: dict[type, Callable] = {Box: _pack_box, Cylinder: _pack_cylinder, Sphere: _pack_sphere}
+def _matrix(q) -> tuple[float, ...]:
+    """Row-major rotation (9,) of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in q)
+    return (
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
+    )  # fmt: skip
 
 
 def pack_obstacle(o: Obstacle):
     """(kind, rotation (9,), size (3,)) of one obstacle for the batched kernels."""
-    packer = PACKERS.get(type(o))
-    if packer is None:
-        names = sorted(t.__name__ for t in PACKERS)
+    try:
+        cls = check_primitive(o)
+    except TypeError as exc:
         raise UnsupportedPrimitiveError(
-            f"obstacle type {type(o).__name__!r} has no batched kernel; supported: {names}"
+            f"{exc}; batched kernels exist for {sorted(BATCHED_KERNELS)}"
+        ) from None
+    entry = BATCHED_KERNELS.get(cls.TYPE)
+    if entry is None:
+        raise UnsupportedPrimitiveError(
+            f"primitive {cls.TYPE!r} has no batched kernel; supported: "
+            f"{sorted(BATCHED_KERNELS)} (registered: {sorted(PRIMITIVES)})"
         )
-    return packer(o)
+    kind, size = entry
+    q = o.orientation()
+    rot = _IDENTITY if tuple(q) == (0.0, 0.0, 0.0, 1.0) else _matrix(q)
+    return kind, rot, tuple(float(v) for v in size(o))
 
 
 class Scene:
@@ -111,7 +120,7 @@ class Scene:
             self.oc[i, m] = o.center
             self.orot[i, m] = rot
             self.osz[i, m] = size
-            self.obr[i, m] = bounding_radius(o)
+            self.obr[i, m] = o.bounding_radius()
             if o.motion is None:
                 self.omk[i, m] = STATIC
             else:

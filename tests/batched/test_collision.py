@@ -10,7 +10,7 @@ from sh_gym.batched import params as P
 from sh_gym.batched.quat import quat_to_matrix
 from sh_gym.batched.scene import Scene, UnsupportedPrimitiveError
 from sh_gym.scenarios.geometry import signed_distance
-from sh_gym.scenarios.types import Box, Cylinder, ScenarioSpec
+from sh_gym.scenarios.types import Box, Capsule, Cylinder, ScenarioSpec
 from sh_gym.sim.controller import ControllerGains
 from sh_gym.sim.quadrotor import QuadrotorParams
 
@@ -84,13 +84,52 @@ def test_floor_contact():
     assert not C.floor_penetrates(pos, _rot(0.0), PRM, ROTORS)
 
 
-def test_a_primitive_without_a_batched_kernel_is_a_clear_error():
-    class Torus:
-        center = (0.0, 0.0, 1.0)
-        motion = None
+def test_every_registered_primitive_has_a_batched_kernel():
+    from sh_gym.batched.scene import BATCHED_KERNELS
+    from sh_gym.scenarios.primitives import PRIMITIVES
 
-    scene = Scene(1)
-    spec = ScenarioSpec("t", (0, 0, 1), (5, 0, 1), (Torus(),))
-    with pytest.raises(UnsupportedPrimitiveError, match="Torus.*supported: \\['Box'"):
-        scene.set_world(0, spec)
+    assert set(PRIMITIVES) <= set(BATCHED_KERNELS)
+
+
+def test_a_primitive_without_a_batched_kernel_is_a_clear_error(monkeypatch):
+    from sh_gym.batched import scene as S
+
+    monkeypatch.delitem(S.BATCHED_KERNELS, "capsule")
+    spec = ScenarioSpec("t", (0, 0, 1), (5, 0, 1), (Capsule((3.0, 0.0, 1.0), 0.2, 0.5),))
+    with pytest.raises(UnsupportedPrimitiveError, match="'capsule' has no batched kernel"):
+        Scene(1).set_world(0, spec)
     assert issubclass(UnsupportedPrimitiveError, ValueError)
+
+
+def test_capsule_distance_and_rays_are_exact():
+    """A tilted capsule: GJK distance vs its own signed distance, rays vs the numpy caster."""
+    from scipy.spatial.transform import Rotation
+
+    from sh_gym.batched.raycast import ray_bins, scan_worlds
+    from sh_gym.scenarios.raycast import PrimitiveRaycaster
+    from sh_gym.sim.lidar import Lidar, LidarConfig
+
+    cap = Capsule((2.0, 0.3, 1.4), 0.25, 0.6, yaw=0.7, tilt=1.1)
+    scene = Scene(1)
+    scene.set_world(0, ScenarioSpec("c", (0, 0, 1), (5, 0, 1), (cap,)))
+    n_obs, okind, _, oc, orot, osz, obr, *_ = scene.arrays()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        p = np.array(cap.center) + rng.normal(size=3) * 0.8
+        # a point-sized probe: GJK from a tiny sphere equals the signed distance
+        d = C.core_distance(C.SPHERE, p, np.eye(3).ravel(), np.zeros(3), okind[0, 0], oc[0, 0],
+                            orot[0, 0], osz[0, 0]) - osz[0, 0, 0]  # fmt: skip
+        ref = float(cap.signed_distance(p[None])[0])
+        if ref > 0:
+            assert d == pytest.approx(ref, abs=1e-8)
+    dirs = np.ascontiguousarray(Lidar(LidarConfig()).directions)
+    pos = np.array([[0.2, -0.4, 1.3]])
+    quat = Rotation.from_euler("xyz", [0.2, -0.1, 0.5]).as_quat()[None]
+    out = np.empty((1, len(dirs)))
+    scan_worlds(pos, quat, dirs, ray_bins(dirs), 8.0, np.ones(1, bool), n_obs, okind, oc, orot,
+                osz, obr, out)  # fmt: skip
+    rot = Rotation.from_quat(quat[0]).as_matrix()
+    ref = PrimitiveRaycaster([cap]).cast(pos[0], dirs @ rot.T, 8.0)
+    np.testing.assert_array_equal(np.isfinite(ref), np.isfinite(out[0]))
+    fin = np.isfinite(ref)
+    np.testing.assert_allclose(out[0][fin], ref[fin], rtol=0, atol=1e-6)

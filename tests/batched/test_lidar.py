@@ -9,8 +9,8 @@ from scipy.spatial.transform import Rotation
 from sh_gym import scenarios
 from sh_gym.batched.raycast import ray_bins, scan_worlds
 from sh_gym.batched.scene import Scene
+from sh_gym.scenarios.raycast import PrimitiveRaycaster
 from sh_gym.sim.lidar import Lidar, LidarConfig
-from sh_gym.sim.raycast import PrimitiveRaycaster
 
 
 @pytest.mark.parametrize("name", ["Forest", "Clutter", "Dynamic", "BugTrap"])
