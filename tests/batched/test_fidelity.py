@@ -57,3 +57,29 @@ def test_import_sh_gym_loads_no_numba():
 
     code = "import sys, sh_gym; assert 'numba' not in sys.modules and 'pybullet' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+CAPSULE_SCENARIO = {
+    "name": "capsule_gate",
+    "bounds": {"min": [-2, -4, 0], "max": [10, 4, 4]},
+    "start": {"position": [0, 0, 1.5]},
+    "goal": {"position": [8, 0, 1.5], "tolerance": 0.3},
+    "time_limit": 10.0,
+    "obstacles": [
+        {"type": "capsule", "center": [4, 0.3, 1.5], "radius": 0.3, "half_length": 1.0,
+         "yaw": 0.4, "tilt": 1.2},
+        {"type": "capsule", "center": [6, -1, 1.0], "radius": 0.2, "half_length": 0.8,
+         "velocity": [0, 0.6, 0], "path": "bounce", "extent": 1.0},
+    ],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("seed", [1, 2])  # a crash into the tilted capsule; a success
+def test_capsules_match_pybullet(seed):
+    # (seed 0: PyBullet reports a contact a step before the exact shapes touch, as with
+    # other margin-based pairs; see the README's fidelity section)
+    c = compare("ShGym/Scenario-v1", seed, steps=100, scenario=CAPSULE_SCENARIO)
+    assert c.max_position_error <= 0.02
+    assert c.max_position_error_before_end <= 1e-5
+    assert c.max_lidar_error_before_end <= 1e-4
+    assert (c.end_pybullet, c.end_step_pybullet) == (c.end_batched, c.end_step_batched)
