@@ -10,8 +10,8 @@ The result is the Euclidean distance to about 1e-8 m where the shapes are apart,
 where box/cylinder cores overlap (sphere and capsule margins give the true depth when
 only the margin overlaps).
 
-Shape arrays (world frame, metres): `kind` (an int code, `KINDS`), centre (3,),
-rotation (9,) row-major body->world, `size` (3,): box half extents; cylinder
+Shape arrays (world frame, metres): `kind` (an int code: BOX, CYLINDER, SPHERE,
+CAPSULE), centre (3,), rotation (9,) row-major body->world, `size` (3,): box half extents; cylinder
 (radius, half height, 0); sphere (radius, 0, 0); capsule (radius, half length, 0).
 
 Contact rule: PyBullet's `getContactPoints` for the drone is non-empty exactly when a part
@@ -30,7 +30,6 @@ from sh_gym.batched import params as P
 from sh_gym.batched.quat import quat_to_matrix
 
 BOX, CYLINDER, SPHERE, CAPSULE = 0, 1, 2, 3
-KINDS = {"box": BOX, "cylinder": CYLINDER, "sphere": SPHERE, "capsule": CAPSULE}
 _MAX_ITER = 64
 
 

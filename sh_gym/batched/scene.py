@@ -1,19 +1,19 @@
 """The obstacles of N worlds as padded arrays, and their motion (numba).
 
 `Scene(num_worlds)` holds, for world i and obstacle slot m < n_obs[i] (world frame,
-metres, seconds): `okind` (a `collision.KINDS` code), `oc0` the centre at t = 0, `oc`
+metres, seconds): `okind` (a `collision` kernel code), `oc0` the centre at t = 0, `oc`
 the centre now, `orot` the rotation (9,) row-major (boxes: yaw about z; cylinders and
 capsules: local z is the axis), `osz` the size (see `collision`), `obr` the radius of
 the bounding ball about the centre, and the motion: `omk` (0 static, 1 linear, 2
 bounce), `omv` velocity (m/s), `omext` bounce extent (m). Slots are added as scenarios
 with more obstacles arrive.
 
-The batched kernels dispatch on an integer code per primitive type. `BATCHED_KERNELS`
-maps each registered primitive (`sh_gym.scenarios.primitives.PRIMITIVES`, by its `TYPE`)
-to its code and its size vector; the rotation comes from the primitive's own
-`orientation()` and the bounding ball from its `bounding_radius()`. A registered
-primitive without a batched kernel raises `UnsupportedPrimitiveError` naming it and
-listing those that have one.
+The batched kernels dispatch on an integer code per shape. A registered primitive
+(`sh_gym.scenarios.primitives.PRIMITIVES`) is packed from what it tells every simulator:
+its `body_shape()` (the geometry PyBullet's bodies are built from: kind, half extents,
+radius, length), its `orientation()` and its `bounding_radius()`. `BATCHED_KERNELS` maps
+each `ShapeKind` to its kernel code and size vector; a primitive whose shape kind has no
+batched kernel raises `UnsupportedPrimitiveError` naming it and listing those that have one.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from numba import njit
 
 from sh_gym.batched.collision import BOX, CAPSULE, CYLINDER, SPHERE
 from sh_gym.scenarios.motion import PathKind
-from sh_gym.scenarios.primitives import PRIMITIVES, check_primitive
+from sh_gym.scenarios.primitives import PRIMITIVES, ShapeKind, check_primitive
 from sh_gym.scenarios.types import Obstacle, ScenarioSpec
 
 STATIC, LINEAR, BOUNCE = 0, 1, 2
@@ -38,12 +38,12 @@ class UnsupportedPrimitiveError(ValueError):
     """An obstacle type has no batched kernel; the message lists the supported types."""
 
 
-# primitive TYPE -> (kernel code, size (3,) for `collision` and `raycast`); one line each
-BATCHED_KERNELS: dict[str, tuple[int, Callable]] = {
-    "box": (BOX, lambda o: tuple(o.half_extents)),
-    "cylinder": (CYLINDER, lambda o: (o.radius, 0.5 * o.height, 0.0)),
-    "sphere": (SPHERE, lambda o: (o.radius, 0.0, 0.0)),
-    "capsule": (CAPSULE, lambda o: (o.radius, o.half_length, 0.0)),
+# shape kind -> (kernel code, size (3,) from the BodyShape, for `collision` and `raycast`)
+BATCHED_KERNELS: dict[ShapeKind, tuple[int, Callable]] = {
+    ShapeKind.BOX: (BOX, lambda b: tuple(b.half_extents)),
+    ShapeKind.CYLINDER: (CYLINDER, lambda b: (b.radius, 0.5 * b.length, 0.0)),
+    ShapeKind.SPHERE: (SPHERE, lambda b: (b.radius, 0.0, 0.0)),
+    ShapeKind.CAPSULE: (CAPSULE, lambda b: (b.radius, 0.5 * b.length, 0.0)),
 }
 
 
@@ -65,16 +65,18 @@ def pack_obstacle(o: Obstacle):
         raise UnsupportedPrimitiveError(
             f"{exc}; batched kernels exist for {sorted(BATCHED_KERNELS)}"
         ) from None
-    entry = BATCHED_KERNELS.get(cls.TYPE)
+    shape = o.body_shape()
+    entry = BATCHED_KERNELS.get(shape.kind)
     if entry is None:
         raise UnsupportedPrimitiveError(
-            f"primitive {cls.TYPE!r} has no batched kernel; supported: "
-            f"{sorted(BATCHED_KERNELS)} (registered: {sorted(PRIMITIVES)})"
+            f"primitive {cls.TYPE!r} has no batched kernel for shape {shape.kind.value!r}; "
+            f"supported shapes: {sorted(k.value for k in BATCHED_KERNELS)} (registered primitives: "
+            f"{sorted(PRIMITIVES)})"
         )
     kind, size = entry
     q = o.orientation()
     rot = _IDENTITY if tuple(q) == (0.0, 0.0, 0.0, 1.0) else _matrix(q)
-    return kind, rot, tuple(float(v) for v in size(o))
+    return kind, rot, tuple(float(v) for v in size(shape))
 
 
 class Scene:

@@ -10,6 +10,7 @@ from sh_gym.batched import params as P
 from sh_gym.batched.quat import quat_to_matrix
 from sh_gym.batched.scene import Scene, UnsupportedPrimitiveError
 from sh_gym.scenarios.geometry import signed_distance
+from sh_gym.scenarios.primitives import ShapeKind
 from sh_gym.scenarios.types import Box, Capsule, Cylinder, ScenarioSpec
 from sh_gym.sim.controller import ControllerGains
 from sh_gym.sim.quadrotor import QuadrotorParams
@@ -94,7 +95,7 @@ def test_every_registered_primitive_has_a_batched_kernel():
 def test_a_primitive_without_a_batched_kernel_is_a_clear_error(monkeypatch):
     from sh_gym.batched import scene as S
 
-    monkeypatch.delitem(S.BATCHED_KERNELS, "capsule")
+    monkeypatch.delitem(S.BATCHED_KERNELS, ShapeKind.CAPSULE)
     spec = ScenarioSpec("t", (0, 0, 1), (5, 0, 1), (Capsule((3.0, 0.0, 1.0), 0.2, 0.5),))
     with pytest.raises(UnsupportedPrimitiveError, match="'capsule' has no batched kernel"):
         Scene(1).set_world(0, spec)
