@@ -13,7 +13,7 @@
     sh-gym demo --out results  (what `make demo` runs)
     sh-gym train ...           (planners.rl.cli:train_main)
 
-Scenario names are built-in ids (`NarrowGap` -> ShGym/NarrowGap-v0, with optional
+Scenario names are built-in ids (`NarrowGap` -> ShGym/NarrowGap-v1, with optional
 `:key=value` kwargs, e.g. `NarrowGap:gap_width=0.8`), plug-in generators (an entry
 point of the group `sh_gym.scenarios`, or an import path `package.module:generator`)
 or paths to JSON scenario files (labelled by their stem). Planners are registered

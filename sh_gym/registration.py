@@ -7,7 +7,7 @@ ScenarioSpec`. Three ways in, all ending in `register_scenario`:
 
 - the call itself: `sh_gym.register_scenario(ROOM)` adds the generator to the one
   scenario registry (`sh_gym.scenarios.scenario_names()`) and registers the
-  Gymnasium id `ShGym/<name>-v0`, so `gym.make("ShGym/Room-v0", width=5)` works;
+  Gymnasium id `ShGym/<name>-v1`, so `gym.make("ShGym/Room-v1", width=5)` works;
 - an installed package's entry point in the group `sh_gym.scenarios`
   (`Room = "my_pkg.room:ROOM"` in its pyproject's
   `[project.entry-points."sh_gym.scenarios"]`), loaded by `import sh_gym`;
@@ -30,12 +30,14 @@ from sh_gym.scenarios.types import ScenarioError
 
 SCENARIO_GROUP = "sh_gym.scenarios"
 ENTRY_POINT = "sh_gym.envs.drone_env:DroneNavEnv"
+VECTOR_ENTRY_POINT = "sh_gym.batched.vector_env:DroneNavVectorEnv"
+VERSION = 1  # the ids' version: bump with the env's Version History (sh_gym.envs.drone_env)
 _BUILTIN = frozenset(SCENARIOS)
 
 
 def env_id(name: str) -> str:
-    """The Gymnasium id of scenario `name`: `ShGym/<name>-v0`."""
-    return f"ShGym/{name}-v0"
+    """The Gymnasium id of scenario `name`: `ShGym/<name>-v1`."""
+    return f"ShGym/{name}-v{VERSION}"
 
 
 def register_scenario(generator: ScenarioGenerator) -> str:
@@ -59,7 +61,12 @@ def register_scenario(generator: ScenarioGenerator) -> str:
     SCENARIOS[name] = generator
     eid = env_id(name)
     if eid not in gym.registry:
-        gym.register(id=eid, entry_point=ENTRY_POINT, kwargs={"scenario": name})
+        gym.register(
+            id=eid,
+            entry_point=ENTRY_POINT,
+            vector_entry_point=VECTOR_ENTRY_POINT,
+            kwargs={"scenario": name},
+        )
     return eid
 
 

@@ -88,7 +88,7 @@ def test_plugin_package_through_the_cli_with_two_workers(tmp_path):
     assert by["potential-field"]["config_hash"] != by["PF2"]["config_hash"]
     # the gym id from the entry point, in a fresh interpreter
     code = (
-        "import gymnasium as gym, sh_gym; e = gym.make('ShGym/Room-v0', n_pillars=1); "
+        "import gymnasium as gym, sh_gym; e = gym.make('ShGym/Room-v1', n_pillars=1); "
         "print(e.reset(seed=3)[0]['goal'].shape); e.close()"
     )
     proc = subprocess.run(
