@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed-stamp
 # torch first, pinned: this machine holds a CPU build of 2.13.0 on disk; an
 # unpinned torch (pulled by stable-baselines3) would fetch a multi-GB CUDA build.
 TORCH := torch==2.13.0
-EXTRAS := rl,test,notebooks,ray
+EXTRAS := rl,test,notebooks,ray,sfc
 
 .PHONY: demo demo-env test install lint bench clean
 

@@ -20,3 +20,4 @@ register("halfspace-mpc", "planners.ellipsoid_mpc:make_ellipsoid_tangent")  # th
 
 register("ppo", "planners.rl.loading:make_ppo")
 register("sac", "planners.rl.loading:make_sac")
+register("sfc-mpc", "planners.sfc_mpc:make_sfc_mpc")

@@ -1,0 +1,69 @@
+"""The polytope constraint ``A p <= b - margin`` at every MPC sample, as a ConstraintFactory.
+
+Parameters: A (max_faces, 3) row-major, then b (max_faces,); unused rows are padded with
+``0 . p <= pad`` (`SafePolytope.padded`), so the problem is built once for at most
+``max_faces`` faces. Linear in the positions. World frame, metres.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import casadi as ca
+import numpy as np
+
+from planners.mpc.constraints import ConstraintBlock, StepContext
+from planners.sfc.polytope import DecompStatus, SafePolytope
+
+__all__ = ["PolytopeConstraint"]
+
+
+class PolytopeConstraint:
+    """Keep every sample (knots and intermediate points) ``margin`` (m) inside a polytope.
+
+    polytope: a callable StepContext -> `SafePolytope` (built each step; timed as the
+    planner's "fit" stage). max_faces: rows reserved in the problem. The last polytope is in
+    `last_polytope`.
+    """
+
+    name = "polytope"
+
+    def __init__(
+        self, polytope: Callable[[StepContext], SafePolytope], max_faces: int, margin: float
+    ) -> None:
+        if int(max_faces) != max_faces or max_faces < 1:
+            raise ValueError(f"max_faces must be a positive integer, got {max_faces!r}")
+        if not (np.isfinite(margin) and margin >= 0):
+            raise ValueError(f"margin must be >= 0 m, got {margin!r}")
+        self.max_faces = int(max_faces)
+        self.margin = float(margin)
+        self.n_parameters = 4 * self.max_faces
+        self._polytope = polytope
+        self.last_polytope: SafePolytope | None = None
+
+    def build(self, positions, times, params) -> ConstraintBlock:
+        k, m = self.max_faces, positions.shape[1]
+        At = ca.reshape(params[: 3 * k], 3, k)  # column j = row j of A
+        b = params[3 * k :]
+        g = ca.reshape(ca.mtimes(At.T, positions) - ca.repmat(b, 1, m), k * m, 1)
+        return ConstraintBlock(g, np.full(k * m, -np.inf), np.full(k * m, -self.margin))
+
+    def numeric_parameters(self, context: StepContext) -> np.ndarray:
+        poly = self._polytope(context)
+        self.last_polytope = poly
+        if poly.status is DecompStatus.INFEASIBLE:  # no polytope; the planner escapes
+            A, b = np.zeros((self.max_faces, 3)), np.full(self.max_faces, 1e3)
+        else:
+            A, b = poly.padded(self.max_faces)
+        return np.concatenate([A.reshape(-1), b])
+
+    def describe(self) -> dict:
+        poly = self.last_polytope
+        if poly is None:
+            return {}
+        return {
+            "region_status": poly.status.value,
+            "polytope_faces": poly.n_faces,
+            "polytope_decomp_faces": poly.n_decomp,
+            "polytope_repaired": poly.n_repaired,
+        }

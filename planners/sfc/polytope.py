@@ -1,0 +1,256 @@
+"""The safe-flight-corridor polytope for one scan: pydecomp (DecompUtil) plus the agent's size.
+
+Frame: world frame, metres. Inside is ``A p <= b`` with unit-length rows of ``A``.
+
+Liu et al. (RA-L 2017) grow, around a seed segment of the path, an ellipsoid that holds no
+obstacle point, then cut space by the tangent plane at the nearest remaining point until every
+point is outside; DecompUtil implements it and PyPI's ``pydecomp`` 2.0.0 wraps it. DecompUtil
+knows nothing of the robot's size: its planes pass through obstacle points. Here each face is
+moved in by the inflation radius ``R`` (agent radius + safety margin), which keeps the ball of
+radius ``R`` around every point the plane excluded outside (the rows are unit vectors), and:
+
+1. **clip**: 14 planes (the 6 axis and 8 diagonal directions) at ``radius - R`` from the drone
+   bound the polytope to the radius of concern. No-hit rays add no points (pulled in to the
+   radius of concern as SH-MPC does, they made DecompUtil return 67-325 faces on the built-in
+   scenarios' first scans, against 10-19 without them).
+2. **repair**: a shrunk face can pass closer to the drone than ``keep_inside`` (the plane is
+   tangent to DecompUtil's ellipsoid, not to the drone). Such faces are dropped, and every point
+   no longer excluded gets, nearest first, the plane perpendicular to ``p - p0`` at distance
+   ``|p - p0| - R`` from the drone (the plane excluding its ball that is farthest from the
+   drone). The result contains the drone whenever no point is within ``R`` of it.
+3. **check**: the same loop runs on every point at the end, so the exclusion holds by
+   construction, whatever the decomposition returned.
+4. **prune**: faces that do not touch the polytope (qhull's half-space intersection) are
+   dropped, so the MPC gets the few faces that matter; if more than ``max_faces`` remain the
+   nearest are kept and the polytope is marked ``TRUNCATED`` (it may then miss a point).
+
+If some point is within ``R`` of the drone there is no such polytope: status ``INFEASIBLE``.
+"""
+
+from __future__ import annotations
+
+import enum
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "DecompStatus",
+    "SafePolytope",
+    "clip_normals",
+    "excluded_distance",
+    "safe_polytope",
+    "decompose",
+    "require_pydecomp",
+]
+
+EXTRA_HINT = "pip install 'sh-gym[sfc]' (pins pydecomp==2.0.0)"
+
+
+class DecompStatus(str, enum.Enum):
+    """``OK``; ``INFEASIBLE``: a point is within the inflation radius of the drone (no
+    polytope); ``TRUNCATED``: more than ``max_faces`` faces were needed and only the nearest
+    were kept (the exclusion may fail); ``EMPTY``: no point to avoid (the clip only)."""
+
+    OK = "ok"
+    INFEASIBLE = "infeasible"
+    TRUNCATED = "truncated"
+    EMPTY = "empty"
+
+
+@dataclass(frozen=True)
+class SafePolytope:
+    """A convex free region for the drone's centre: ``{p : A p <= b}`` (world frame, m).
+
+    A: (k, 3) unit outward normals. b: (k,) offsets (m), already shrunk by the inflation
+    radius. position: (3,) the drone when it was built. status: `DecompStatus`.
+    n_decomp: faces DecompUtil returned; n_repaired: faces added by the repair and check
+    loop (see the module docstring); n_pruned: redundant faces dropped.
+    vertices: (v, 3) the polytope's vertices, or None when qhull was not run.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    position: np.ndarray
+    status: DecompStatus
+    n_decomp: int = 0
+    n_repaired: int = 0
+    n_pruned: int = 0
+    vertices: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.A.shape[0])
+
+    def slack(self, p: np.ndarray) -> np.ndarray:
+        """(m,) min over faces of b - A p (m) for points (m, 3): >= 0 inside."""
+        p = np.atleast_2d(np.asarray(p, dtype=float))
+        if self.A.shape[0] == 0:
+            return np.full(p.shape[0], np.inf)
+        return np.min(self.b[None, :] - p @ self.A.T, axis=1)
+
+    def contains(self, p: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """(m,) bool: points (m, 3) at least ``margin`` (m) inside every face."""
+        return self.slack(p) >= margin
+
+    def padded(self, max_faces: int, pad_offset: float = 1e3) -> tuple[np.ndarray, np.ndarray]:
+        """(A (max_faces, 3), b (max_faces,)) with inactive rows (0 . p <= pad_offset)."""
+        k = self.n_faces
+        if k > max_faces:
+            raise ValueError(f"polytope has {k} faces, more than max_faces={max_faces}")
+        A = np.zeros((max_faces, 3))
+        b = np.full(max_faces, float(pad_offset))
+        A[:k], b[:k] = self.A, self.b
+        return A, b
+
+
+def clip_normals() -> np.ndarray:
+    """(14, 3) unit normals: the 6 axis and 8 diagonal directions."""
+    axes = np.vstack([np.eye(3), -np.eye(3)])
+    diag = np.array(list(itertools.product((-1.0, 1.0), repeat=3))) / np.sqrt(3.0)
+    return np.vstack([axes, diag])
+
+
+def excluded_distance(A: np.ndarray, b: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(n,) max over faces of A_i q - b_i (m) for points q (n, 3): a point's ball of radius
+    R misses the polytope if this is >= R (a sufficient test with unit rows)."""
+    if A.shape[0] == 0:
+        return np.full(points.shape[0], -np.inf)
+    return np.max(points @ A.T - b[None, :], axis=1)
+
+
+def require_pydecomp():
+    """The `pydecomp` module, or ImportError naming the extra that installs it."""
+    try:
+        import pydecomp
+    except ImportError as exc:
+        raise ImportError(f"the sfc-mpc planner needs pydecomp: {EXTRA_HINT} ({exc})") from None
+    return pydecomp
+
+
+def decompose(points: np.ndarray, seed: np.ndarray, box: float) -> tuple[np.ndarray, np.ndarray]:
+    """DecompUtil's polytope around the segment ``seed`` (2, 3) among ``points`` (n, 3).
+
+    box (m): half-size of the local box around the segment (DecompUtil ignores points
+    outside it, and its 6 faces bound the result). Returns (A (k, 3), b (k,)) with unit rows,
+    planes through obstacle points (no robot radius). Raises ImportError naming the extra if
+    pydecomp is not installed.
+    """
+    pydecomp = require_pydecomp()
+    pts = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+    path = np.ascontiguousarray(seed, dtype=np.float64).reshape(2, 3)
+    A_list, b_list = pydecomp.convex_decomposition_3D(pts, path, np.array([[box, box, box]]))
+    A = np.asarray(A_list[0], dtype=np.float64).reshape(-1, 3)
+    b = np.asarray(b_list[0], dtype=np.float64).reshape(-1)
+    norm = np.linalg.norm(A, axis=1)
+    keep = norm > 1e-12
+    return A[keep] / norm[keep, None], b[keep] / norm[keep]
+
+
+def _exclude_all(
+    A: np.ndarray, b: np.ndarray, points: np.ndarray, p0: np.ndarray, inflation: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Add, nearest first, the plane perpendicular to q - p0 at |q - p0| - inflation for every
+    point q whose inflated ball the polytope (A, b) still touches; returns (A, b, planes added)."""
+    added = 0
+    if points.shape[0] == 0:
+        return A, b, added
+    rel = points - p0
+    dist = np.linalg.norm(rel, axis=1)
+    order = np.argsort(dist)
+    rel, dist, pts = rel[order], dist[order], points[order]
+    tol = 1e-9
+    todo = excluded_distance(A, b, pts) < inflation - tol
+    while todo.any():
+        i = int(np.argmax(todo))  # the nearest point still touching the polytope
+        n = rel[i] / dist[i]
+        off = float(n @ pts[i]) - inflation
+        A = np.vstack([A, n[None]])
+        b = np.append(b, off)
+        added += 1
+        todo &= (pts @ n - off) < inflation - tol
+    return A, b, added
+
+
+def _prune(A: np.ndarray, b: np.ndarray, p0: np.ndarray):
+    """Drop faces that do not touch the polytope; (A, b, vertices) or the input and None when
+    qhull fails (e.g. the drone is too near a face for an interior point)."""
+    from scipy.spatial import HalfspaceIntersection, QhullError
+
+    try:
+        hs = HalfspaceIntersection(np.hstack([A, -b[:, None]]), p0)
+    except (QhullError, ValueError):
+        return A, b, None
+    verts = hs.intersections
+    if not np.all(np.isfinite(verts)):
+        return A, b, None
+    touching = np.zeros(A.shape[0], dtype=bool)
+    for facet in hs.dual_facets:
+        touching[facet] = True
+    return A[touching], b[touching], verts
+
+
+def safe_polytope(
+    points: np.ndarray,
+    position: np.ndarray,
+    seed_end: np.ndarray,
+    inflation: float,
+    radius: float,
+    keep_inside: float = 0.0,
+    max_faces: int = 32,
+    consider_radius: float | None = None,
+) -> SafePolytope:
+    """The drone's free polytope among lidar hits (see the module docstring).
+
+    Args:
+        points: (n, 3) lidar hits, world frame (m); non-finite rows are ignored.
+        position: (3,) the drone, world frame (m). seed_end: (3,) the far end of the seed
+            segment (from the drone, towards the local goal; kept in free space by the caller).
+        inflation: R = agent radius + safety margin (m): faces move in by R.
+        radius: radius of concern (m): the 14 clip planes sit at radius - R.
+        keep_inside: faces closer than this to the drone (m) are repaired (the MPC keeps
+            its constraint margin inside each face, so pass that).
+        max_faces: most faces returned. consider_radius (m): points beyond it are ignored
+            (default 1.5 x radius: beyond every clip vertex, at 1.24 x (radius - R), plus R).
+    """
+    p0 = np.asarray(position, dtype=np.float64).reshape(3)
+    q = np.asarray(seed_end, dtype=np.float64).reshape(3)
+    if not (np.isfinite(inflation) and inflation >= 0):
+        raise ValueError(f"inflation must be >= 0 m, got {inflation!r}")
+    if not (np.isfinite(radius) and radius > inflation):
+        raise ValueError(f"radius must exceed inflation ({inflation} m), got {radius!r}")
+    if int(max_faces) != max_faces or max_faces < 14:
+        raise ValueError(f"max_faces must be an integer >= 14, got {max_faces!r}")
+    consider = 1.5 * radius if consider_radius is None else float(consider_radius)
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    pts = pts[np.all(np.isfinite(pts), axis=1)]
+    dist = np.linalg.norm(pts - p0, axis=1)
+    pts, dist = pts[dist <= consider], dist[dist <= consider]
+    Ac = clip_normals()
+    bc = Ac @ p0 + (radius - inflation)
+    if pts.shape[0] and dist.min() <= inflation:
+        return SafePolytope(
+            np.zeros((0, 3)), np.zeros(0), p0, DecompStatus.INFEASIBLE, info={"d_min": dist.min()}
+        )
+    n_decomp = 0
+    if pts.shape[0]:
+        if np.linalg.norm(q - p0) < 1e-3:
+            raise ValueError("seed segment shorter than 1 mm")
+        Ad, bd = decompose(pts, np.stack([p0, q]), consider)
+        n_decomp = Ad.shape[0]
+        bd = bd - inflation
+        ok = bd - Ad @ p0 >= keep_inside  # faces that leave the drone room
+        A, b = np.vstack([Ad[ok], Ac]), np.concatenate([bd[ok], bc])
+    else:
+        A, b = Ac, bc
+    A, b, n_rep = _exclude_all(A, b, pts, p0, inflation)
+    k0 = A.shape[0]
+    A, b, verts = _prune(A, b, p0)
+    status = DecompStatus.OK if pts.shape[0] else DecompStatus.EMPTY
+    if A.shape[0] > max_faces:
+        near = np.argsort(b - A @ p0)[:max_faces]
+        A, b, status = A[near], b[near], DecompStatus.TRUNCATED
+    info = {"d_min": float(dist.min()) if dist.size else np.inf, "n_points": int(pts.shape[0])}
+    return SafePolytope(A, b, p0, status, n_decomp, n_rep, k0 - A.shape[0], verts, info)
