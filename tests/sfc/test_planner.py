@@ -1,0 +1,136 @@
+"""SFC-MPC in the PyBullet env (the simulator is the plant): a wide gap, open space, an escape."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pydecomp")
+gym = pytest.importorskip("gymnasium")
+import planners  # noqa: E402
+import sh_gym  # noqa: E402, F401
+from planners.sfc_mpc import SFCMPCConfig  # noqa: E402
+
+
+def rollout(env, planner, obs):
+    planner.reset()
+    done, info = False, {}
+    while not done:
+        obs, _, terminated, truncated, info = env.step(planner.predict(obs)[0])
+        done = terminated or truncated
+    return info
+
+
+OPEN = {
+    "name": "open_space",
+    "bounds": {"min": [-2.0, -4.0, 0.0], "max": [12.0, 4.0, 4.0]},
+    "start": {"position": [0.0, 0.0, 1.5], "yaw": 0.0},
+    "goal": {"position": [10.0, 1.0, 2.0], "tolerance": 0.3},
+    "time_limit": 20.0,
+    "obstacles": [],
+}
+
+WALL_START = {  # tests/mpc/test_closed_loop.py's: the centre starts 0.22 m from a wall
+    "name": "wall_start",
+    "bounds": {"min": [-3.0, -3.0, 0.0], "max": [3.0, 6.0, 3.0]},
+    "start": {"position": [0.0, 0.0, 1.5], "yaw": 0.0},
+    "goal": {"position": [0.0, 4.0, 1.5], "tolerance": 0.3},
+    "time_limit": 15.0,
+    "obstacles": [
+        {"type": "box", "center": [0.72, 1.0, 1.5], "half_extents": [0.5, 2.0, 1.5], "yaw": 0.0}
+    ],
+}
+
+
+def test_config_validates_naming_the_field():
+    for field, value in [
+        ("safety_margin", -0.1),
+        ("constraint_margin", np.nan),
+        ("max_faces", 3),
+        ("min_seed_length", 0.0),
+        ("escape_speed", 0.0),
+        ("region_radius", -1.0),
+    ]:
+        with pytest.raises(ValueError, match=field):
+            SFCMPCConfig(**{field: value})
+    with pytest.raises(TypeError):
+        SFCMPCConfig(sh_order=4)
+
+
+def test_one_step_plan_stays_inside_the_polytope_by_the_margin():
+    env = gym.make("ShGym/NarrowGap-v0")
+    obs, _ = env.reset(seed=0)
+    planner = planners.make("sfc-mpc", env)
+    planner.predict(obs)
+    rec, poly = planner.last_record, planner.last_polytope
+    env.close()
+    assert rec.success and rec.fallback == "none" and rec.info["region_status"] == "ok"
+    assert rec.info["polytope_faces"] == poly.n_faces > 0 and rec.plan.shape == (16, 3)
+    assert np.all(poly.slack(rec.plan) >= 0.05 - 1e-4)  # A p <= b - constraint_margin
+    p0 = np.asarray(obs["state"][0:3], dtype=float)
+    assert np.allclose(planner.last_seed[0], p0) and poly.contains(p0[None])[0]
+    assert np.linalg.norm(planner.last_seed[1] - p0) > 0.5
+
+
+def test_wide_gap_passes():
+    """A 1.5 m gap between 1 m boxes (the ellipsoids need 1.13 m): through, no collision."""
+    env = gym.make("ShGym/NarrowGap-v0", gap_width=1.5)
+    obs, _ = env.reset(seed=0)
+    planner = planners.make("sfc-mpc", env)
+    info = rollout(env, planner, obs)
+    env.close()
+    assert info["is_success"] and not info["collision"], info
+    faces = [r.info["polytope_faces"] for r in planner.records]
+    assert max(faces) <= planner.config.max_faces
+    assert all(r.info["region_status"] == "ok" for r in planner.records)
+
+
+def test_open_space_passes():
+    env = gym.make("ShGym/Scenario-v0", scenario=OPEN)
+    obs, _ = env.reset(seed=0)
+    planner = planners.make("sfc-mpc", env)
+    info = rollout(env, planner, obs)
+    env.close()
+    assert info["is_success"] and not info["collision"], info
+    assert info["sim_time"] < 10.0  # 10 m at about v_max, not crawling
+    assert {r.info["region_status"] for r in planner.records} <= {"ok", "empty"}
+
+
+def test_start_inside_the_inflation_radius_escapes_then_reaches_the_goal():
+    env = gym.make("ShGym/Scenario-v0", scenario=WALL_START)
+    obs, _ = env.reset(seed=0)
+    planner = planners.make("sfc-mpc", env)
+    info = rollout(env, planner, obs)
+    env.close()
+    first = planner.records[0]
+    assert first.fallback == "escape" and first.info["region_status"] == "infeasible"
+    assert first.command[0] < 0  # away from the wall
+    assert info["is_success"] and not info["collision"], info
+
+
+def test_registered_and_missing_pydecomp_names_the_extra(monkeypatch):
+    assert "sfc-mpc" in planners.registered() and "sfc-mpc" in planners.distinct()
+    env = gym.make("ShGym/NarrowGap-v0")
+    env.reset(seed=0)
+    monkeypatch.setitem(sys.modules, "pydecomp", None)
+    with pytest.raises(ImportError, match=r"sh-gym\[sfc\]"):
+        planners.make("sfc-mpc", env)
+    env.close()
+
+
+@pytest.mark.parametrize("fault", ["noise_10cm", "all_no_hit", "all_min_range", "nan_inf"])
+def test_faulty_lidar_never_raises_and_is_recorded(fault):
+    """`sh_gym.wrappers.LidarFaults` as in tests/robustness: finite actions, and a scan of 5 cm
+    all round (inside the body) gives no polytope and no motion."""
+    from tests.robustness.test_sensor_faults import FALLBACKS, FAULTS, _fly
+
+    records, _ = _fly("sfc-mpc", FAULTS[fault])
+    for rec in records:
+        assert rec.fallback in FALLBACKS and rec.status and np.all(np.isfinite(rec.command))
+    status = {r.info["region_status"] for r in records}
+    if fault == "all_min_range":
+        assert status == {"infeasible"} and all(np.allclose(r.command, 0) for r in records)
+    else:
+        assert status <= {"ok", "empty"} and any(r.success for r in records)

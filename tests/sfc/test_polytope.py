@@ -1,0 +1,145 @@
+"""The SFC polytope's two properties, without a simulator (random clouds) and on env scans.
+
+Exclusion is checked exactly: the distance from each lidar point to the polytope is the
+solution of a small QP (DAQP, the projection onto {A p <= b}), which must be at least the
+inflation radius.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pydecomp")
+from planners.sfc import DecompStatus, clip_normals, safe_polytope  # noqa: E402
+
+R_INFL = 0.25  # agent radius 0.2 m + safety margin 0.05 m
+RADIUS = 4.2  # radius of concern (m)
+
+
+def distance_to_polytope(A: np.ndarray, b: np.ndarray, q: np.ndarray) -> float:
+    """Exact Euclidean distance (m) from q to {p : A p <= b} (a QP; 0 inside)."""
+    import daqp
+
+    H = np.eye(3)
+    f = -np.asarray(q, dtype=float)
+    lo = np.full(b.shape[0], -1e30)
+    x, _, exitflag, _ = daqp.solve(H, f, np.ascontiguousarray(A), b.astype(float), lo)
+    assert exitflag == 1, exitflag
+    return float(np.linalg.norm(x - q))
+
+
+def random_cloud(rng: np.random.Generator, n: int, p0: np.ndarray, r_min: float) -> np.ndarray:
+    """n points around p0, uniform in a 10 m cube, none closer than r_min."""
+    pts = p0 + rng.uniform(-5.0, 5.0, (4 * n, 3))
+    pts = pts[np.linalg.norm(pts - p0, axis=1) > r_min]
+    return pts[:n]
+
+
+def check(poly, points: np.ndarray, p0: np.ndarray) -> None:
+    assert poly.status in (DecompStatus.OK, DecompStatus.EMPTY), poly.status
+    assert poly.contains(p0[None], margin=0.0)[0], poly.slack(p0[None])
+    # Clipped to the radius of concern: every vertex within the clip polytope's reach, so
+    # points beyond that reach plus R cannot touch it.
+    assert poly.vertices is not None
+    reach = float(np.max(np.linalg.norm(poly.vertices - p0, axis=1)))
+    assert reach <= 1.24 * (RADIUS - R_INFL) + 1e-6
+    near = points[np.linalg.norm(points - p0, axis=1) < reach + R_INFL]
+    for q in near:  # the exact distance of every point that could touch it
+        assert distance_to_polytope(poly.A, poly.b, q) >= R_INFL - 1e-7
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_random_clouds_contain_the_drone_and_exclude_every_inflated_point(seed):
+    rng = np.random.default_rng(seed)
+    p0 = rng.uniform(-1.0, 1.0, 3)
+    pts = random_cloud(rng, int(rng.integers(20, 600)), p0, R_INFL + 0.02)
+    end = p0 + rng.normal(size=3)
+    poly = safe_polytope(pts, p0, end, R_INFL, RADIUS, keep_inside=0.05)
+    check(poly, pts, p0)
+    assert poly.n_faces <= 32
+
+
+def test_a_point_just_beside_the_seed_segment_is_still_excluded_and_the_drone_kept():
+    """DecompUtil's plane at a point next to the drone passes closer to it than R; the repair
+    replaces it, so the drone stays inside by the keep-inside margin."""
+    p0 = np.zeros(3)
+    pts = np.array([[0.3, 0.32, 0.0], [2.0, -0.5, 0.0], [1.0, 1.0, 1.0]])
+    poly = safe_polytope(pts, p0, np.array([1.5, 0.0, 0.0]), R_INFL, RADIUS, keep_inside=0.05)
+    check(poly, pts, p0)
+    assert poly.slack(p0[None])[0] >= 0.05
+
+
+def test_drone_within_the_inflation_radius_is_infeasible():
+    p0 = np.zeros(3)
+    pts = np.array([[0.2, 0.0, 0.0], [3.0, 0.0, 0.0]])
+    poly = safe_polytope(pts, p0, np.array([1.0, 0.0, 0.0]), R_INFL, RADIUS)
+    assert poly.status is DecompStatus.INFEASIBLE and poly.n_faces == 0
+
+
+def test_no_points_gives_the_clip_polytope():
+    p0 = np.array([1.0, 2.0, 3.0])
+    poly = safe_polytope(np.zeros((0, 3)), p0, p0 + 1.0, R_INFL, RADIUS)
+    assert poly.status is DecompStatus.EMPTY and poly.n_faces == 14
+    np.testing.assert_allclose(poly.slack(p0[None]), RADIUS - R_INFL)
+    assert np.allclose(np.linalg.norm(clip_normals(), axis=1), 1.0)
+
+
+def test_non_finite_points_are_ignored_and_bad_arguments_raise():
+    p0 = np.zeros(3)
+    pts = np.array([[np.nan, 0.0, 0.0], [2.0, 0.0, 0.0]])
+    poly = safe_polytope(pts, p0, np.array([1.0, 0.0, 0.0]), R_INFL, RADIUS)
+    check(poly, pts[1:], p0)
+    with pytest.raises(ValueError, match="inflation"):
+        safe_polytope(pts, p0, p0 + 1, -0.1, RADIUS)
+    with pytest.raises(ValueError, match="radius"):
+        safe_polytope(pts, p0, p0 + 1, R_INFL, 0.2)
+    with pytest.raises(ValueError, match="max_faces"):
+        safe_polytope(pts, p0, p0 + 1, R_INFL, RADIUS, max_faces=4)
+    with pytest.raises(ValueError, match="seed"):
+        safe_polytope(pts, p0, p0, R_INFL, RADIUS)
+
+
+def test_missing_pydecomp_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pydecomp", None)  # import pydecomp -> ImportError
+    with pytest.raises(ImportError, match=r"sh-gym\[sfc\]"):
+        safe_polytope(np.array([[2.0, 0.0, 0.0]]), np.zeros(3), np.ones(3), R_INFL, RADIUS)
+
+
+def test_padded_rows_are_inactive():
+    p0 = np.zeros(3)
+    poly = safe_polytope(np.array([[2.0, 0.0, 0.0]]), p0, np.ones(3), R_INFL, RADIUS)
+    A, b = poly.padded(40)
+    assert A.shape == (40, 3) and b.shape == (40,)
+    assert np.all(b[poly.n_faces :] - A[poly.n_faces :] @ np.full(3, 50.0) > 0)
+    with pytest.raises(ValueError, match="max_faces"):
+        poly.padded(poly.n_faces - 1)
+
+
+SCANS = [("NarrowGap", 0), ("Window", 1), ("Forest", 2), ("Clutter", 3), ("Corridor", 4)]
+
+
+@pytest.mark.parametrize("scenario,seed", SCANS)
+def test_env_scans_along_an_episode(scenario, seed):
+    """Scans from the real env at the start and along a goal-seeking run (10 steps)."""
+    gym = pytest.importorskip("gymnasium")
+    import sh_gym  # noqa: F401
+    from sh_gym.contract import lidar_points
+
+    env = gym.make(f"ShGym/{scenario}-v0")
+    obs, _ = env.reset(seed=seed)
+    iface = env.unwrapped.planner_interface()
+    try:
+        for _ in range(10):
+            p0 = np.asarray(obs["state"][0:3], dtype=float)
+            hit = obs["lidar"] < iface.lidar.max_range * (1 - 1e-6)
+            pts = lidar_points(obs, iface.lidar, frame="world")[hit].astype(float)
+            goal = p0 + obs["goal"]
+            end = p0 + (goal - p0) / np.linalg.norm(goal - p0)
+            poly = safe_polytope(pts, p0, end, R_INFL, RADIUS, keep_inside=0.05)
+            check(poly, pts, p0)
+            obs, *_ = env.step(np.array([0.3, 0.0, 0.0, 0.0], dtype=np.float32))
+    finally:
+        env.close()
