@@ -17,9 +17,10 @@ __all__ = ["polytope_slice", "star_slice"]
 
 def _plane_directions(e1: np.ndarray, e2: np.ndarray, n: int) -> np.ndarray:
     t = np.linspace(0.0, 2.0 * np.pi, n)
-    return np.cos(t)[:, None] * np.asarray(e1, float)[None] + np.sin(t)[:, None] * np.asarray(
-        e2, float
-    )[None]
+    return (
+        np.cos(t)[:, None] * np.asarray(e1, float)[None]
+        + np.sin(t)[:, None] * np.asarray(e2, float)[None]
+    )
 
 
 def polytope_slice(
