@@ -66,4 +66,5 @@ class PolytopeConstraint:
             "polytope_faces": poly.n_faces,
             "polytope_decomp_faces": poly.n_decomp,
             "polytope_repaired": poly.n_repaired,
+            "polytope_repair": poly.info.get("repair"),
         }

@@ -14,10 +14,14 @@ radius ``R`` around every point the plane excluded outside (the rows are unit ve
    radius of concern as SH-MPC does, they made DecompUtil return 67-325 faces on the built-in
    scenarios' first scans, against 10-19 without them).
 2. **repair**: a shrunk face can pass closer to the drone than ``keep_inside`` (the plane is
-   tangent to DecompUtil's ellipsoid, not to the drone). Such faces are dropped, and every point
-   no longer excluded gets, nearest first, the plane perpendicular to ``p - p0`` at distance
-   ``|p - p0| - R`` from the drone (the plane excluding its ball that is farthest from the
-   drone). The result contains the drone whenever no point is within ``R`` of it.
+   tangent to DecompUtil's ellipsoid, not to the drone). Such faces move out until the drone
+   is ``keep_inside`` inside, and every point ``q`` that then touches the polytope gets,
+   nearest first, a plane tangent to its inflated ball whose normal is the moved face's,
+   tilted towards ``q - p0`` just enough to leave the drone ``keep_inside`` inside
+   (`tilted_normal`; radial where that is impossible). The result
+   contains the drone whenever no point is within ``R`` of it. Tilted planes each exclude
+   few points; if they come to more than ``max_faces``, the repair is redone with radial
+   planes (normal ``q - p0``, the farthest from the drone; fewer, blunter faces).
 3. **check**: the same loop runs on every point at the end, so the exclusion holds by
    construction, whatever the decomposition returned.
 4. **prune**: faces that do not touch the polytope (qhull's half-space intersection) are
@@ -42,6 +46,7 @@ __all__ = [
     "excluded_distance",
     "safe_polytope",
     "decompose",
+    "tilted_normal",
     "require_pydecomp",
 ]
 
@@ -149,11 +154,46 @@ def decompose(points: np.ndarray, seed: np.ndarray, box: float) -> tuple[np.ndar
     return A[keep] / norm[keep, None], b[keep] / norm[keep]
 
 
+def tilted_normal(w: np.ndarray, preferred: np.ndarray, clearance: float) -> np.ndarray:
+    """The unit normal n nearest ``preferred`` with n . w >= clearance (w = q - p0, m).
+
+    The plane n . x = n . q - R then excludes the ball of radius R around q and keeps the
+    drone ``clearance - R`` inside. Radial (w / |w|) when |w| <= clearance (the best there
+    is) or when ``preferred`` is parallel to w.
+    """
+    dist = float(np.linalg.norm(w))
+    w_hat = w / dist
+    n0 = np.asarray(preferred, dtype=float)
+    if dist <= clearance:
+        return w_hat
+    if n0 @ w >= clearance:
+        return n0 / np.linalg.norm(n0)
+    t = n0 - (n0 @ w_hat) * w_hat
+    t_norm = float(np.linalg.norm(t))
+    if t_norm < 1e-9:
+        return w_hat
+    c = clearance / dist
+    return c * w_hat + np.sqrt(1.0 - c * c) * (t / t_norm)
+
+
 def _exclude_all(
-    A: np.ndarray, b: np.ndarray, points: np.ndarray, p0: np.ndarray, inflation: float
+    A: np.ndarray,
+    b: np.ndarray,
+    points: np.ndarray,
+    p0: np.ndarray,
+    inflation: float,
+    keep_inside: float = 0.0,
+    dropped: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Add, nearest first, the plane perpendicular to q - p0 at |q - p0| - inflation for every
-    point q whose inflated ball the polytope (A, b) still touches; returns (A, b, planes added)."""
+    """Add, nearest first, a plane tangent to the inflated ball of every point q that the
+    polytope (A, b) still touches; returns (A, b, planes added).
+
+    Its normal is the one nearest the moved DecompUtil face that excluded q (``dropped``:
+    (normals, offsets) before the shrink and the move), tilted just enough to keep the drone
+    ``keep_inside`` inside (`tilted_normal`); radial (q - p0) for a point no dropped face
+    excluded. So a repaired face keeps DecompUtil's orientation as far as it can, rather than
+    turning across the direction of travel.
+    """
     added = 0
     if points.shape[0] == 0:
         return A, b, added
@@ -163,9 +203,16 @@ def _exclude_all(
     rel, dist, pts = rel[order], dist[order], points[order]
     tol = 1e-9
     todo = excluded_distance(A, b, pts) < inflation - tol
+    has_dropped = dropped is not None and dropped[0].shape[0] > 0
     while todo.any():
         i = int(np.argmax(todo))  # the nearest point still touching the polytope
-        n = rel[i] / dist[i]
+        preferred = rel[i] / dist[i]
+        if has_dropped:
+            gap = dropped[0] @ pts[i] - dropped[1]
+            j = int(np.argmax(gap))
+            if gap[j] >= -tol:
+                preferred = dropped[0][j]
+        n = tilted_normal(rel[i], preferred, inflation + keep_inside)
         off = float(n @ pts[i]) - inflation
         A = np.vstack([A, n[None]])
         b = np.append(b, off)
@@ -241,16 +288,32 @@ def safe_polytope(
         Ad, bd = decompose(pts, np.stack([p0, q]), consider)
         n_decomp = Ad.shape[0]
         bd = bd - inflation
-        ok = bd - Ad @ p0 >= keep_inside  # faces that leave the drone room
-        A, b = np.vstack([Ad[ok], Ac]), np.concatenate([bd[ok], bc])
+        # Faces that leave the drone too little room move out until they leave it
+        # keep_inside; the points that then touch them get tilted planes below.
+        bd_kept = np.maximum(bd, Ad @ p0 + keep_inside)
+        moved = bd_kept > bd
+        A, b = np.vstack([Ad, Ac]), np.concatenate([bd_kept, bc])
+        dropped = (Ad[moved], bd[moved] + inflation)
     else:
-        A, b = Ac, bc
-    A, b, n_rep = _exclude_all(A, b, pts, p0, inflation)
+        A, b, dropped = Ac, bc, None
+    A0, b0 = A, b
+    A, b, n_rep = _exclude_all(A0, b0, pts, p0, inflation, keep_inside, dropped)
     k0 = A.shape[0]
     A, b, verts = _prune(A, b, p0)
+    repair = "tilted"
+    if A.shape[0] > max_faces and dropped is not None:
+        # Tilted planes each exclude few points; radial ones (fewer, blunter) instead.
+        A, b, n_rep = _exclude_all(A0, b0, pts, p0, inflation, keep_inside, None)
+        k0 = A.shape[0]
+        A, b, verts = _prune(A, b, p0)
+        repair = "radial"
     status = DecompStatus.OK if pts.shape[0] else DecompStatus.EMPTY
     if A.shape[0] > max_faces:
         near = np.argsort(b - A @ p0)[:max_faces]
         A, b, status = A[near], b[near], DecompStatus.TRUNCATED
-    info = {"d_min": float(dist.min()) if dist.size else np.inf, "n_points": int(pts.shape[0])}
+    info = {
+        "d_min": float(dist.min()) if dist.size else np.inf,
+        "n_points": int(pts.shape[0]),
+        "repair": repair,
+    }
     return SafePolytope(A, b, p0, status, n_decomp, n_rep, k0 - A.shape[0], verts, info)

@@ -69,7 +69,7 @@ def test_a_point_just_beside_the_seed_segment_is_still_excluded_and_the_drone_ke
     pts = np.array([[0.3, 0.32, 0.0], [2.0, -0.5, 0.0], [1.0, 1.0, 1.0]])
     poly = safe_polytope(pts, p0, np.array([1.5, 0.0, 0.0]), R_INFL, RADIUS, keep_inside=0.05)
     check(poly, pts, p0)
-    assert poly.slack(p0[None])[0] >= 0.05
+    assert poly.slack(p0[None])[0] >= 0.05 - 1e-12
 
 
 def test_drone_within_the_inflation_radius_is_infeasible():
@@ -143,3 +143,25 @@ def test_env_scans_along_an_episode(scenario, seed):
             obs, *_ = env.step(np.array([0.3, 0.0, 0.0, 0.0], dtype=np.float32))
     finally:
         env.close()
+
+
+def test_tilted_normal_is_nearest_the_preferred_one_that_leaves_the_clearance():
+    from planners.sfc.polytope import tilted_normal
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        w = rng.normal(size=3) * 2.0
+        pref = rng.normal(size=3)
+        pref /= np.linalg.norm(pref)
+        c = 0.3
+        n = tilted_normal(w, pref, c)
+        assert np.isclose(np.linalg.norm(n), 1.0)
+        if np.linalg.norm(w) <= c:
+            np.testing.assert_allclose(n, w / np.linalg.norm(w))
+            continue
+        assert n @ w >= c - 1e-9
+        # no unit vector meeting the constraint is nearer the preferred one
+        cand = rng.normal(size=(4000, 3))
+        cand /= np.linalg.norm(cand, axis=1, keepdims=True)
+        ok = cand @ w >= c
+        assert np.all(cand[ok] @ pref <= n @ pref + 1e-9)
