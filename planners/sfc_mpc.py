@@ -1,12 +1,15 @@
 """SFC-MPC: the MPC of SH-MPC inside a safe-flight-corridor polytope (Liu et al., RA-L 2017).
 
 Each decision step: lidar hits (world frame) -> the lidar local goal (`planners.mpc.local_goal`,
-the rule every MPC planner shares) -> a seed segment from the drone towards it, as long as the
-eroded free distance along it allows -> DecompUtil's polytope around the segment (PyPI
-``pydecomp``), every face moved in by the agent radius plus `safety_margin`, clipped to the
-radius of concern, repaired so that it contains the drone (`planners.sfc.polytope`) -> the same
-model, cost, horizon, solvers and fallbacks as SH-MPC with ``A p <= b - constraint_margin`` at
-every knot and intermediate sample (`planners.sfc.constraint`).
+the rule every MPC planner shares) -> a seed segment from the drone towards the same rule's
+goal with each ray's free distance also capped at the flight bounds the MPC keeps to (the
+lidar does not see them; seeded through them, the convex polytope leaves out the way that is
+open), as long as the eroded free distance along it allows -> DecompUtil's polytope around
+the segment (PyPI ``pydecomp``), every face moved in by the agent radius plus
+`safety_margin`, clipped to the radius of concern, repaired so that it contains the drone
+(`planners.sfc.polytope`) -> the same model, cost, horizon, solvers and fallbacks as SH-MPC
+with ``A p <= b - constraint_margin`` at every knot and intermediate sample
+(`planners.sfc.constraint`).
 
 Margins as SH-MPC's: `safety_margin` (5 cm) is SH-MPC's erosion margin beyond the agent radius
 (here: how far beyond the agent radius each face moves in), `constraint_margin` (5 cm) its plan
@@ -140,15 +143,23 @@ class SFCPlanner(RecedingHorizonPlanner):
             rg = np.linalg.norm(ctx.points, axis=1)
             dirs = ctx.points / np.maximum(rg, 1e-12)[:, None]
             free = np.zeros(rg.shape[0])
-        goal = ctx.goal
+        goal, seed_goal = ctx.goal, ctx.goal
+        if self.bounds is not None and dirs.shape[0]:
+            # The seed stays in the flight volume the MPC is held to (the lidar does not see
+            # the bounds); the cost's local goal is the shared rule's, unchanged.
+            lo, hi = self.bounds.box(ctx.interface)
+            free_seed = np.minimum(free, box_exit_distance(p0, dirs, lo, hi))
+        else:
+            free_seed = free
         if self.config.local_goal and dirs.shape[0]:
             rule = self._goal_rule
             goal = local_goal(p0, ctx.goal, dirs, free, rule.scale, rule.margin)
+            seed_goal = local_goal(p0, ctx.goal, dirs, free_seed, rule.scale, rule.margin)
         self._step_goal = goal
-        rel = goal - p0
+        rel = seed_goal - p0
         dist = float(np.linalg.norm(rel))
         u = rel / dist if dist > 1e-9 else np.array([1.0, 0.0, 0.0])
-        f_u = float(free[int(np.argmax(dirs @ u))]) if dirs.shape[0] else 0.0
+        f_u = float(free_seed[int(np.argmax(dirs @ u))]) if dirs.shape[0] else 0.0
         length = max(min(dist, f_u), self.config.min_seed_length)
         seed_end = p0 + length * u
         self.last_seed = np.stack([p0, seed_end])
