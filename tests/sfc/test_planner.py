@@ -87,6 +87,18 @@ def test_wide_gap_passes():
     assert all(r.info["region_status"] == "ok" for r in planner.records)
 
 
+def test_seed_respects_the_flight_bounds_the_lidar_cannot_see():
+    """Seed 1, 1.2 m boxes, 1.5 m gap: the start is in line with a box whose outer face the
+    bounds touch; the local goal points round the outside (open to the lidar, closed by the
+    bounds). Seeded that way the polytope left out the gap and the drone stayed stuck."""
+    env = gym.make("ShGym/NarrowGap-v0", gap_width=1.5, box_width=1.2)
+    obs, _ = env.reset(seed=1)
+    planner = planners.make("sfc-mpc", env)
+    info = rollout(env, planner, obs)
+    env.close()
+    assert info["is_success"] and not info["collision"], info
+
+
 def test_open_space_passes():
     env = gym.make("ShGym/Scenario-v0", scenario=OPEN)
     obs, _ = env.reset(seed=0)
