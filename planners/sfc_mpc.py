@@ -1,10 +1,9 @@
 """SFC-MPC: the MPC of SH-MPC inside a safe-flight-corridor polytope (Liu et al., RA-L 2017).
 
 Each decision step: lidar hits (world frame) -> the lidar local goal (`planners.mpc.local_goal`,
-the rule every MPC planner shares) -> a seed segment from the drone towards the same rule's
-goal with each ray's free distance also capped at the flight bounds the MPC keeps to (the
-lidar does not see them; seeded through them, the convex polytope leaves out the way that is
-open), as long as the eroded free distance along it allows -> DecompUtil's polytope around
+the rule every MPC planner shares, with each ray's free distance also capped at the flight
+bounds the MPC keeps to: `goal_in_bounds`) -> a seed segment from the drone towards it, as
+long as the free distance along it allows -> DecompUtil's polytope around
 the segment (PyPI ``pydecomp``), every face moved in by the agent radius plus
 `safety_margin`, clipped to the radius of concern, repaired so that it contains the drone
 (`planners.sfc.polytope`) -> the same model, cost, horizon, solvers and fallbacks as SH-MPC
@@ -47,10 +46,16 @@ class SFCMPCConfig(MPCPlannerConfig):
     constraint_margin (m): plans keep this far inside every face (SH-MPC's plan margin).
     max_faces: polytope faces the MPC can hold (more: the nearest are kept, status truncated).
     min_seed_length (m): shortest seed segment, where the free distance towards the local
-    goal is smaller. escape, escape_speed (m/s): as SH-MPC's, when a hit is within the
-    inflation radius. local_goal_margin (m), local_goal_clearance (m), local_goal_margin_scale,
-    local_goal_radius (m): `LocalGoalConfig`'s fields, at SH-MPC's values (as the ellipsoid
-    baselines have them).
+    goal is smaller. goal_in_bounds: the local goal's free distances stop at the flight
+    bounds (shrunk by the agent radius and bounds_margin), which the lidar does not see; a
+    departure from the shared rule (`planners.mpc.local_goal`), which SH-MPC and the
+    ellipsoid baselines use unchanged. Without it, seed 1 of NarrowGap with 1.2 m boxes
+    (start in line with a box whose outer face touches the bounds) was stuck at every gap
+    width: the goal pointed round the outside of the box, through the bounds, so the
+    polytope (or the cost) left out the gap. escape, escape_speed (m/s): as SH-MPC's, when
+    a hit is within the inflation radius. local_goal_margin (m), local_goal_clearance (m),
+    local_goal_margin_scale, local_goal_radius (m): `LocalGoalConfig`'s fields, at SH-MPC's
+    values (as the ellipsoid baselines have them).
     """
 
     region_radius: float | None = None
@@ -58,6 +63,7 @@ class SFCMPCConfig(MPCPlannerConfig):
     constraint_margin: float = 0.05
     max_faces: int = 32
     min_seed_length: float = 0.1
+    goal_in_bounds: bool = True
     escape: bool = True
     escape_speed: float = 0.3
     local_goal_margin: float = LocalGoalConfig.margin
@@ -143,23 +149,21 @@ class SFCPlanner(RecedingHorizonPlanner):
             rg = np.linalg.norm(ctx.points, axis=1)
             dirs = ctx.points / np.maximum(rg, 1e-12)[:, None]
             free = np.zeros(rg.shape[0])
-        goal, seed_goal = ctx.goal, ctx.goal
-        if self.bounds is not None and dirs.shape[0]:
-            # The seed stays in the flight volume the MPC is held to (the lidar does not see
-            # the bounds); the cost's local goal is the shared rule's, unchanged.
+        goal = ctx.goal
+        if self.bounds is not None and self.config.goal_in_bounds and dirs.shape[0]:
+            # Free only as far as the flight volume the MPC is held to (the lidar does not
+            # see the bounds): seeded or pulled through them, the convex polytope leaves out
+            # the way that is open and the drone sits against the bounds.
             lo, hi = self.bounds.box(ctx.interface)
-            free_seed = np.minimum(free, box_exit_distance(p0, dirs, lo, hi))
-        else:
-            free_seed = free
+            free = np.minimum(free, box_exit_distance(p0, dirs, lo, hi))
         if self.config.local_goal and dirs.shape[0]:
             rule = self._goal_rule
             goal = local_goal(p0, ctx.goal, dirs, free, rule.scale, rule.margin)
-            seed_goal = local_goal(p0, ctx.goal, dirs, free_seed, rule.scale, rule.margin)
         self._step_goal = goal
-        rel = seed_goal - p0
+        rel = goal - p0
         dist = float(np.linalg.norm(rel))
         u = rel / dist if dist > 1e-9 else np.array([1.0, 0.0, 0.0])
-        f_u = float(free_seed[int(np.argmax(dirs @ u))]) if dirs.shape[0] else 0.0
+        f_u = float(free[int(np.argmax(dirs @ u))]) if dirs.shape[0] else 0.0
         length = max(min(dist, f_u), self.config.min_seed_length)
         seed_end = p0 + length * u
         self.last_seed = np.stack([p0, seed_end])
