@@ -1,10 +1,15 @@
 """The receding-horizon loop shared by every MPC planner (SH-MPC, ellipsoid baselines).
 
-Each decision step, as a block diagram:
+Each decision step, as a block diagram (each arrow plain data):
 
-    observation -> preprocess (state, goal, lidar cloud) -> fit (each factory's
-    numeric parameters) -> solve (primary, then Ipopt) -> fallback (plan tail /
-    stop) -> action = ActionScaling.to_action(u_0)
+    observation -> perception (`planners.perception.Perception.perceive`: state, goal,
+    world-aligned cloud, then every perception part once: SH region + status, free
+    distances, ellipsoids) -> constraints + cost (each factory's numeric parameters and
+    the local goal, pure functions of that one percept) -> solve (primary, then Ipopt)
+    -> fallback (escape / plan tail / stop) -> action = ActionScaling.to_action(u_0)
+
+Timed stages in the record: "preprocess" (the perception stage), "fit" (the factories'
+numeric parameters and the local goal), "solve".
 
 The MPC problem and its solvers are built once in `__init__`; each step only
 feeds numbers. `predict` has the stable-baselines3 signature and accepts single
@@ -14,6 +19,7 @@ the loop raises: any error turns into a stop command, written in the record.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -21,95 +27,84 @@ from typing import Any
 
 import numpy as np
 
+from planners.config import knob, section
 from planners.mpc.constraints import ConstraintFactory, StepContext
 from planners.mpc.fallback import Fallback, Plan, replay
 from planners.mpc.local_goal import LocalGoalConfig
 from planners.mpc.model import INPUT_DIM, LinearModel
-from planners.mpc.problem import InputBound, MPCConfig, build_problem
+from planners.mpc.problem import MPCConfig, build_problem
 from planners.mpc.solvers import MPCSolver, SolverConfig, SolverKind
-from sh_gym.contract import POS, QUAT, VEL, quat_to_matrix
+from planners.perception import Perception, PerceptionPart
+from planners.protocol import StepRecord as BaseStepRecord
+from sh_gym.contract import POS, VEL
+
+
+@dataclass(frozen=True)
+class MarginsConfig:
+    """Clearances (m) shared by a planner's parts: one knob each (a config section).
+
+    safety: extra clearance added to the agent radius where free space is eroded (the SH
+    fit; the local goal's free distances). constraint: plans keep this far inside the
+    free region's boundary (the SH constraint's shrink) and the goal counts as inside the
+    measured free space only if this much short of it (the local goal). bounds: kept
+    inside the env's bounds beyond the agent radius (`BoundsConstraint`).
+    """
+
+    safety: float = knob(0.05, "m", "extra erosion beyond the agent radius")
+    constraint: float = knob(0.05, "m", "plans keep this far inside the region's boundary")
+    bounds: float = knob(0.05, "m", "clearance from the env's bounds beyond the agent radius")
+
+    def __post_init__(self) -> None:
+        for name in ("safety", "constraint", "bounds"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"margins.{name} must be >= 0 m, got {v!r}")
 
 
 @dataclass(frozen=True)
 class MPCPlannerConfig:
-    """Settings common to every MPC planner (subclass it to add a constraint's own fields).
+    """Settings common to every MPC planner, as sections (subclass it to add a constraint's).
 
-    horizon (s), steps, n_intermediate, position_weight (1/m^2), input_weight (s^2/m^2),
-    terminal_position_weight, terminal_velocity_weight: see `MPCConfig`.
-    input_bound: "box" (per axis, default; the env clips per axis) or "norm".
-    solver: "sqp-qpoases" (default; sqpmethod + qpOASES), "sqp" (sqpmethod + qrqp),
-        "ipopt" or "fatrop" (multiple-shooting layout; does not build with CasADi 3.8.2).
-    fallback_ipopt: retry failed solves with Ipopt. max_iter: primary solver iterations.
-    max_iter_ls, retry_cold, rebuild_after: SQP line-search iterations, the cold retry
-    before Ipopt, and the rebuild of a primary solver stuck failing (see `SolverConfig`).
-    tol: feasibility tolerance for accepting a solution or a plan tail.
-    keep_records: keep at most this many step records (oldest dropped).
-    respect_bounds: also keep every sample inside the env's bounds shrunk by the agent
-        radius plus bounds_margin (m) (`BoundsConstraint`).
-    local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`);
-        local_goal_scale in (0, 1] is the fraction of each ray's free distance it may use.
+    mpc: horizon, steps, weights, input bound (`MPCConfig`). solver: primary solver and its
+    fallbacks (`SolverConfig`). local_goal: the lidar local goal (`LocalGoalConfig`).
+    margins: the shared clearances (`MarginsConfig`). respect_bounds: keep every sample
+    inside the env's bounds shrunk by the agent radius plus margins.bounds. keep_records:
+    keep at most this many step records (oldest dropped). See `planners.describe(name)`
+    for every field with its unit, default and doc.
     """
 
-    horizon: float = 2.0
-    steps: int = 4
-    n_intermediate: int = 3
-    position_weight: Any = 1.0
-    input_weight: Any = 1.0
-    terminal_position_weight: Any = 0.0
-    terminal_velocity_weight: Any = 0.0
-    input_bound: InputBound = InputBound.BOX
-    solver: SolverKind = SolverKind.SQP_QPOASES
-    fallback_ipopt: bool = True
-    max_iter: int = 30
-    tol: float = 1e-4
-    max_iter_ls: int = 20
-    retry_cold: bool = True
-    rebuild_after: int = 3
-    keep_records: int = 100_000
-    respect_bounds: bool = True
-    bounds_margin: float = 0.05
-    local_goal: bool = True
-    local_goal_scale: float = LocalGoalConfig.scale
+    mpc: MPCConfig = section(MPCConfig, "model-predictive control problem")
+    solver: SolverConfig = section(SolverConfig, "NLP solver and its fallbacks")
+    local_goal: LocalGoalConfig = section(LocalGoalConfig, "lidar local goal of the cost")
+    margins: MarginsConfig = section(MarginsConfig, "shared clearances")
+    respect_bounds: bool = knob(True, "-", "keep every sample inside the env's bounds")
+    keep_records: int = knob(100_000, "", "keep at most this many step records")
 
     def __post_init__(self) -> None:
-        if not 0 < self.local_goal_scale <= 1:
-            raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
-        object.__setattr__(self, "solver", SolverKind(self.solver))
-        object.__setattr__(self, "input_bound", InputBound(self.input_bound))
-        self.mpc_config()  # validates the MPC fields, naming the bad one
-        self.solver_config()
         if int(self.keep_records) != self.keep_records or self.keep_records < 1:
             raise ValueError(f"keep_records must be a positive integer, got {self.keep_records!r}")
 
+    @property
+    def horizon(self) -> float:
+        """Prediction horizon (s), `mpc.horizon`."""
+        return self.mpc.horizon
+
     def mpc_config(self) -> MPCConfig:
-        formulation = "multiple-shooting" if self.solver is SolverKind.FATROP else "condensed"
-        return MPCConfig(
-            horizon=self.horizon,
-            steps=self.steps,
-            n_intermediate=self.n_intermediate,
-            position_weight=self.position_weight,
-            input_weight=self.input_weight,
-            terminal_position_weight=self.terminal_position_weight,
-            terminal_velocity_weight=self.terminal_velocity_weight,
-            input_bound=self.input_bound,
-            formulation=formulation,
-        )
+        """`mpc`, with the multiple-shooting layout when the solver is fatrop."""
+        if self.solver.kind is SolverKind.FATROP:
+            return dataclasses.replace(self.mpc, formulation="multiple-shooting")
+        return self.mpc
 
     def solver_config(self) -> SolverConfig:
-        return SolverConfig(
-            kind=self.solver,
-            fallback_ipopt=self.fallback_ipopt,
-            max_iter=self.max_iter,
-            max_iter_ls=self.max_iter_ls,
-            retry_cold=self.retry_cold,
-            rebuild_after=self.rebuild_after,
-            tol=self.tol,
-        )
+        return self.solver
 
 
-@dataclass
-class StepRecord:
-    """What happened in one decision step. Times in ms; command in m/s (world).
+@dataclass(kw_only=True)
+class StepRecord(BaseStepRecord):
+    """What happened in one MPC decision step. Times in ms; command in m/s (world).
+
+    A `planners.protocol.StepRecord` (success, fallback, status, error: what the harness
+    reads; `timings_ms()` = preprocess_ms, fit_ms, solve_ms, total_ms), plus:
 
     solver: the primary solver's name; status: its return status (then the
     fallback solver's, after " | "); success: a solver solution was used;
@@ -124,10 +119,7 @@ class StepRecord:
     step: int
     time: float
     solver: str
-    status: str
-    success: bool
     iterations: int
-    fallback: str
     violation: float
     command: np.ndarray
     preprocess_ms: float = 0.0
@@ -137,6 +129,14 @@ class StepRecord:
     plan: np.ndarray | None = None
     info: dict = field(default_factory=dict)
     cpu_ms: dict = field(default_factory=dict)
+
+    def timings_ms(self) -> dict[str, float]:
+        return {
+            "preprocess_ms": self.preprocess_ms,
+            "fit_ms": self.fit_ms,
+            "solve_ms": self.solve_ms,
+            "total_ms": self.total_ms,
+        }
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -163,6 +163,8 @@ class RecedingHorizonPlanner:
     flight bounds, which differ between Corridor seeds; the oracle's obstacles, which move)
     is never that of the episode the planner was built in. None: keep `interface`. The
     lidar pattern, agent radius and closed-loop model the problem was built for are fixed.
+    perception_parts: the perception stage's parts (`planners.perception`), run once per
+    step before the factories; `perception` is the stage, `last_percept` its latest output.
     """
 
     def __init__(
@@ -171,8 +173,11 @@ class RecedingHorizonPlanner:
         config: MPCPlannerConfig,
         factories: Sequence[ConstraintFactory],
         interface_provider: Callable[[], Any] | None = None,
+        perception_parts: Sequence[PerceptionPart] = (),
     ) -> None:
         self.interface = interface
+        self.perception = Perception(perception_parts)
+        self.last_percept = None
         self._provider = interface_provider
         self.config = config
         self.factories = tuple(factories)
@@ -188,7 +193,9 @@ class RecedingHorizonPlanner:
 
     # ---- SB3 policy API -------------------------------------------------------------
     def reset(self) -> None:
-        """Forget plans, warm starts and records (call at episode start)."""
+        """Forget plans, warm starts, records and perception state (call at episode start)."""
+        self.perception.reset()
+        self.last_percept = None
         self._memories.clear()
         self.records.clear()
         self.last_record = None
@@ -216,21 +223,30 @@ class RecedingHorizonPlanner:
         mem = self._memories.setdefault(index, _Memory())
         t_now = mem.step * float(self.interface.decision_dt)
         t0 = time.perf_counter()
-        self._cpu0 = time.thread_time()
+        c0 = time.thread_time()
         rec = StepRecord(
-            mem.step, t_now, self.config.solver.value, "", False, -1, "", np.inf, np.zeros(3)
+            step=mem.step,
+            time=t_now,
+            solver=self.config.solver.kind.value,
+            status="",
+            success=False,
+            iterations=-1,
+            fallback="",
+            violation=np.inf,
+            command=np.zeros(3),
         )
         try:
-            u = self._plan(mem, obs, t_now, rec, t0)
+            u = self._plan(mem, obs, t_now, rec, t0, c0)
         except Exception as exc:  # never raise in the control loop
             u = np.zeros(INPUT_DIM)
-            rec.status += f" | exception: {type(exc).__name__}: {exc}"
+            rec.error = f"{type(exc).__name__}: {exc}"
+            rec.status += f" | exception: {rec.error}"
             rec.fallback, rec.success, rec.plan = Fallback.STOP.value, False, None
         if not np.all(np.isfinite(u)):
             u, rec.fallback = np.zeros(INPUT_DIM), Fallback.STOP.value
         rec.command = np.asarray(u, dtype=float)
         rec.total_ms = 1e3 * (time.perf_counter() - t0)
-        rec.cpu_ms["total"] = 1e3 * (time.thread_time() - self._cpu0)
+        rec.cpu_ms["total"] = 1e3 * (time.thread_time() - c0)
         mem.step += 1
         self.last_record = rec
         self.records.append(rec)
@@ -238,30 +254,24 @@ class RecedingHorizonPlanner:
             del self.records[0]
         return self.interface.action_scaling.to_action(u, 0.0)
 
-    def _plan(self, mem: _Memory, obs: dict, t_now: float, rec: StepRecord, t0: float):
+    def _plan(self, mem: _Memory, obs: dict, t_now: float, rec: StepRecord, t0: float, c0: float):
         pr, cfg = self.problem, self.problem.config
-        c0 = self._cpu0
-        # Preprocess: state, goal, cloud.
+        # Perception: state, goal, cloud, then every part once (one output object).
         s = np.asarray(obs["state"], dtype=float)
         x0 = np.concatenate([s[POS], s[VEL]])
         goal = np.asarray(obs["goal"], dtype=float) + x0[:3]
-        lidar = self.interface.lidar
-        ranges = np.asarray(obs["lidar"], dtype=float)
-        # A faulty sensor's NaN/inf rays: counted here for every planner's record (the
-        # factories then treat them as no-hit or invalid, each in its own way).
-        rec.info["lidar_n_nonfinite"] = int(np.count_nonzero(~np.isfinite(ranges)))
-        rot = quat_to_matrix(s[QUAT])
-        points = (ranges[:, None] * lidar.directions) @ rot.T  # = lidar_points(world-aligned)
-        hits = ranges < lidar.max_range * (1.0 - 1e-6)
         guess = self._guess(mem, x0, goal, t_now)
         prev = self.model.sample_positions(x0, guess)
-        ctx = StepContext(x0, goal, points, hits, self.interface, prev, t_now, ranges, rot)
+        ctx = self.perception.perceive(obs, self.interface, prev, t_now)
+        self.last_percept = ctx
+        # Unknown (NaN/inf) rays, counted for every planner's record (sh_gym.contract).
+        rec.info["lidar_n_nonfinite"] = ctx.n_unknown_rays
         t1, c1 = time.perf_counter(), time.thread_time()
         rec.preprocess_ms, rec.cpu_ms["preprocess"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
-        # Fit: each factory's numbers for this step.
+        # Constraints: each factory's numbers for this step, from the percept alone.
         thetas = [f.numeric_parameters(ctx) for f in self.factories]
         for f in self.factories:
-            rec.info.update(f.describe())
+            rec.info.update(f.describe(ctx))
         escape = self._escape(ctx, rec)
         if escape is not None:  # no admissible region: a planner-specific move, no solve
             t2, c2 = time.perf_counter(), time.thread_time()
@@ -313,7 +323,7 @@ class RecedingHorizonPlanner:
         cl = self.interface.closed_loop
         pos = replay(mem.plan, cl.k, cl.tau, x0, t_now, self.problem.sample_times)
         g = np.asarray(self.problem.check(pos.T, p), dtype=float).ravel()
-        tol = self.config.tol
+        tol = self.config.solver.tol
         viol = max(
             np.max(self.problem.check_lb - g, initial=0.0),
             np.max(g - self.problem.check_ub, initial=0.0),
@@ -327,7 +337,7 @@ class RecedingHorizonPlanner:
         """A command (3,) m/s that replaces the solve this step, or None (solve as usual).
 
         A nonzero command is recorded as fallback "escape", a zero one as "stop".
-        Called after the fit; SH-MPC uses it to back out of an infeasible region.
+        Reads the step's percept `ctx`; SH-MPC uses it to back out of an infeasible region.
         """
         return None
 
@@ -342,7 +352,7 @@ class RecedingHorizonPlanner:
         A nonzero cold start keeps the samples off the region centre, where the SH
         direction is only regularised, not defined.
         """
-        n = self.config.steps
+        n = self.config.mpc.steps
         if mem.plan is not None:
             return mem.plan.shifted_inputs(t_now, n)
         d = goal - x0[:3]
