@@ -16,7 +16,6 @@ fallbacks (`fell_back`) and status, when it has one.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time

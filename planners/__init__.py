@@ -47,7 +47,8 @@ register("ellipsoid-mpc", _ELL + "make_ellipsoid_mpc", config=_ELL + "EllipsoidM
 register("ellipsoid-tangent", _ELL + "make_ellipsoid_tangent", config=_ELL + "EllipsoidMPCConfig")
 # the issue's name for the tangent baseline
 register("halfspace-mpc", _ELL + "make_ellipsoid_tangent", config=_ELL + "EllipsoidMPCConfig")
+# Safe flight corridors (Liu et al. 2017) via pydecomp: needs the `sfc` extra.
+register("sfc-mpc", "planners.sfc_mpc:make_sfc_mpc", config="planners.sfc_mpc:SFCMPCConfig")
 
 register("ppo", "planners.rl.loading:make_ppo")
 register("sac", "planners.rl.loading:make_sac")
-register("sfc-mpc", "planners.sfc_mpc:make_sfc_mpc")

@@ -2,12 +2,11 @@
 
 Parameters: A (max_faces, 3) row-major, then b (max_faces,); unused rows are padded with
 ``0 . p <= pad`` (`SafePolytope.padded`), so the problem is built once for at most
-``max_faces`` faces. Linear in the positions. World frame, metres.
+``max_faces`` faces. Linear in the positions. World frame, metres. The polytope is the
+percept's "sfc" part (`planners.sfc.perception.SFCPart`); the factory keeps no copy.
 """
 
 from __future__ import annotations
-
-from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
@@ -19,18 +18,12 @@ __all__ = ["PolytopeConstraint"]
 
 
 class PolytopeConstraint:
-    """Keep every sample (knots and intermediate points) ``margin`` (m) inside a polytope.
-
-    polytope: a callable StepContext -> `SafePolytope` (built each step; timed as the
-    planner's "fit" stage). max_faces: rows reserved in the problem. The last polytope is in
-    `last_polytope`.
-    """
+    """Keep every sample (knots and intermediate points) ``margin`` (m) inside the polytope
+    of the percept's part ``part``; ``max_faces`` rows are reserved in the problem."""
 
     name = "polytope"
 
-    def __init__(
-        self, polytope: Callable[[StepContext], SafePolytope], max_faces: int, margin: float
-    ) -> None:
+    def __init__(self, max_faces: int, margin: float, part: str = "sfc") -> None:
         if int(max_faces) != max_faces or max_faces < 1:
             raise ValueError(f"max_faces must be a positive integer, got {max_faces!r}")
         if not (np.isfinite(margin) and margin >= 0):
@@ -38,8 +31,12 @@ class PolytopeConstraint:
         self.max_faces = int(max_faces)
         self.margin = float(margin)
         self.n_parameters = 4 * self.max_faces
-        self._polytope = polytope
-        self.last_polytope: SafePolytope | None = None
+        self.part = part
+
+    def polytope(self, context: StepContext) -> SafePolytope | None:
+        """The step's polytope (from the percept), or None if the part did not run."""
+        sfc = context.parts.get(self.part)
+        return None if sfc is None else sfc.polytope
 
     def build(self, positions, times, params) -> ConstraintBlock:
         k, m = self.max_faces, positions.shape[1]
@@ -49,16 +46,15 @@ class PolytopeConstraint:
         return ConstraintBlock(g, np.full(k * m, -np.inf), np.full(k * m, -self.margin))
 
     def numeric_parameters(self, context: StepContext) -> np.ndarray:
-        poly = self._polytope(context)
-        self.last_polytope = poly
-        if poly.status is DecompStatus.INFEASIBLE:  # no polytope; the planner escapes
+        poly = self.polytope(context)
+        if poly is None or poly.status is DecompStatus.INFEASIBLE:  # the planner escapes
             A, b = np.zeros((self.max_faces, 3)), np.full(self.max_faces, 1e3)
         else:
             A, b = poly.padded(self.max_faces)
         return np.concatenate([A.reshape(-1), b])
 
-    def describe(self) -> dict:
-        poly = self.last_polytope
+    def describe(self, context: StepContext) -> dict:
+        poly = self.polytope(context)
         if poly is None:
             return {}
         return {

@@ -45,18 +45,21 @@ WALL_START = {  # tests/mpc/test_closed_loop.py's: the centre starts 0.22 m from
 
 
 def test_config_validates_naming_the_field():
-    for field, value in [
-        ("safety_margin", -0.1),
-        ("constraint_margin", np.nan),
-        ("max_faces", 3),
-        ("min_seed_length", 0.0),
-        ("escape_speed", 0.0),
-        ("region_radius", -1.0),
+    for key, value in [
+        ("margins.safety", -0.1),
+        ("margins.constraint", np.nan),
+        ("sfc.max_faces", 3),
+        ("sfc.min_seed_length", 0.0),
+        ("escape.speed", 0.0),
+        ("sfc.region_radius", -1.0),
     ]:
-        with pytest.raises(ValueError, match=field):
-            SFCMPCConfig(**{field: value})
-    with pytest.raises(TypeError):
-        SFCMPCConfig(sh_order=4)
+        with pytest.raises(ValueError, match=key.split(".")[1]):
+            planners.config_of("sfc-mpc", **{key: value})
+    with pytest.raises(planners.ConfigError, match="sfc.max_faces"):
+        planners.config_of("sfc-mpc", max_faces=40)  # a section's key needs its section
+    cfg = planners.config_of("sfc-mpc", **{"sfc.max_faces": 40})
+    assert isinstance(cfg, SFCMPCConfig) and cfg.sfc.max_faces == 40
+    assert cfg.margins.safety == cfg.margins.constraint == 0.05  # SH-MPC's margins
 
 
 def test_one_step_plan_stays_inside_the_polytope_by_the_margin():
@@ -83,7 +86,7 @@ def test_wide_gap_passes():
     env.close()
     assert info["is_success"] and not info["collision"], info
     faces = [r.info["polytope_faces"] for r in planner.records]
-    assert max(faces) <= planner.config.max_faces
+    assert max(faces) <= planner.config.sfc.max_faces
     assert all(r.info["region_status"] == "ok" for r in planner.records)
 
 
@@ -125,7 +128,6 @@ def test_start_inside_the_inflation_radius_escapes_then_reaches_the_goal():
 def test_registered_and_missing_pydecomp_names_the_extra(monkeypatch):
     assert "sfc-mpc" in planners.registered() and "sfc-mpc" in planners.distinct()
     env = gym.make("ShGym/NarrowGap-v0")
-    env.reset(seed=0)
     monkeypatch.setitem(sys.modules, "pydecomp", None)
     with pytest.raises(ImportError, match=r"sh-gym\[sfc\]"):
         planners.make("sfc-mpc", env)
