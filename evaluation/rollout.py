@@ -280,7 +280,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         )
         plan_ms.append((time.perf_counter() - t0) * 1e3)
         rec = _record_dict(getattr(planner, "last_record", None))
-        stages.append({k: float(v) for k, v in rec.items() if k.endswith("_ms") and _num(v)})
+        stages.append(_stage_times(rec))
         failed.append(_solver_failed(rec))
         fell_back.append(str(rec.get("fallback", "none")).lower() not in _NO_FALLBACK)
         status.append(str(rec.get("status", "")))
@@ -329,7 +329,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         solver_failures=int(sum(failed)),
         fallbacks=int(sum(fell_back)),
     )
-    stage_names = sorted({k for s in stages for k in s})
+    stage_names = sorted({k for s in stages for k in s})  # "stage_x", "cpu_stage_x", "info_x"
     traj: dict[str, Any] = {
         "t": np.arange(step + 1) * dt,
         "pos": states_a[:, POS],
@@ -352,10 +352,29 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         "meta_json": np.array(json.dumps(result.row(), default=_json_default)),
     }
     for name in stage_names:
-        traj[f"stage_{name}"] = np.array([s.get(name, math.nan) for s in stages])
+        traj[name] = np.array([s.get(name, math.nan) for s in stages])
     result.trajectory = traj
     result.frames = frames
     return result
+
+
+def _stage_times(rec: dict[str, Any]) -> dict[str, float]:
+    """One step's times (ms) from a planner's record, keyed by their trajectory names.
+
+    The record's top-level `*_ms` numbers (wall clock) become `stage_<name>`; its `cpu_ms`
+    dict (this thread's CPU time per stage, robust to other load) `cpu_stage_<stage>_ms`;
+    `*_ms` numbers in its `info` (e.g. the SH erosion and QP fit) `info_<name>`.
+    """
+    out = {f"stage_{k}": float(v) for k, v in rec.items() if k.endswith("_ms") and _num(v)}
+    cpu = rec.get("cpu_ms")
+    if isinstance(cpu, dict):
+        out.update({f"cpu_stage_{k}_ms": float(v) for k, v in cpu.items() if _num(v)})
+    info = rec.get("info")
+    if isinstance(info, dict):
+        out.update(
+            {f"info_{k}": float(v) for k, v in info.items() if k.endswith("_ms") and _num(v)}
+        )
+    return out
 
 
 _NO_FALLBACK = frozenset({"none", "", "false"})

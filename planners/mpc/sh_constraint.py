@@ -96,8 +96,14 @@ class SHConstraint:
         if region is None:
             return {}
         status = getattr(region, "status", None)
-        return {
+        times = getattr(region, "info", None) or {}
+        out = {
             "region_status": getattr(status, "value", status),
             "region_n_infeasible": int(getattr(region, "n_infeasible", 0)),
             "region_n_invalid": int(getattr(region, "n_invalid", 0)),
         }
+        # wall-clock ms of the fit's two parts: erosion (`free_distances`) and the QP fit
+        for key, name in (("preprocess_ms", "sh_erosion_ms"), ("fit_ms", "sh_fit_ms")):
+            if key in times:
+                out[name] = float(times[key])
+        return out

@@ -1,0 +1,197 @@
+"""From a scaling run's sweep directories to per-level statistics and power-law fits.
+
+`level_rows(out)`: one row per cell of `<out>/cells.json`: outcomes (success, collision,
+stuck, errors), the scenario's mean obstacle count, and p50 / p95 / max (ms) of each
+per-step time series pooled over the cell's episodes:
+
+| metric | trajectory key | what |
+|---|---|---|
+| plan | plan_ms | wall clock of `predict` (the harness's planning time) |
+| plan_cpu | cpu_stage_total_ms | the planner thread's CPU time for the step |
+| solve | stage_solve_ms | wall clock of the MPC solve |
+| solve_cpu | cpu_stage_solve_ms | its CPU time |
+| erosion | info_sh_erosion_ms | SH: geometric erosion of the scan (wall) |
+| sh_fit | info_sh_fit_ms | SH: constrained least-squares fit (wall) |
+
+plus, on the GAP axis, the smallest gap passed reliably (`evaluation.gap_experiment`).
+`fit_rows(levels)`: a power law per curve (see `CURVES`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evaluation.gap_experiment import gap_points, threshold
+from evaluation.metrics import wilson_interval
+from evaluation.results_io import load_trajectory, read_episodes, trajectory_path
+from evaluation.scaling.fit import power_law
+from evaluation.scaling.run import MANIFEST
+
+SERIES = {
+    "plan": "plan_ms",
+    "plan_cpu": "cpu_stage_total_ms",
+    "solve": "stage_solve_ms",
+    "solve_cpu": "cpu_stage_solve_ms",
+    "erosion": "info_sh_erosion_ms",
+    "sh_fit": "info_sh_fit_ms",
+}
+STATS = ("p50", "p95", "max")
+# axis -> (x column, metrics to fit); one curve per (axis, variant, scenario, metric, stat)
+CURVES = {
+    "obstacles": ("n_obstacles", ("plan", "plan_cpu")),
+    "rays": ("x", ("erosion", "sh_fit", "plan")),
+    "sh_order": ("x", ("erosion", "sh_fit", "solve", "plan")),
+    "horizon": ("x", ("solve", "solve_cpu", "plan")),
+}
+
+
+def load_manifest(out: str | Path) -> list[dict[str, Any]]:
+    path = Path(out) / MANIFEST
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} not found: run the scaling benchmark into {out} first")
+    return json.loads(path.read_text())
+
+
+def _pooled(out_dir: Path, rows: list[dict[str, Any]]) -> tuple[dict[str, list], list[int]]:
+    series: dict[str, list] = defaultdict(list)
+    counts = []
+    for r in rows:
+        path = trajectory_path(out_dir, r["planner"], r["scenario"], r["seed"])
+        if r["error"] or not path.is_file():
+            continue
+        t = load_trajectory(path)
+        counts.append(len(json.loads(str(t["obstacles_json"]))))
+        for name, key in SERIES.items():
+            if key in t:
+                series[name].append(np.asarray(t[key], dtype=float))
+    return series, counts
+
+
+def _stats(chunks: list[np.ndarray]) -> dict[str, float]:
+    v = np.concatenate(chunks) if chunks else np.zeros(0)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return dict.fromkeys(STATS, math.nan)
+    p50, p95 = np.percentile(v, [50, 95])
+    return {"p50": float(p50), "p95": float(p95), "max": float(v.max())}
+
+
+def cell_row(out: Path, rec: dict[str, Any]) -> dict[str, Any]:
+    """Statistics of one cell (see the module docstring)."""
+    d = out / rec["directory"]
+    rows = read_episodes(d / "episodes.csv")
+    ok = [r for r in rows if not r["error"]]
+    n = len(ok)
+    k = sum(r["success"] for r in ok)
+    lo, hi = wilson_interval(k, n)
+    series, counts = _pooled(d, rows)
+    row: dict[str, Any] = {
+        "axis": rec["axis"],
+        "variant": rec["variant"],
+        "scenario": rec["scenario"],
+        "x": float(rec["x"]),
+        "episodes": n,
+        "errors": len(rows) - n,
+        "success": k,
+        "success_rate": k / n if n else math.nan,
+        "success_ci_low": lo,
+        "success_ci_high": hi,
+        "collision": sum(r["collision"] for r in ok),
+        "stuck": sum(r["stuck"] for r in ok),
+        "steps": int(sum(r["steps"] for r in ok)),
+        "n_obstacles": float(np.mean(counts)) if counts else math.nan,
+    }
+    for name in SERIES:
+        for s, v in _stats(series.get(name, [])).items():
+            row[f"{name}_{s}"] = v
+    if rec["axis"] == "gap":
+        row["gap_threshold_m"] = threshold(gap_points(ok)) if ok else math.nan
+    return row
+
+
+def level_rows(out: str | Path) -> list[dict[str, Any]]:
+    """One statistics row per cell of the run in `out` (cells with no episodes skipped)."""
+    out = Path(out)
+    rows = [cell_row(out, rec) for rec in load_manifest(out)]
+    return [r for r in rows if r["episodes"] or r["errors"]]
+
+
+def curves(levels: list[dict[str, Any]]) -> dict[tuple[str, str, str], list[dict[str, Any]]]:
+    """Rows grouped by (axis, variant, scenario), each group sorted by x."""
+    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in levels:
+        groups[(r["axis"], r["variant"], r["scenario"])].append(r)
+    return {k: sorted(v, key=lambda r: r["x"]) for k, v in groups.items()}
+
+
+def fit_rows(levels: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A power law per (axis, variant, scenario, metric, statistic) of `CURVES`."""
+    out = []
+    for (axis, variant, scen), rows in curves(levels).items():
+        if axis not in CURVES:
+            continue
+        xcol, metrics = CURVES[axis]
+        x = np.array([r[xcol] for r in rows], dtype=float)
+        for m in metrics:
+            for s in STATS:
+                y = np.array([r[f"{m}_{s}"] for r in rows], dtype=float)
+                if not np.isfinite(y).any():
+                    continue
+                f = power_law(x, y)
+                out.append(
+                    {
+                        "axis": axis,
+                        "variant": variant,
+                        "scenario": scen,
+                        "x": xcol,
+                        "metric": f"{m}_{s}",
+                        "exponent": f.exponent,
+                        "stderr": f.stderr,
+                        "ci95_low": f.ci95[0],
+                        "ci95_high": f.ci95[1],
+                        "prefactor_ms": f.prefactor,
+                        "points": f.n,
+                        "x_min": f.x_range[0],
+                        "x_max": f.x_range[1],
+                        "y_at_x_min": float(y[np.argmin(x)]),
+                        "y_at_x_max": float(y[np.argmax(x)]),
+                    }
+                )
+    return out
+
+
+def env_fit_rows(env: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Power laws of env step time against obstacle count (per scenario, default rays) and
+    against rays (the ray-count levels)."""
+    out = []
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in env:
+        if r["density"] is not None:
+            groups[(r["scenario"], "n_obstacles")].append(r)
+        else:
+            groups[(r["scenario"], "n_rays")].append(r)
+    for (scen, xcol), rows in sorted(groups.items()):
+        if xcol == "n_obstacles":
+            rows = [r for r in rows if r["n_rays"] == 1024]
+        x = [r[xcol] for r in rows]
+        for s in ("p50", "p95"):
+            f = power_law(x, [r["step_wall_ms"][s] for r in rows])
+            out.append(
+                {
+                    "scenario": scen,
+                    "x": xcol,
+                    "metric": f"step_wall_{s}",
+                    "exponent": f.exponent,
+                    "stderr": f.stderr,
+                    "ci95_low": f.ci95[0],
+                    "ci95_high": f.ci95[1],
+                    "points": f.n,
+                }
+            )
+    return out

@@ -1,0 +1,158 @@
+"""Log-log figures of a scaling run, each curve labelled with its fitted exponent ± s.e.
+
+- `obstacles_<scenario>.png`: planning step p50 / p95 / max (wall ms) against obstacle
+  count, one line per planner variant (lidar-source variants dashed), and success rate.
+- `rays.png`, `sh_order.png`, `horizon.png`: the SH erosion / fit, solve and planning
+  times against rays, SH degree L and horizon knots, and closed-loop success; `sh_order.png`
+  also has the smallest passable NarrowGap gap against L.
+- `env_step.png`: env step time against obstacle count and rays.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from evaluation.scaling.fit import power_law  # noqa: E402
+
+
+def _color_map(names: list[str]) -> dict[str, Any]:
+    base = list(dict.fromkeys(n.split("@")[0] for n in names))
+    cmap = plt.get_cmap("tab10")
+    return {n: cmap(base.index(n.split("@")[0]) % 10) for n in names}
+
+
+def _style(name: str) -> str:
+    return "--" if name.endswith("@lidar") else "-"
+
+
+def _loglog(ax, x, y, label: str, color, ls: str = "-", marker: str = "o") -> None:
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    if not ok.any():
+        return
+    f = power_law(x[ok], y[ok])
+    ax.loglog(x[ok], y[ok], marker=marker, ls=ls, color=color, label=f"{label}: {f.text()}")
+
+
+def _finish(ax, xlabel: str, ylabel: str, title: str, log: bool = True) -> None:
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3, which="both" if log else "major")
+    ax.legend(fontsize=7)
+
+
+def _success(ax, groups, color_of, xcol: str, xlabel: str, log_x: bool = True) -> None:
+    for name, rows in groups.items():
+        x = np.array([r[xcol] for r in rows], float)
+        rate = np.array([r["success_rate"] for r in rows], float)
+        lo = np.array([r["success_ci_low"] for r in rows], float)
+        hi = np.array([r["success_ci_high"] for r in rows], float)
+        ax.plot(x, rate, marker="o", ls=_style(name), color=color_of(name), label=name)
+        ax.fill_between(x, lo, hi, color=color_of(name), alpha=0.08)
+    if log_x:
+        ax.set_xscale("log")
+    ax.set_ylim(-0.03, 1.03)
+    _finish(ax, xlabel, "success rate (95% Wilson band)", "closed-loop success", log=False)
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def plot_obstacles(curves: dict, out: Path) -> list[Path]:
+    paths = []
+    scenarios = sorted({s for (a, _, s) in curves if a == "obstacles"})
+    for scen in scenarios:
+        groups = {v: rows for (a, v, s), rows in curves.items() if a == "obstacles" and s == scen}
+        colors = _color_map(list(groups))
+        fig, axes = plt.subplots(1, 4, figsize=(20, 4.6))
+        for ax, stat in zip(axes[:3], ("p50", "p95", "max"), strict=True):
+            for v, rows in groups.items():
+                x = [r["n_obstacles"] for r in rows]
+                _loglog(ax, x, [r[f"plan_{stat}"] for r in rows], v, colors[v], _style(v))
+            _finish(
+                ax, "obstacles in the scenario", "planning step (ms, wall)", f"{scen}: plan {stat}"
+            )
+        _success(axes[3], groups, colors.get, "n_obstacles", "obstacles in the scenario")
+        fig.suptitle(f"{scen}: planning time against obstacle count (label: exponent ± s.e.)")
+        paths.append(_save(fig, out / f"obstacles_{scen.lower()}.png"))
+    return paths
+
+
+def _axis_figure(curves, axis: str, metrics, xlabel: str, out: Path, gap_rows=None) -> Path:
+    groups = {(v, s): rows for (a, v, s), rows in curves.items() if a == axis}
+    names = [f"{v} / {s}" for v, s in groups]
+    colors = _color_map(names)
+    n = len(metrics) + 1 + (gap_rows is not None)
+    fig, axes = plt.subplots(1, n, figsize=(4.6 * n, 4.4))
+    for ax, (metric, title) in zip(axes, metrics, strict=False):
+        for (v, s), rows in groups.items():
+            name = f"{v} / {s}"
+            x = [r["x"] for r in rows]
+            for stat, ls, mk in (("p50", "-", "o"), ("p95", ":", "^")):
+                y = [r[f"{metric}_{stat}"] for r in rows]
+                _loglog(ax, x, y, f"{name} {stat}", colors[name], ls, mk)
+        _finish(ax, xlabel, "ms (wall)", title)
+    ax_s = axes[len(metrics)]
+    _success(ax_s, {f"{v} / {s}": r for (v, s), r in groups.items()}, colors.get, "x", xlabel)
+    if gap_rows is not None:
+        ax = axes[-1]
+        x = [r["x"] for r in gap_rows]
+        ax.plot(x, [r["gap_threshold_m"] for r in gap_rows], "o-", color="k")
+        ax.set_ylim(bottom=0)
+        _finish(ax, xlabel, "smallest gap passed reliably (m)", "NarrowGap threshold", log=False)
+        ax.get_legend() and ax.get_legend().remove()
+    return _save(fig, out / f"{axis}.png")
+
+
+def plot_axes(curves: dict, out: Path) -> list[Path]:
+    paths = []
+    if any(a == "rays" for a, _, _ in curves):
+        metrics = [("erosion", "SH erosion"), ("sh_fit", "SH fit (QP)"), ("plan", "planning step")]
+        paths.append(_axis_figure(curves, "rays", metrics, "lidar rays", out))
+    if any(a == "sh_order" for a, _, _ in curves):
+        metrics = [("erosion", "SH erosion"), ("sh_fit", "SH fit (QP)"), ("solve", "MPC solve")]
+        gap = next((rows for (a, _, _), rows in curves.items() if a == "gap"), None)
+        paths.append(_axis_figure(curves, "sh_order", metrics, "SH degree L", out, gap))
+    if any(a == "horizon" for a, _, _ in curves):
+        metrics = [("solve", "MPC solve"), ("plan", "planning step")]
+        paths.append(_axis_figure(curves, "horizon", metrics, "horizon knots", out))
+    return paths
+
+
+def plot_env(env: list[dict[str, Any]], out: Path) -> Path | None:
+    if not env:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.4))
+    scen = sorted({r["scenario"] for r in env})
+    colors = _color_map(scen)
+    for s in scen:
+        dens = sorted(
+            (r for r in env if r["scenario"] == s and r["density"] is not None),
+            key=lambda r: r["n_obstacles"],
+        )
+        rays = sorted(
+            (r for r in env if r["scenario"] == s and r["density"] is None),
+            key=lambda r: r["n_rays"],
+        )
+        for rows, ax, xcol in ((dens, axes[0], "n_obstacles"), (rays, axes[1], "n_rays")):
+            for stat, ls in (("p50", "-"), ("p95", ":")):
+                x = [r[xcol] for r in rows]
+                y = [r["step_wall_ms"][stat] for r in rows]
+                _loglog(ax, x, y, f"{s} {stat}", colors[s], ls)
+    _finish(axes[0], "obstacles in the scenario", "env step (ms, wall)", "1024 rays")
+    _finish(axes[1], "lidar rays", "env step (ms, wall)", "default density")
+    fig.suptitle("PyBullet env step (24 physics steps + 1 lidar scan)")
+    return _save(fig, out / "env_step.png")

@@ -1,0 +1,209 @@
+"""Tables and figures of a scaling run: `write_report(out)`.
+
+Writes into `<out>` (or `dest`): `levels.csv` (one row per cell, `analysis.level_rows`),
+`fits.csv` (one power law per curve), `env_step.csv` and `env_fits.csv`, `summary.md`
+(the tables in markdown), and `plots/*.png` (`evaluation.scaling.plots`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import platform
+from pathlib import Path
+from typing import Any
+
+from evaluation.results_io import atomic_write_text
+from evaluation.scaling.analysis import curves, env_fit_rows, fit_rows, level_rows
+from evaluation.scaling.envstep import load_levels
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return str(int(v))
+    if isinstance(v, float):
+        return "" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
+
+
+def _csv(rows: list[dict[str, Any]]) -> str:
+    if not rows:
+        return ""
+    cols = list(dict.fromkeys(k for r in rows for k in r))
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([_fmt(r.get(c, "")) for c in cols])
+    return buf.getvalue()
+
+
+def _md_table(header: list[str], rows: list[list[Any]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(_fmt(v) for v in r) + " |" for r in rows]
+    return out + [""]
+
+
+def _fit_text(fits, axis, variant, scen, metric) -> str:
+    f = next(
+        (
+            f
+            for f in fits
+            if (f["axis"], f["variant"], f["scenario"], f["metric"])
+            == (axis, variant, scen, metric)
+        ),
+        None,
+    )
+    if f is None or not math.isfinite(f["exponent"]):
+        return "n/a"
+    if not math.isfinite(f["stderr"]):
+        return f"{f['exponent']:.2f}"
+    return f"{f['exponent']:.2f} ± {f['stderr']:.2f} [{f['ci95_low']:.2f}, {f['ci95_high']:.2f}]"
+
+
+def _success(r) -> str:
+    return f"{r['success']}/{r['episodes']}" + (f" ({r['errors']} err)" if r["errors"] else "")
+
+
+def _obstacle_section(groups, fits) -> list[str]:
+    md = ["## Planning step against obstacle count", ""]
+    md += ["Wall-clock ms of `predict`, all steps of all seeds pooled per level; CPU = the"]
+    md += ["planner thread's CPU time. Exponent b of ms ∝ count^b: estimate ± s.e. [95% CI].", ""]
+    head = ["scenario", "planner", "obstacles", "success", "p50", "p95", "max", "CPU p50"]
+    rows, frows = [], []
+    for (axis, v, s), lv in groups.items():
+        if axis != "obstacles":
+            continue
+        for r in lv:
+            rows.append(
+                [s, v, r["n_obstacles"], _success(r)]
+                + [r["plan_p50"], r["plan_p95"], r["plan_max"], r["plan_cpu_p50"]]
+            )
+        frows.append([s, v] + [_fit_text(fits, axis, v, s, f"plan_{t}") for t in ("p50", "p95")])
+        frows[-1] += [_fit_text(fits, axis, v, s, m) for m in ("plan_max", "plan_cpu_p50")]
+    if not rows:
+        return []
+    md += _md_table(head, rows)
+    md += ["Exponents:", ""]
+    md += _md_table(["scenario", "planner", "b (p50)", "b (p95)", "b (max)", "b (CPU p50)"], frows)
+    return md
+
+
+def _axis_section(groups, fits, axis, title, metrics) -> list[str]:
+    sel = {k: v for k, v in groups.items() if k[0] == axis}
+    if not sel:
+        return []
+    md = [f"## {title}", ""]
+    head = ["scenario", "planner", "level", "success"] + [f"{m} p50 / p95" for m in metrics]
+    rows, frows = [], []
+    for (a, v, s), lv in sel.items():
+        for r in lv:
+            vals = [f"{_fmt(r[f'{m}_p50'])} / {_fmt(r[f'{m}_p95'])}" for m in metrics]
+            rows.append([s, v, r["x"], _success(r)] + vals)
+        frows.append([s, v] + [_fit_text(fits, a, v, s, f"{m}_p50") for m in metrics])
+    md += _md_table(head, rows)
+    md += ["Exponents of the p50 (ms ∝ level^b):", ""]
+    md += _md_table(["scenario", "planner"] + [f"b ({m})" for m in metrics], frows)
+    return md
+
+
+def _gap_section(groups) -> list[str]:
+    rows = [r for (a, _, _), lv in groups.items() if a == "gap" for r in lv]
+    if not rows:
+        return []
+    md = ["## Smallest passable gap against SH order (NarrowGap, box width 1 m)", ""]
+    md += ["Smallest gap with success >= 80% there and at every wider gap tested.", ""]
+    return md + _md_table(
+        ["SH degree L", "episodes", "successes", "threshold (m)"],
+        [[r["x"], r["episodes"], r["success"], r["gap_threshold_m"]] for r in rows],
+    )
+
+
+def _env_section(env, env_fits) -> list[str]:
+    if not env:
+        return []
+    md = ["## Env step time (PyBullet env)", ""]
+    rows = [
+        [r["backend"], r["scenario"], r["density"], r["n_obstacles"], r["n_rays"]]
+        + [r["step_wall_ms"]["p50"], r["step_wall_ms"]["p95"], r["step_cpu_ms"]["p50"]]
+        for r in sorted(env, key=lambda r: (r["scenario"], r["n_rays"], r["n_obstacles"]))
+    ]
+    md += _md_table(
+        ["backend", "scenario", "density", "obstacles", "rays", "p50", "p95", "CPU p50"], rows
+    )
+    frows = [
+        [
+            f["scenario"],
+            f["x"],
+            f["metric"],
+            _fit_text([dict(f, axis="env", variant="")], "env", "", f["scenario"], f["metric"]),
+        ]
+        for f in env_fits
+    ]
+    return md + _md_table(["scenario", "against", "metric", "exponent"], frows)
+
+
+def write_report(out_dir: str | os.PathLike, dest: str | os.PathLike | None = None) -> Path:
+    """Write the tables and plots of the run in `out_dir` into `dest` (default out_dir)."""
+    from evaluation.scaling import plots
+
+    out = Path(out_dir)
+    dest = Path(dest) if dest is not None else out
+    levels = level_rows(out)
+    fits = fit_rows(levels)
+    env = load_levels(out / "env_step")
+    env_fits = env_fit_rows(env)
+    groups = curves(levels)
+    atomic_write_text(dest / "levels.csv", _csv(levels))
+    atomic_write_text(dest / "fits.csv", _csv(fits))
+    atomic_write_text(dest / "env_step.csv", _csv([_flat(r) for r in env]))
+    atomic_write_text(dest / "env_fits.csv", _csv(env_fits))
+    figs = plots.plot_obstacles(groups, dest / "plots") + plots.plot_axes(groups, dest / "plots")
+    env_png = plots.plot_env(env, dest / "plots")
+    figs += [env_png] if env_png else []
+    md = ["# Scaling benchmark", "", f"Machine: {_cpu_model()}, {os.cpu_count()} CPUs.", ""]
+    md += _obstacle_section(groups, fits)
+    md += _axis_section(
+        groups,
+        fits,
+        "rays",
+        "SH fit, erosion and success against lidar rays",
+        ["erosion", "sh_fit", "plan"],
+    )
+    md += _axis_section(
+        groups, fits, "sh_order", "Against SH degree L", ["erosion", "sh_fit", "solve", "plan"]
+    )
+    md += _gap_section(groups)
+    md += _axis_section(
+        groups,
+        fits,
+        "horizon",
+        "Against horizon knots (fixed horizon length)",
+        ["solve", "solve_cpu", "plan"],
+    )
+    md += _env_section(env, env_fits)
+    md += [f"![{p.stem}](plots/{p.name})" for p in figs] + [""]
+    atomic_write_text(dest / "summary.md", "\n".join(md))
+    return dest / "summary.md"
+
+
+def _flat(r: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for k, v in r.items():
+        if isinstance(v, dict):
+            out.update({f"{k}_{kk}": vv for kk, vv in v.items()})
+        else:
+            out[k] = v
+    return out
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
