@@ -111,7 +111,9 @@ def cell_row(out: Path, rec: dict[str, Any]) -> dict[str, Any]:
         for s, v in _stats(series.get(name, [])).items():
             row[f"{name}_{s}"] = v
     if rec["axis"] == "gap":
-        row["gap_threshold_m"] = threshold(gap_points(ok)) if ok else math.nan
+        pts = gap_points(ok)
+        row["gap_threshold_m"] = threshold(pts) if pts else math.nan
+        row["gap_widest_m"] = max((p.gap_width for p in pts), default=math.nan)
     return row
 
 

@@ -18,6 +18,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import FuncFormatter, LogLocator, NullLocator  # noqa: E402
 
 from evaluation.scaling.fit import power_law  # noqa: E402
 
@@ -39,6 +40,22 @@ def _loglog(ax, x, y, label: str, color, ls: str = "-", marker: str = "o") -> No
         return
     f = power_law(x[ok], y[ok])
     ax.loglog(x[ok], y[ok], marker=marker, ls=ls, color=color, label=f"{label}: {f.text()}")
+    if np.isfinite(f.exponent):  # the fitted power law, faint, behind the data
+        xl = np.geomspace(x[ok].min(), x[ok].max(), 20)
+        ax.loglog(xl, f.predict(xl), color=color, lw=5, alpha=0.15, solid_capstyle="round")
+    _plain_ticks(ax)
+
+
+_PLAIN = FuncFormatter(lambda v, _pos: f"{v:g}")
+
+
+def _plain_ticks(ax) -> None:
+    """Log axes labelled 2, 5, 10, 20 ... instead of 2x10^0 (easier to read off)."""
+    for axis in (ax.xaxis, ax.yaxis):
+        if axis.get_scale() == "log":
+            axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(_PLAIN)
+            axis.set_minor_formatter(FuncFormatter(lambda v, _pos: ""))
 
 
 def _finish(ax, xlabel: str, ylabel: str, title: str, log: bool = True) -> None:
@@ -59,6 +76,7 @@ def _success(ax, groups, color_of, xcol: str, xlabel: str, log_x: bool = True) -
         ax.fill_between(x, lo, hi, color=color_of(name), alpha=0.08)
     if log_x:
         ax.set_xscale("log")
+        _plain_ticks(ax)
     ax.set_ylim(-0.03, 1.03)
     _finish(ax, xlabel, "success rate (95% Wilson band)", "closed-loop success", log=False)
 
@@ -107,13 +125,30 @@ def _axis_figure(curves, axis: str, metrics, xlabel: str, out: Path, gap_rows=No
         _finish(ax, xlabel, "ms (wall)", title)
     ax_s = axes[len(metrics)]
     _success(ax_s, {f"{v} / {s}": r for (v, s), r in groups.items()}, colors.get, "x", xlabel)
+    levels = sorted({r["x"] for rows in groups.values() for r in rows})
+    for ax in axes[: len(metrics) + 1]:  # the levels themselves as x ticks
+        ax.set_xticks(levels)
+        ax.xaxis.set_major_formatter(_PLAIN)
+        ax.xaxis.set_minor_locator(NullLocator())
     if gap_rows is not None:
         ax = axes[-1]
-        x = [r["x"] for r in gap_rows]
-        ax.plot(x, [r["gap_threshold_m"] for r in gap_rows], "o-", color="k")
-        ax.set_ylim(bottom=0)
-        _finish(ax, xlabel, "smallest gap passed reliably (m)", "NarrowGap threshold", log=False)
-        ax.get_legend() and ax.get_legend().remove()
+        x = np.array([r["x"] for r in gap_rows], float)
+        th = np.array([r["gap_threshold_m"] for r in gap_rows], float)
+        ax.plot(x, th, "o-", color="k", label="threshold (success >= 80% from there up)")
+        widest = max((r.get("gap_widest_m", np.nan) for r in gap_rows), default=np.nan)
+        none = ~np.isfinite(th)
+        if none.any() and np.isfinite(widest):
+            ax.plot(
+                x[none],
+                np.full(none.sum(), widest),
+                "^",
+                mfc="none",
+                mec="k",
+                ms=10,
+                label="none up to the widest gap tested",
+            )
+        ax.set_ylim(0, (widest if np.isfinite(widest) else 1.0) * 1.1)
+        _finish(ax, xlabel, "smallest gap passed reliably (m)", "NarrowGap (box 1 m)", log=False)
     return _save(fig, out / f"{axis}.png")
 
 

@@ -21,6 +21,8 @@ from evaluation.scaling.envstep import load_levels
 
 
 def _fmt(v: Any) -> str:
+    if v is None:
+        return ""
     if isinstance(v, bool):
         return str(int(v))
     if isinstance(v, float):
@@ -117,8 +119,17 @@ def _gap_section(groups) -> list[str]:
     md += ["Smallest gap with success >= 80% there and at every wider gap tested.", ""]
     return md + _md_table(
         ["SH degree L", "episodes", "successes", "threshold (m)"],
-        [[r["x"], r["episodes"], r["success"], r["gap_threshold_m"]] for r in rows],
+        [[r["x"], r["episodes"], r["success"], _threshold(r)] for r in rows],
     )
+
+
+def _density(r: dict[str, Any]) -> str:
+    return "default" if r["density"] is None else f"{r['density']:g}"
+
+
+def _threshold(r: dict[str, Any]) -> str:
+    t = r["gap_threshold_m"]
+    return f"{t:g}" if math.isfinite(t) else f"none up to {r.get('gap_widest_m', math.nan):g}"
 
 
 def _env_section(env, env_fits) -> list[str]:
@@ -126,7 +137,7 @@ def _env_section(env, env_fits) -> list[str]:
         return []
     md = ["## Env step time (PyBullet env)", ""]
     rows = [
-        [r["backend"], r["scenario"], r["density"], r["n_obstacles"], r["n_rays"]]
+        [r["backend"], r["scenario"], _density(r), r["n_obstacles"], r["n_rays"]]
         + [r["step_wall_ms"]["p50"], r["step_wall_ms"]["p95"], r["step_cpu_ms"]["p50"]]
         for r in sorted(env, key=lambda r: (r["scenario"], r["n_rays"], r["n_obstacles"]))
     ]
