@@ -8,10 +8,13 @@ per-step time series pooled over the cell's episodes:
 |---|---|---|
 | plan | plan_ms | wall clock of `predict` (the harness's planning time) |
 | plan_cpu | cpu_stage_total_ms | the planner thread's CPU time for the step |
-| solve | stage_solve_ms | wall clock of the MPC solve |
-| solve_cpu | cpu_stage_solve_ms | its CPU time |
-| erosion | info_sh_erosion_ms | SH: geometric erosion of the scan (wall) |
-| sh_fit | info_sh_fit_ms | SH: constrained least-squares fit (wall) |
+| solve, solve_cpu | stage_solve_ms, cpu_stage_solve_ms | the MPC solve, wall and CPU |
+| fit_cpu | cpu_stage_fit_ms | the constraint parameters (SH: erosion + fit), CPU |
+| erosion, erosion_cpu | info_sh_erosion_ms, info_sh_erosion_cpu_ms | SH: erosion |
+| sh_fit, sh_fit_cpu | info_sh_fit_ms, info_sh_fit_cpu_ms | SH: constrained LSQ fit |
+
+CPU time (`time.thread_time` of the planner's thread) is what the fits are read from on a
+shared machine: wall clock there also counts the time other processes held the core.
 
 plus, on the GAP axis, the smallest gap passed reliably (`evaluation.gap_experiment`).
 `fit_rows(levels)`: a power law per curve (see `CURVES`).
@@ -38,16 +41,19 @@ SERIES = {
     "plan_cpu": "cpu_stage_total_ms",
     "solve": "stage_solve_ms",
     "solve_cpu": "cpu_stage_solve_ms",
+    "fit_cpu": "cpu_stage_fit_ms",
     "erosion": "info_sh_erosion_ms",
+    "erosion_cpu": "info_sh_erosion_cpu_ms",
     "sh_fit": "info_sh_fit_ms",
+    "sh_fit_cpu": "info_sh_fit_cpu_ms",
 }
 STATS = ("p50", "p95", "max")
 # axis -> (x column, metrics to fit); one curve per (axis, variant, scenario, metric, stat)
 CURVES = {
-    "obstacles": ("n_obstacles", ("plan", "plan_cpu")),
-    "rays": ("x", ("erosion", "sh_fit", "plan")),
-    "sh_order": ("x", ("erosion", "sh_fit", "solve", "plan")),
-    "horizon": ("x", ("solve", "solve_cpu", "plan")),
+    "obstacles": ("n_obstacles", ("plan_cpu", "plan")),
+    "rays": ("x", ("erosion_cpu", "sh_fit_cpu", "plan_cpu", "erosion", "sh_fit", "plan")),
+    "sh_order": ("x", ("erosion_cpu", "sh_fit_cpu", "solve_cpu", "plan_cpu", "plan")),
+    "horizon": ("x", ("solve_cpu", "plan_cpu", "solve", "plan")),
 }
 
 

@@ -95,15 +95,26 @@ def plot_obstacles(curves: dict, out: Path) -> list[Path]:
     for scen in scenarios:
         groups = {v: rows for (a, v, s), rows in curves.items() if a == "obstacles" and s == scen}
         colors = _color_map(list(groups))
-        fig, axes = plt.subplots(1, 4, figsize=(20, 4.6))
-        for ax, stat in zip(axes[:3], ("p50", "p95", "max"), strict=True):
-            for v, rows in groups.items():
-                x = [r["n_obstacles"] for r in rows]
-                _loglog(ax, x, [r[f"plan_{stat}"] for r in rows], v, colors[v], _style(v))
-            _finish(
-                ax, "obstacles in the scenario", "planning step (ms, wall)", f"{scen}: plan {stat}"
-            )
-        _success(axes[3], groups, colors.get, "n_obstacles", "obstacles in the scenario")
+        fig, axes = plt.subplots(2, 4, figsize=(20, 9.2))
+        for row, (metric, clock) in enumerate((("plan_cpu", "CPU"), ("plan", "wall"))):
+            for ax, stat in zip(axes[row, :3], ("p50", "p95", "max"), strict=True):
+                for v, rows in groups.items():
+                    x = [r["n_obstacles"] for r in rows]
+                    y = [r[f"{metric}_{stat}"] for r in rows]
+                    _loglog(ax, x, y, v, colors[v], _style(v))
+                ylabel = f"planning step (ms, {clock})"
+                _finish(ax, "obstacles in the scenario", ylabel, f"{scen}: {clock} {stat}")
+        _success(axes[0, 3], groups, colors.get, "n_obstacles", "obstacles in the scenario")
+        axes[1, 3].axis("off")
+        axes[1, 3].text(
+            0,
+            0.5,
+            "CPU: the planner thread's CPU time\n(robust to other load).\n"
+            "wall: the harness's clock around predict()\n(counts time other processes\n"
+            "held the core on the shared machine).\nDashed: lidar-clustered obstacles.",
+            fontsize=10,
+            va="center",
+        )
         fig.suptitle(f"{scen}: planning time against obstacle count (label: exponent ± s.e.)")
         paths.append(_save(fig, out / f"obstacles_{scen.lower()}.png"))
     return paths
@@ -122,7 +133,7 @@ def _axis_figure(curves, axis: str, metrics, xlabel: str, out: Path, gap_rows=No
             for stat, ls, mk in (("p50", "-", "o"), ("p95", ":", "^")):
                 y = [r[f"{metric}_{stat}"] for r in rows]
                 _loglog(ax, x, y, f"{name} {stat}", colors[name], ls, mk)
-        _finish(ax, xlabel, "ms (wall)", title)
+        _finish(ax, xlabel, "ms", title)
     ax_s = axes[len(metrics)]
     _success(ax_s, {f"{v} / {s}": r for (v, s), r in groups.items()}, colors.get, "x", xlabel)
     levels = sorted({r["x"] for rows in groups.values() for r in rows})
@@ -155,14 +166,22 @@ def _axis_figure(curves, axis: str, metrics, xlabel: str, out: Path, gap_rows=No
 def plot_axes(curves: dict, out: Path) -> list[Path]:
     paths = []
     if any(a == "rays" for a, _, _ in curves):
-        metrics = [("erosion", "SH erosion"), ("sh_fit", "SH fit (QP)"), ("plan", "planning step")]
+        metrics = [
+            ("erosion_cpu", "SH erosion (CPU)"),
+            ("sh_fit_cpu", "SH fit, QP (CPU)"),
+            ("plan_cpu", "planning step (CPU)"),
+        ]
         paths.append(_axis_figure(curves, "rays", metrics, "lidar rays", out))
     if any(a == "sh_order" for a, _, _ in curves):
-        metrics = [("erosion", "SH erosion"), ("sh_fit", "SH fit (QP)"), ("solve", "MPC solve")]
+        metrics = [
+            ("erosion_cpu", "SH erosion (CPU)"),
+            ("sh_fit_cpu", "SH fit, QP (CPU)"),
+            ("solve_cpu", "MPC solve (CPU)"),
+        ]
         gap = next((rows for (a, _, _), rows in curves.items() if a == "gap"), None)
         paths.append(_axis_figure(curves, "sh_order", metrics, "SH degree L", out, gap))
     if any(a == "horizon" for a, _, _ in curves):
-        metrics = [("solve", "MPC solve"), ("plan", "planning step")]
+        metrics = [("solve_cpu", "MPC solve (CPU)"), ("plan_cpu", "planning step (CPU)")]
         paths.append(_axis_figure(curves, "horizon", metrics, "horizon knots", out))
     return paths
 

@@ -71,9 +71,12 @@ def _success(r) -> str:
 
 def _obstacle_section(groups, fits) -> list[str]:
     md = ["## Planning step against obstacle count", ""]
-    md += ["Wall-clock ms of `predict`, all steps of all seeds pooled per level; CPU = the"]
-    md += ["planner thread's CPU time. Exponent b of ms ∝ count^b: estimate ± s.e. [95% CI].", ""]
-    head = ["scenario", "planner", "obstacles", "success", "p50", "p95", "max", "CPU p50"]
+    md += ["Per planning step (ms), all steps of all seeds pooled per level: CPU = the planner"]
+    md += ["thread's CPU time, wall = the harness's wall clock around `predict` (also counts the"]
+    md += ["time other processes held the core). Exponent b of ms ∝ count^b: estimate ± s.e."]
+    md += ["[95% CI].", ""]
+    head = ["scenario", "planner", "obstacles", "success", "CPU p50", "CPU p95", "CPU max"]
+    head += ["wall p50", "wall p95", "wall max"]
     rows, frows = [], []
     for (axis, v, s), lv in groups.items():
         if axis != "obstacles":
@@ -81,15 +84,17 @@ def _obstacle_section(groups, fits) -> list[str]:
         for r in lv:
             rows.append(
                 [s, v, r["n_obstacles"], _success(r)]
-                + [r["plan_p50"], r["plan_p95"], r["plan_max"], r["plan_cpu_p50"]]
+                + [r[f"plan_cpu_{t}"] for t in ("p50", "p95", "max")]
+                + [r[f"plan_{t}"] for t in ("p50", "p95", "max")]
             )
-        frows.append([s, v] + [_fit_text(fits, axis, v, s, f"plan_{t}") for t in ("p50", "p95")])
-        frows[-1] += [_fit_text(fits, axis, v, s, m) for m in ("plan_max", "plan_cpu_p50")]
+        metrics = [f"plan_cpu_{t}" for t in ("p50", "p95", "max")] + ["plan_p50", "plan_p95"]
+        frows.append([s, v] + [_fit_text(fits, axis, v, s, m) for m in metrics])
     if not rows:
         return []
     md += _md_table(head, rows)
     md += ["Exponents:", ""]
-    md += _md_table(["scenario", "planner", "b (p50)", "b (p95)", "b (max)", "b (CPU p50)"], frows)
+    fh = ["scenario", "planner", "b (CPU p50)", "b (CPU p95)", "b (CPU max)", "b (wall p50)"]
+    md += _md_table(fh + ["b (wall p95)"], frows)
     return md
 
 
@@ -181,10 +186,14 @@ def write_report(out_dir: str | os.PathLike, dest: str | os.PathLike | None = No
         fits,
         "rays",
         "SH fit, erosion and success against lidar rays",
-        ["erosion", "sh_fit", "plan"],
+        ["erosion_cpu", "sh_fit_cpu", "plan_cpu", "plan"],
     )
     md += _axis_section(
-        groups, fits, "sh_order", "Against SH degree L", ["erosion", "sh_fit", "solve", "plan"]
+        groups,
+        fits,
+        "sh_order",
+        "Against SH degree L",
+        ["erosion_cpu", "sh_fit_cpu", "solve_cpu", "plan_cpu"],
     )
     md += _gap_section(groups)
     md += _axis_section(
@@ -192,7 +201,7 @@ def write_report(out_dir: str | os.PathLike, dest: str | os.PathLike | None = No
         fits,
         "horizon",
         "Against horizon knots (fixed horizon length)",
-        ["solve", "solve_cpu", "plan"],
+        ["solve_cpu", "plan_cpu", "solve", "plan"],
     )
     md += _env_section(env, env_fits)
     md += [f"![{p.stem}](plots/{p.name})" for p in figs] + [""]

@@ -102,8 +102,10 @@ class SHConstraint:
             "region_n_infeasible": int(getattr(region, "n_infeasible", 0)),
             "region_n_invalid": int(getattr(region, "n_invalid", 0)),
         }
-        # wall-clock ms of the fit's two parts: erosion (`free_distances`) and the QP fit
-        for key, name in (("preprocess_ms", "sh_erosion_ms"), ("fit_ms", "sh_fit_ms")):
-            if key in times:
-                out[name] = float(times[key])
+        # ms of the fit's two parts, erosion (`free_distances`) and the QP fit: wall clock
+        # and this thread's CPU time
+        for part, name in (("preprocess", "sh_erosion"), ("fit", "sh_fit")):
+            for clock in ("", "_cpu"):
+                if f"{part}{clock}_ms" in times:
+                    out[f"{name}{clock}_ms"] = float(times[f"{part}{clock}_ms"])
         return out

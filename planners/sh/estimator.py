@@ -328,13 +328,14 @@ class SHFreeSpace:
         n_bad: int,
         rotation: np.ndarray | None = None,
     ) -> SHRegion:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         pre = self.free_distances(directions, ranges, rotation)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.thread_time()
         n_invalid = n_bad + pre.n_invalid
         info: dict[str, Any] = {"solver": self.solver.value, "method": self.method.value}
         if pre.directions.shape[0] == 0:
             info["preprocess_ms"] = (t1 - t0) * 1e3
+            info["preprocess_cpu_ms"] = (c1 - c0) * 1e3
             return SHRegion.sphere(
                 self.order, 0.0, FitStatus.DEGENERATE, n_invalid=n_invalid, info=info, scan=pre
             )
@@ -350,6 +351,7 @@ class SHFreeSpace:
         )
         if bad.any():
             info["preprocess_ms"] = (t1 - t0) * 1e3
+            info["preprocess_cpu_ms"] = (c1 - c0) * 1e3
             return SHRegion.sphere(
                 self.order,
                 0.0,
@@ -367,8 +369,11 @@ class SHFreeSpace:
         x, rounds = self.lsq.solve(pat.basis, d, upper, pat.buckets)
         if x is not None and rotation is not None:
             x = sh_rotation(self.order, rotation) @ x
+        # wall clock and this thread's CPU time (robust to other load) of both parts
         info["preprocess_ms"] = (t1 - t0) * 1e3
+        info["preprocess_cpu_ms"] = (c1 - c0) * 1e3
         info["fit_ms"] = (time.perf_counter() - t1) * 1e3
+        info["fit_cpu_ms"] = (time.thread_time() - c1) * 1e3
         kw = dict(
             n_invalid=n_invalid,
             n_infeasible=int(bad.sum()),

@@ -126,6 +126,7 @@ def test_tiny_grid_runs_end_to_end_resumes_and_reports(tmp_path, capsys):
         assert float(r["plan_p50"]) > 0 and float(r["plan_cpu_p50"]) > 0
         if r["variant"] == "sh-mpc":  # the SH erosion and fit times reach the tables
             assert float(r["erosion_p50"]) > 0 and float(r["sh_fit_p50"]) > 0
+            assert float(r["erosion_cpu_p50"]) > 0 and float(r["sh_fit_cpu_p50"]) > 0
     # the trajectories hold the per-step series the statistics were pooled from
     rays_cell = next(
         c for c in cells(dataclasses.replace(TINY_GRID, time_limit_s=1.0)) if c.axis is Axis.RAYS
