@@ -73,7 +73,7 @@ def _success(ax, groups, color_of, xcol: str, xlabel: str, log_x: bool = True) -
         lo = np.array([r["success_ci_low"] for r in rows], float)
         hi = np.array([r["success_ci_high"] for r in rows], float)
         ax.plot(x, rate, marker="o", ls=_style(name), color=color_of(name), label=name)
-        ax.fill_between(x, lo, hi, color=color_of(name), alpha=0.08)
+        ax.fill_between(x, lo, hi, color=color_of(name), alpha=0.04)
     if log_x:
         ax.set_xscale("log")
         _plain_ticks(ax)
