@@ -7,11 +7,11 @@ per-step time series pooled over the cell's episodes:
 | metric | trajectory key | what |
 |---|---|---|
 | plan | plan_ms | wall clock of `predict` (the harness's planning time) |
-| plan_cpu | cpu_stage_total_ms | the planner thread's CPU time for the step |
-| solve, solve_cpu | stage_solve_ms, cpu_stage_solve_ms | the MPC solve, wall and CPU |
-| fit_cpu | cpu_stage_fit_ms | the constraint parameters (SH: erosion + fit), CPU |
-| erosion, erosion_cpu | info_sh_erosion_ms, info_sh_erosion_cpu_ms | SH: erosion |
-| sh_fit, sh_fit_cpu | info_sh_fit_ms, info_sh_fit_cpu_ms | SH: constrained LSQ fit |
+| plan_cpu | extra_cpu_total_ms | the planner thread's CPU time for the step |
+| solve, solve_cpu | stage_solve_ms, extra_cpu_solve_ms | the MPC solve, wall and CPU |
+| fit_cpu | extra_cpu_fit_ms | the constraint parameters (SH: erosion + fit), CPU |
+| erosion, erosion_cpu | extra_sh_erosion_ms, extra_sh_erosion_cpu_ms | SH: erosion |
+| sh_fit, sh_fit_cpu | extra_sh_fit_ms, extra_sh_fit_cpu_ms | SH: constrained LSQ fit |
 
 CPU time (`time.thread_time` of the planner's thread) is what the fits are read from on a
 shared machine: wall clock there also counts the time other processes held the core.
@@ -36,16 +36,19 @@ from evaluation.results_io import load_trajectory, read_episodes, trajectory_pat
 from evaluation.scaling.fit import power_law
 from evaluation.scaling.run import MANIFEST
 
+# metric -> trajectory key (`evaluation.rollout`: "stage_<name>" from the record's
+# `timings_ms()`, "extra_<name>" from its `extra_timings_ms()`), then the key the same
+# series had before the planner contract (`planners.protocol`), so older runs still read
 SERIES = {
-    "plan": "plan_ms",
-    "plan_cpu": "cpu_stage_total_ms",
-    "solve": "stage_solve_ms",
-    "solve_cpu": "cpu_stage_solve_ms",
-    "fit_cpu": "cpu_stage_fit_ms",
-    "erosion": "info_sh_erosion_ms",
-    "erosion_cpu": "info_sh_erosion_cpu_ms",
-    "sh_fit": "info_sh_fit_ms",
-    "sh_fit_cpu": "info_sh_fit_cpu_ms",
+    "plan": ("plan_ms",),
+    "plan_cpu": ("extra_cpu_total_ms", "cpu_stage_total_ms"),
+    "solve": ("stage_solve_ms",),
+    "solve_cpu": ("extra_cpu_solve_ms", "cpu_stage_solve_ms"),
+    "fit_cpu": ("extra_cpu_fit_ms", "cpu_stage_fit_ms"),
+    "erosion": ("extra_sh_erosion_ms", "info_sh_erosion_ms"),
+    "erosion_cpu": ("extra_sh_erosion_cpu_ms", "info_sh_erosion_cpu_ms"),
+    "sh_fit": ("extra_sh_fit_ms", "info_sh_fit_ms"),
+    "sh_fit_cpu": ("extra_sh_fit_cpu_ms", "info_sh_fit_cpu_ms"),
 }
 STATS = ("p50", "p95", "max")
 # axis -> (x column, metrics to fit); one curve per (axis, variant, scenario, metric, stat)
@@ -73,8 +76,9 @@ def _pooled(out_dir: Path, rows: list[dict[str, Any]]) -> tuple[dict[str, list],
             continue
         t = load_trajectory(path)
         counts.append(len(json.loads(str(t["obstacles_json"]))))
-        for name, key in SERIES.items():
-            if key in t:
+        for name, keys in SERIES.items():
+            key = next((k for k in keys if k in t), None)
+            if key is not None:
                 series[name].append(np.asarray(t[key], dtype=float))
     return series, counts
 

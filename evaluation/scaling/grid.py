@@ -5,9 +5,9 @@ Each axis varies one amount of work and holds the rest at the defaults:
 - OBSTACLES: Forest and Clutter `density` levels (x = obstacle count of the scenario);
   every MPC planner variant (`Variant`, e.g. `ellipsoid-mpc@lidar`).
 - RAYS: the lidar's Fibonacci ray count (`LidarConfig.n_rays`), SH planner.
-- SH_ORDER: the SH degree L (`SHMPCConfig.sh_order`), SH planner.
+- SH_ORDER: the SH degree L (planner config `sh.order`), SH planner.
 - GAP: NarrowGap gap widths at each SH order (x = L; the smallest passable gap).
-- HORIZON: MPC knots (`steps`) at a fixed horizon length (s) (`horizon`).
+- HORIZON: MPC knots (`mpc.steps`) at a fixed horizon length (s) (`mpc.horizon`).
 
 A `Cell` is one (axis, variant, level): one sweep directory under the output root,
 `<out>/<axis>/<variant>/<level>/`, resumable like any sweep (`evaluation.sweep`). One
@@ -50,7 +50,8 @@ SOURCE_SUFFIXES = ("oracle", "lidar")
 class Variant:
     """A planner run under its own label: a registered name plus keyword config.
 
-    `parse_variant("ellipsoid-mpc@lidar")` is `ellipsoid-mpc` with `{"source": "lidar"}`;
+    `parse_variant("ellipsoid-mpc@lidar")` is `ellipsoid-mpc` with
+    `{"perception.kind": "lidar"}` (dotted planner-config keys, `planners.config`);
     a bare name is the registered planner with its defaults. `config` is JSON text, so the
     variant stays hashable and picklable.
     """
@@ -65,7 +66,8 @@ class Variant:
 
 
 def parse_variant(text: str) -> Variant:
-    """ "name" or "name@source" (source in `SOURCE_SUFFIXES`, for the ellipsoid planners)."""
+    """ "name" or "name@source" (source in `SOURCE_SUFFIXES`: the ellipsoid planners'
+    `perception.kind`)."""
     import planners
 
     name, sep, source = str(text).strip().partition("@")
@@ -80,7 +82,7 @@ def parse_variant(text: str) -> Variant:
         raise ScalingError(
             f"variant {text!r}: source must be one of {', '.join(SOURCE_SUFFIXES)}, got {source!r}"
         )
-    return Variant(f"{name}@{source}", name, json.dumps({"source": source}))
+    return Variant(f"{name}@{source}", name, json.dumps({"perception.kind": source}))
 
 
 def _levels(name: str, values: Any, kind: type, minimum: float) -> tuple:
@@ -215,13 +217,13 @@ def cells(grid: ScalingGrid, axes: tuple[Axis, ...] | None = None) -> list[Cell]
         elif axis is Axis.SH_ORDER:
             for scen in grid.closed_loop_scenarios:
                 for order in grid.sh_orders:
-                    cfg = _config(grid, sh, {"sh_order": order})
+                    cfg = _config(grid, sh, {"sh.order": order})
                     specs = _specs(sh, [resolve_scenario(scen)], grid.seeds, cfg)
                     out.append(Cell(axis, sh, scen, order, specs))
         elif axis is Axis.GAP:
             for order in grid.sh_orders:
                 refs = [resolve_scenario(gap_label(g, 1.0)) for g in grid.gap_widths]
-                cfg = _config(grid, sh, {"sh_order": order})
+                cfg = _config(grid, sh, {"sh.order": order})
                 out.append(
                     Cell(axis, sh, "NarrowGap", order, _specs(sh, refs, grid.gap_seeds, cfg))
                 )
@@ -230,7 +232,7 @@ def cells(grid: ScalingGrid, axes: tuple[Axis, ...] | None = None) -> list[Cell]
                 v = parse_variant(text)
                 for scen in grid.closed_loop_scenarios:
                     for n in grid.horizon_steps:
-                        cfg = _config(grid, v, {"steps": n, "horizon": grid.horizon_s})
+                        cfg = _config(grid, v, {"mpc.steps": n, "mpc.horizon": grid.horizon_s})
                         specs = _specs(v, [resolve_scenario(scen)], grid.seeds, cfg)
                         out.append(Cell(axis, v, scen, n, specs))
     return out

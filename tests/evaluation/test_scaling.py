@@ -59,7 +59,7 @@ def test_variants_and_axes_are_validated_with_the_valid_names():
     assert (v.label, v.planner, v.config) == (
         "ellipsoid-mpc@lidar",
         "ellipsoid-mpc",
-        {"source": "lidar"},
+        {"perception.kind": "lidar"},
     )
     assert parse_variant("sh-mpc").config == {}
     with pytest.raises(ScalingError, match="registered: .*sh-mpc"):
@@ -88,16 +88,27 @@ def test_default_grid_covers_the_issue_ranges():
     assert len(cs) == len(g.obstacle_variants) * sum(len(v) for _, v in g.densities)
     assert len({c.directory for c in cells(g)}) == len(cells(g))  # one directory per cell
     horizon = cells(g, (Axis.HORIZON,))
-    assert {c.episodes[0].config.planner_config["horizon"] for c in horizon} == {g.horizon_s}
+    assert {c.episodes[0].config.planner_config["mpc.horizon"] for c in horizon} == {g.horizon_s}
 
 
 def test_stage_times_keep_wall_cpu_and_info_times():
-    rec = {"solve_ms": 2.0, "cpu_ms": {"total": 3.0}, "info": {"sh_fit_ms": 1.5, "x": 1}}
-    assert _stage_times(rec) == {
-        "stage_solve_ms": 2.0,
-        "cpu_stage_total_ms": 3.0,
-        "info_sh_fit_ms": 1.5,
-    }
+    from planners.mpc.planner import StepRecord
+
+    rec = StepRecord(
+        step=0,
+        time=0.0,
+        solver="sqp",
+        iterations=1,
+        violation=0.0,
+        command=np.zeros(3),
+        solve_ms=2.0,
+        cpu_ms={"total": 3.0},
+        info={"sh_fit_ms": 1.5, "region_status": "ok", "flag_ms": True},
+    )
+    t = _stage_times(rec)
+    assert t["stage_solve_ms"] == 2.0 and t["stage_total_ms"] == 0.0
+    assert t["extra_cpu_total_ms"] == 3.0 and t["extra_sh_fit_ms"] == 1.5
+    assert not any("region_status" in k or "flag" in k for k in t)
 
 
 def _read_csv(path: Path) -> list[dict[str, str]]:
@@ -132,7 +143,7 @@ def test_tiny_grid_runs_end_to_end_resumes_and_reports(tmp_path, capsys):
         c for c in cells(dataclasses.replace(TINY_GRID, time_limit_s=1.0)) if c.axis is Axis.RAYS
     )
     t = load_trajectory(trajectory_path(out / rays_cell.directory, "sh-mpc", "Forest", 0))
-    assert t["info_sh_erosion_ms"].shape == t["plan_ms"].shape == (10,)
+    assert t["extra_sh_erosion_cpu_ms"].shape == t["plan_ms"].shape == (10,)
 
     fits = _read_csv(out / "fits.csv")
     assert {f["axis"] for f in fits} == {"obstacles", "rays", "sh_order", "horizon"}
