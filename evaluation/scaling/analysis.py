@@ -179,8 +179,8 @@ def fit_rows(levels: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def env_fit_rows(env: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Power laws of env step time against obstacle count (per scenario, default rays) and
-    against rays (the ray-count levels)."""
+    """Power laws of env step time (process CPU, and wall p50) against obstacle count (per
+    scenario, 1024 rays) and against rays (the ray-count levels)."""
     out = []
     groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in env:
@@ -192,13 +192,13 @@ def env_fit_rows(env: list[dict[str, Any]]) -> list[dict[str, Any]]:
         if xcol == "n_obstacles":
             rows = [r for r in rows if r["n_rays"] == 1024]
         x = [r[xcol] for r in rows]
-        for s in ("p50", "p95"):
-            f = power_law(x, [r["step_wall_ms"][s] for r in rows])
+        for clock, s in (("cpu", "p50"), ("cpu", "p95"), ("wall", "p50")):
+            f = power_law(x, [r[f"step_{clock}_ms"][s] for r in rows])
             out.append(
                 {
                     "scenario": scen,
                     "x": xcol,
-                    "metric": f"step_wall_{s}",
+                    "metric": f"step_{clock}_{s}",
                     "exponent": f.exponent,
                     "stderr": f.stderr,
                     "ci95_low": f.ci95[0],

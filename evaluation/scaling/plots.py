@@ -204,9 +204,9 @@ def plot_env(env: list[dict[str, Any]], out: Path) -> Path | None:
         for rows, ax, xcol in ((dens, axes[0], "n_obstacles"), (rays, axes[1], "n_rays")):
             for stat, ls in (("p50", "-"), ("p95", ":")):
                 x = [r[xcol] for r in rows]
-                y = [r["step_wall_ms"][stat] for r in rows]
+                y = [r["step_cpu_ms"][stat] for r in rows]
                 _loglog(ax, x, y, f"{s} {stat}", colors[s], ls)
-    _finish(axes[0], "obstacles in the scenario", "env step (ms, wall)", "1024 rays")
-    _finish(axes[1], "lidar rays", "env step (ms, wall)", "default density")
+    _finish(axes[0], "obstacles in the scenario", "env step (ms, process CPU)", "1024 rays")
+    _finish(axes[1], "lidar rays", "env step (ms, process CPU)", "default density")
     fig.suptitle("PyBullet env step (24 physics steps + 1 lidar scan)")
     return _save(fig, out / "env_step.png")

@@ -143,11 +143,12 @@ def _env_section(env, env_fits) -> list[str]:
     md = ["## Env step time (PyBullet env)", ""]
     rows = [
         [r["backend"], r["scenario"], _density(r), r["n_obstacles"], r["n_rays"]]
-        + [r["step_wall_ms"]["p50"], r["step_wall_ms"]["p95"], r["step_cpu_ms"]["p50"]]
+        + [r["step_cpu_ms"]["p50"], r["step_cpu_ms"]["p95"], r["step_wall_ms"]["p50"]]
         for r in sorted(env, key=lambda r: (r["scenario"], r["n_rays"], r["n_obstacles"]))
     ]
     md += _md_table(
-        ["backend", "scenario", "density", "obstacles", "rays", "p50", "p95", "CPU p50"], rows
+        ["backend", "scenario", "density", "obstacles", "rays", "CPU p50", "CPU p95", "wall p50"],
+        rows,
     )
     frows = [
         [
