@@ -208,5 +208,10 @@ def plot_env(env: list[dict[str, Any]], out: Path) -> Path | None:
                 _loglog(ax, x, y, f"{s} {stat}", colors[s], ls)
     _finish(axes[0], "obstacles in the scenario", "env step (ms, process CPU)", "1024 rays")
     _finish(axes[1], "lidar rays", "env step (ms, process CPU)", "default density")
+    rays = sorted({r["n_rays"] for r in env if r["density"] is None})
+    if rays:  # the ray counts themselves as ticks
+        axes[1].set_xticks(rays)
+        axes[1].xaxis.set_major_formatter(_PLAIN)
+        axes[1].xaxis.set_minor_locator(NullLocator())
     fig.suptitle("PyBullet env step (24 physics steps + 1 lidar scan)")
     return _save(fig, out / "env_step.png")
