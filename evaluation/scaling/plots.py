@@ -81,10 +81,10 @@ def _success(ax, groups, color_of, xcol: str, xlabel: str, log_x: bool = True) -
     _finish(ax, xlabel, "success rate (95% Wilson band)", "closed-loop success", log=False)
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig, path: Path, dpi: int = 100) -> Path:
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
 
@@ -116,7 +116,7 @@ def plot_obstacles(curves: dict, out: Path) -> list[Path]:
             va="center",
         )
         fig.suptitle(f"{scen}: planning time against obstacle count (label: exponent ± s.e.)")
-        paths.append(_save(fig, out / f"obstacles_{scen.lower()}.png"))
+        paths.append(_save(fig, out / f"obstacles_{scen.lower()}.png", dpi=80))  # 8 panels
     return paths
 
 
