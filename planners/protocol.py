@@ -14,8 +14,9 @@ Two members are optional, and the harness (`evaluation.rollout`) uses them only 
 - `reset()`: called after each `env.reset`, before the episode's first `predict`, to
   forget per-episode state (plans, warm starts, perception memory).
 - `last_record`: a `StepRecord` (or None) describing the latest `predict` call. The
-  harness reads exactly its fields: the stage timings (`timings_ms()`), `success`,
-  `fallback`, `status` and `error`. Planners may subclass it to add their own fields.
+  harness reads exactly its fields: the stage timings (`timings_ms()`) and further
+  timings (`extra_timings_ms()`), `success`, `fallback`, `status` and `error`. Planners
+  may subclass it to add their own fields.
 """
 
 from __future__ import annotations
@@ -57,7 +58,9 @@ class StepRecord:
         error: the text of an exception the planner caught and turned into a safe action
         ("" when none).
     Stage timings come from `timings_ms()`: {stage name ending in "_ms": milliseconds}
-    (wall clock); the base record has none.
+    (wall clock; the stages of one step); `extra_timings_ms()` gives further per-step
+    timings in ms that are not stages of that sum (e.g. CPU times of the stages, parts of
+    a stage); the harness saves both per step. The base record has neither.
     """
 
     success: bool = True
@@ -67,6 +70,10 @@ class StepRecord:
 
     def timings_ms(self) -> dict[str, float]:
         """Wall-clock time (ms) of each stage of the step, keyed "<stage>_ms"."""
+        return {}
+
+    def extra_timings_ms(self) -> dict[str, float]:
+        """Further timings (ms) of the step that are not stages, keyed "<name>_ms"."""
         return {}
 
     @property

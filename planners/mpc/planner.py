@@ -138,11 +138,26 @@ class StepRecord(BaseStepRecord):
             "total_ms": self.total_ms,
         }
 
+    def extra_timings_ms(self) -> dict[str, float]:
+        """The stages' CPU times as "cpu_<stage>_ms", and the "*_ms" numbers of `info`
+        (the constraint factories' own, e.g. "sh_erosion_ms", "sh_fit_cpu_ms")."""
+        out = {f"cpu_{k}_ms": float(v) for k, v in self.cpu_ms.items()}
+        out.update({k: float(v) for k, v in self.info.items() if _is_ms(k, v)})
+        return out
+
     def as_dict(self) -> dict:
         d = asdict(self)
         d["command"] = self.command.tolist()
         d["plan"] = None if self.plan is None else self.plan.tolist()
         return d
+
+
+def _is_ms(key: str, value: Any) -> bool:
+    return (
+        key.endswith("_ms")
+        and isinstance(value, (int, float, np.integer, np.floating))
+        and not isinstance(value, bool)
+    )
 
 
 @dataclass
