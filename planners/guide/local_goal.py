@@ -1,0 +1,75 @@
+"""The guided local-goal rule: the farthest guide-path point inside the current free region.
+
+    q = the last point of the guide path (drone -> goal, world frame) with
+        |q - p| <= r(u) - margin,  u = (q - p) / |q - p|
+    local goal = goal                 if q is the goal
+               = p + L * u            otherwise, L = max(|q - p|, |goal - p|)
+
+r(u) is the free region's radius (m) in direction u around the measurement position p: SH-MPC's
+star-convex region, or, for planners without one, the eroded free distance of the lidar ray
+nearest u (`ray_radius`). Since the region is star-shaped about p, q is reachable in a straight
+line inside it; keeping the goal's distance (like `planners.mpc.local_goal`) keeps the cost's
+pull as strong as without the guide. Returns None when no path point is inside the region (the
+caller then falls back to `planners.mpc.local_goal`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["guided_local_goal", "ray_radius"]
+
+
+def guided_local_goal(
+    position: np.ndarray,
+    goal: np.ndarray,
+    path: np.ndarray,
+    radius: Callable[[np.ndarray], np.ndarray],
+    margin: float = 0.05,
+    min_distance: float = 1e-6,
+) -> np.ndarray | None:
+    """The local goal (3,) world m from the guide path, or None (see the module docstring).
+
+    position, goal: (3,) world (m). path: (m, 3) world points (m) from near the drone to the
+    goal, in order. radius: maps unit directions (k, 3) (world-aligned) to the region's
+    radius (k,) in m. margin (m): a point counts as inside only this far within the boundary.
+    Points closer than `min_distance` (m) to the drone count as inside.
+    """
+    p0 = np.asarray(position, dtype=float).reshape(3)
+    g = np.asarray(goal, dtype=float).reshape(3)
+    pts = np.asarray(path, dtype=float).reshape(-1, 3)
+    if pts.shape[0] == 0:
+        return None
+    rel = pts - p0
+    dist = np.linalg.norm(rel, axis=1)
+    far = dist > min_distance
+    inside = ~far
+    if far.any():
+        r = np.asarray(radius(rel[far] / dist[far, None]), dtype=float).reshape(-1)
+        inside[far] = dist[far] <= r - margin
+    cand = np.flatnonzero(inside & far)
+    if cand.size == 0:
+        return None
+    last = int(cand[-1])
+    q = pts[last]
+    if np.linalg.norm(q - g) < 1e-9:
+        return g.copy()
+    u = rel[last] / dist[last]
+    length = max(float(dist[last]), float(np.linalg.norm(g - p0)))
+    return p0 + length * u
+
+
+def ray_radius(directions: np.ndarray, free: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """A region radius from per-ray free distances: r(u) = free distance (m) of the ray whose
+    direction (world-aligned unit vectors (n, 3)) is nearest u."""
+    dirs = np.asarray(directions, dtype=float).reshape(-1, 3)
+    f = np.asarray(free, dtype=float).reshape(-1)
+    if f.shape[0] != dirs.shape[0]:
+        raise ValueError(f"need one free distance per direction, got {f.shape} for {dirs.shape}")
+
+    def radius(u: np.ndarray) -> np.ndarray:
+        return f[np.argmax(np.asarray(u, dtype=float).reshape(-1, 3) @ dirs.T, axis=1)]
+
+    return radius
