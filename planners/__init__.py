@@ -9,6 +9,7 @@ from planners.registry import distinct, make, register, registered
 
 register("sh-mpc", "planners.sh_mpc:make_sh_mpc")
 register("sh-mpc-moving", "planners.sh_mpc:make_sh_mpc_moving")
+register("sh-mpc-guided", "planners.sh_mpc:make_sh_mpc_guided")
 
 __all__ = ["distinct", "make", "register", "registered"]
 

@@ -37,6 +37,7 @@ from planners.ellipsoid.constraints import (
 )
 from planners.ellipsoid.geometry import FACE_SETS, Inflation
 from planners.ellipsoid.sources import EllipsoidSource, LidarClustering, SourceKind
+from planners.guide import guided_local_goal, ray_radius
 from planners.mpc.constraints import BoundsConstraint
 from planners.mpc.local_goal import LocalGoalConfig, ScanFreeDistances, local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -163,13 +164,22 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
                 self._goal_rule.margin_scale,
             )
 
-    def _local_goal(self, ctx) -> np.ndarray:
-        """SH-MPC's lidar local goal (`planners.mpc.local_goal`), or the goal when off or
+    def _local_goal(self, ctx, mem, rec) -> np.ndarray:
+        """With the guide (config `guide`): the farthest guide-path point inside the eroded
+        lidar free space (`planners.guide.ray_radius`). Otherwise, or when no path point is
+        inside: SH-MPC's lidar local goal (`planners.mpc.local_goal`); the goal when off or
         when the step has no raw scan."""
         if self._scan_free is None or ctx.ranges is None:
             return ctx.goal
         dirs, free = self._scan_free(ctx.ranges, ctx.rotation)
         rule = self._goal_rule
+        if mem.guide_step is not None:
+            lg = guided_local_goal(
+                ctx.x0[:3], ctx.goal, mem.guide_step.path, ray_radius(dirs, free), rule.margin
+            )
+            rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
+            if lg is not None:
+                return lg
         return local_goal(ctx.x0[:3], ctx.goal, dirs, free, rule.scale, rule.margin)
 
     @property

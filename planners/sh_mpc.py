@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.guide import guided_local_goal
 from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -186,15 +187,24 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         rec.info["escape_free"] = free
         return speed * direction
 
-    def _local_goal(self, ctx):
-        """The shared lidar local-goal rule (`planners.mpc.local_goal`) on the fit's own
-        erosion (`region.scan`, no second pass over the rays), with the region's radius as
-        the free distance towards the goal."""
+    def _local_goal(self, ctx, mem, rec):
+        """With the guide: the farthest guide-path point inside the SH region
+        (`planners.guide.guided_local_goal`). Otherwise, or when no path point is inside: the
+        shared lidar local-goal rule (`planners.mpc.local_goal`) on the fit's own erosion
+        (`region.scan`, no second pass over the rays), with the region's radius as the free
+        distance towards the goal."""
         region = self.sh_constraint.last_region
         free = None if region is None else region.scan
         if not self.config.local_goal or free is None or free.directions.shape[0] == 0:
             return ctx.goal
         p0 = np.asarray(ctx.x0[:3], dtype=float)
+        if mem.guide_step is not None and region.ok:
+            lg = guided_local_goal(
+                p0, ctx.goal, mem.guide_step.path, region.radius, self.config.constraint_margin
+            )
+            rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
+            if lg is not None:
+                return lg
         rel = ctx.goal - p0
         dist = float(np.linalg.norm(rel))
         if dist < 1e-9:
@@ -226,6 +236,13 @@ def make_sh_mpc(env: Any, **config: Any) -> SHMPCPlanner:
 
 # The built-in Dynamic scenario's default top obstacle speed (`DynamicParams.speed_max`).
 MOVING_OBSTACLE_SPEED = 0.8  # m/s
+
+
+def make_sh_mpc_guided(env: Any, **config: Any) -> SHMPCPlanner:
+    """Factory registered as "sh-mpc-guided": SH-MPC with the voxel map and guide path
+    (`MPCPlannerConfig.guide`; pass guide={...} to override `GuideConfig` fields)."""
+    config.setdefault("guide", True)
+    return make_sh_mpc(env, **config)
 
 
 def make_sh_mpc_moving(env: Any, **config: Any) -> SHMPCPlanner:

@@ -3,7 +3,7 @@
 Per decision step (`Guide.step`): the scan's hits go into the map (`VoxelMap`, world frame,
 bounded by the flight volume); the path from the drone's cell to the goal is read off the
 last search's successor field (`GridSearch`); a new search runs when there is none yet, when
-the goal's cell or the flight volume changed, every `replan_every` steps, when a cell the scan
+the goal moved by more than a cell or the flight volume changed, every `replan_every` steps, when a cell the scan
 just marked occupied lies within the inflation of the current path (blocked), or when the
 drone's cell has no way to the goal on the last search. The output is plain data
 (`GuideStep`): the path as world points (metres) from the drone to the goal, and why and how
@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planners.guide.search import CostField, GridSearch, cell_costs
+from planners.guide.search import CONNECTIVITY, CostField, GridSearch, cell_costs
 from planners.guide.voxel_map import VoxelMap, VoxelMapConfig
 
 __all__ = ["Guide", "GuideConfig", "GuideStep"]
@@ -31,7 +31,9 @@ class GuideConfig:
     inflation_margin: the map is inflated by the agent radius plus this (m).
     inflated_cost, clearance (m), proximity_weight: the search's cell costs
     (`planners.guide.search.cell_costs`): paths keep `clearance` from walls where they can.
-    replan_every: search again at least every this many steps (>= 1).
+    replan_every: search again at least every this many steps (>= 1); the map's new hits
+    trigger a search sooner when they block the path.
+    connectivity: lattice neighbours (6, 10, 18 or 26; `planners.guide.search`).
     lookahead: path points farther than this (m, along the path) are not handed out
     (no free region reaches that far).
     """
@@ -42,8 +44,9 @@ class GuideConfig:
     inflated_cost: float = 25.0
     clearance: float = 0.8
     proximity_weight: float = 1.0
-    replan_every: int = 10
+    replan_every: int = 20
     lookahead: float = 8.0
+    connectivity: int = 10
 
     def __post_init__(self) -> None:
         self.map_config()  # validates resolution
@@ -56,6 +59,10 @@ class GuideConfig:
         if int(self.replan_every) != self.replan_every or self.replan_every < 1:
             raise ValueError(
                 f"GuideConfig.replan_every must be a positive integer, got {self.replan_every!r}"
+            )
+        if self.connectivity not in CONNECTIVITY:
+            raise ValueError(
+                f"GuideConfig.connectivity must be one of {CONNECTIVITY}, got {self.connectivity!r}"
             )
         if not (np.isfinite(self.lookahead) and self.lookahead > 0):
             raise ValueError(f"GuideConfig.lookahead must be > 0 m, got {self.lookahead!r}")
@@ -125,6 +132,7 @@ class Guide:
         if self.map is not None:
             self.map.reset()
         self.field: CostField | None = None
+        self._goal = np.full(3, np.nan)
         self.path_cells = np.zeros(0, dtype=np.int64)
         self._steps_since = 0
         self.n_searches = 0
@@ -135,7 +143,7 @@ class Guide:
             return False
         self.map = VoxelMap(lo, hi, self.config.map_config())
         if self._search is None or self._search.shape != self.map.shape:
-            self._search = GridSearch(self.map.shape)
+            self._search = GridSearch(self.map.shape, self.config.connectivity)
         self._edge = self._bounds_strip()
         self.field = None
         return True
@@ -171,7 +179,7 @@ class Guide:
         if not reason:
             if self.field is None:
                 reason = "first"
-            elif self.field.goal != goal_cell:
+            elif np.linalg.norm(g - self._goal) > m.resolution:
                 reason = "goal"
             elif n_new and self._blocked(before):
                 reason = "blocked"
@@ -182,6 +190,7 @@ class Guide:
             reason = "off-path"
         if reason:
             self._replan(goal_cell)
+            self._goal = g
             entry = self._search.entry_cell(self.field, start_ijk)
         else:
             self._steps_since += 1

@@ -1,7 +1,9 @@
 """Shortest paths on a voxel grid inflated by the agent radius (`scipy.sparse.csgraph`).
 
-The grid's cells are the nodes of a 26-connected lattice whose edge (a, b) costs
-`|a - b| * (c_a + c_b) / 2` (in cells), with per-cell costs
+The grid's cells are the nodes of a lattice (`connectivity` neighbours: 6 faces; 10 = the 8
+horizontal neighbours plus up and down, the default; 18 adds the vertical diagonals; 26 the
+corners) in which a step from cell a to its neighbour b costs `|a - b| * c_b` (in cells: the
+length times the cost of the cell entered), with per-cell costs
 
     c = inf                                 occupied cell (never entered)
     c = inflated_cost                       free, but its centre within `inflation` m of an
@@ -13,10 +15,15 @@ Inflated cells are expensive rather than forbidden, so a drone that starts (or d
 the inflation still gets a way out, and a gap the grid's discretisation closes is still
 preferred to a long detour only when nothing else exists. Unknown cells are free.
 
-One Dijkstra from the goal (`scipy.sparse.csgraph.dijkstra`) gives every cell's cost-to-go
-and successor, so the path from wherever the drone is now is a walk along successors, with
-no new search until the map blocks it. The lattice's sparsity pattern depends only on the
-grid shape and is built once per shape (`lattice`, cached).
+One Dijkstra from the goal (`scipy.sparse.csgraph.dijkstra`) over the reversed steps gives
+every cell's cost-to-go and successor, so the path from wherever the drone is now is a walk
+along successors, with no new search until the map blocks it. An occupied cell can be left
+(its own cost is never paid: the drone may start in one after a close pass) but never
+entered. The lattice's sparsity pattern depends only on the grid shape and is built once per
+shape (`lattice`, cached); a search only writes its edge weights, row by row.
+
+Cost on the development machine (2 cores, shared), 80 x 60 x 20 cells: Dijkstra about 3x
+faster at 10 neighbours than at 26, which is why 10 is the default.
 """
 
 from __future__ import annotations
@@ -33,16 +40,35 @@ from scipy.sparse.csgraph import dijkstra
 __all__ = ["CostField", "GridSearch", "cell_costs", "lattice"]
 
 
+CONNECTIVITY = (6, 10, 18, 26)
+
+
+def _offsets(connectivity: int) -> list[tuple[int, int, int]]:
+    if connectivity not in CONNECTIVITY:
+        raise ValueError(f"connectivity must be one of {CONNECTIVITY}, got {connectivity!r}")
+    out = []
+    for off in itertools.product((-1, 0, 1), repeat=3):
+        k = sum(map(abs, off))
+        if k == 0:
+            continue
+        if connectivity == 10 and k == 2 and off[2] != 0:
+            continue
+        if (connectivity in (6, 10) and k == 3) or (connectivity == 6 and k == 2):
+            continue
+        if connectivity == 18 and k == 3:
+            continue
+        out.append(off)
+    return out
+
+
 @functools.lru_cache(maxsize=4)
-def lattice(shape: tuple[int, int, int]) -> tuple[csr_matrix, np.ndarray]:
-    """The 26-connected lattice over `shape`: (csr matrix of edge lengths in cells, the
-    row index of every stored entry). Cached per shape; callers must copy before writing."""
+def lattice(shape: tuple[int, int, int], connectivity: int = 10) -> tuple[csr_matrix, np.ndarray]:
+    """The lattice over `shape`: (csr matrix of step lengths in cells, each row's number of
+    entries). Cached per shape; callers must copy before writing."""
     n = int(np.prod(shape))
     idx = np.arange(n, dtype=np.int64).reshape(shape)
     src, dst, length = [], [], []
-    for off in itertools.product((-1, 0, 1), repeat=3):
-        if off == (0, 0, 0):
-            continue
+    for off in _offsets(connectivity):
         a = tuple(slice(max(0, -d), s - max(0, d)) for d, s in zip(off, shape, strict=True))
         b = tuple(slice(max(0, d), s - max(0, -d)) for d, s in zip(off, shape, strict=True))
         src.append(idx[a].ravel())
@@ -52,8 +78,9 @@ def lattice(shape: tuple[int, int, int]) -> tuple[csr_matrix, np.ndarray]:
         (np.concatenate(length), (np.concatenate(src), np.concatenate(dst))), shape=(n, n)
     )
     g.sort_indices()
-    rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(g.indptr))
-    return g, rows
+    g.indices = g.indices.astype(np.int32)
+    g.indptr = g.indptr.astype(np.int32)
+    return g, np.diff(g.indptr)
 
 
 def cell_costs(
@@ -101,20 +128,22 @@ class CostField:
 class GridSearch:
     """Dijkstra from the goal cell over the lattice of a fixed grid shape."""
 
-    def __init__(self, shape: tuple[int, int, int]) -> None:
+    def __init__(self, shape: tuple[int, int, int], connectivity: int = 10) -> None:
         self.shape = tuple(int(s) for s in shape)
-        base, self._rows = lattice(self.shape)
+        self.connectivity = int(connectivity)
+        base, self._degree = lattice(self.shape, self.connectivity)
         self._length = base.data.copy()
         self._graph = base.copy()
 
     def search(self, costs: np.ndarray, goal: int) -> CostField:
         """Cost-to-go to flat cell `goal` from every cell, on per-cell `costs` (>= 1 or inf).
 
-        Edges are symmetric, so one search from the goal serves every start.
+        The search runs from the goal over reversed steps: the reversed step u -> w stands for
+        the drone's step w -> u and costs |u - w| * c_u, a weight of row u.
         """
         c = np.asarray(costs, dtype=float).reshape(-1)
         g = self._graph
-        g.data = self._length * 0.5 * (c[self._rows] + c[g.indices])
+        g.data = self._length * np.repeat(c, self._degree)
         dist, pred = dijkstra(g, directed=True, indices=int(goal), return_predecessors=True)
         return CostField(int(goal), dist, pred, c.copy())
 

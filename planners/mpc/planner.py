@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from planners.guide import Guide, GuideConfig, GuideStep
 from planners.mpc.constraints import ConstraintFactory, StepContext
 from planners.mpc.fallback import Fallback, Plan, replay
 from planners.mpc.local_goal import LocalGoalConfig
@@ -48,6 +49,10 @@ class MPCPlannerConfig:
         radius plus bounds_margin (m) (`BoundsConstraint`).
     local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`);
         local_goal_scale in (0, 1] is the fraction of each ray's free distance it may use.
+    guide: None (off, default), True, a dict of `planners.guide.GuideConfig` overrides or a
+        GuideConfig: keep a voxel map of the scans and a guide path to the goal, and take the
+        local goal from it (the farthest path point inside the free region; the lidar rule
+        above when there is none). Needs local_goal.
     """
 
     horizon: float = 2.0
@@ -70,10 +75,14 @@ class MPCPlannerConfig:
     bounds_margin: float = 0.05
     local_goal: bool = True
     local_goal_scale: float = LocalGoalConfig.scale
+    guide: Any = None
 
     def __post_init__(self) -> None:
         if not 0 < self.local_goal_scale <= 1:
             raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
+        object.__setattr__(self, "guide", GuideConfig.coerce(self.guide))
+        if self.guide is not None and not self.local_goal:
+            raise ValueError("guide needs local_goal=True (the guide picks the local goal)")
         object.__setattr__(self, "solver", SolverKind(self.solver))
         object.__setattr__(self, "input_bound", InputBound(self.input_bound))
         self.mpc_config()  # validates the MPC fields, naming the bad one
@@ -116,7 +125,8 @@ class StepRecord:
     fallback: `Fallback` value; violation: constraint violation of the used
     solution (or plan tail); plan: (M, 3) world positions of the plan used
     (None on stop); info: the factories' `describe()` (e.g. region status).
-    cpu_ms: the same stages ("preprocess", "fit", "solve", "total") in this
+    guide_ms: map update plus guide search (0 without the guide).
+    cpu_ms: the same stages ("preprocess", "guide", "fit", "solve", "total") in this
     thread's CPU time (ms; `time.thread_time`), robust to other processes' load
     where the wall-clock `*_ms` fields are not.
     """
@@ -133,6 +143,7 @@ class StepRecord:
     preprocess_ms: float = 0.0
     fit_ms: float = 0.0
     solve_ms: float = 0.0
+    guide_ms: float = 0.0
     total_ms: float = 0.0
     plan: np.ndarray | None = None
     info: dict = field(default_factory=dict)
@@ -147,12 +158,14 @@ class StepRecord:
 
 @dataclass
 class _Memory:
-    """Per-env state across steps: last accepted plan and solver duals."""
+    """Per-env state across steps: last accepted plan, solver duals, the guide's map."""
 
     step: int = 0
     plan: Plan | None = None
     lam_x: np.ndarray | None = None
     lam_g: np.ndarray | None = None
+    guide: Guide | None = None
+    guide_step: GuideStep | None = None
 
 
 class RecedingHorizonPlanner:
@@ -258,6 +271,11 @@ class RecedingHorizonPlanner:
         ctx = StepContext(x0, goal, points, hits, self.interface, prev, t_now, ranges, rot)
         t1, c1 = time.perf_counter(), time.thread_time()
         rec.preprocess_ms, rec.cpu_ms["preprocess"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
+        if self.config.guide is not None:
+            self._guide(mem, ctx, rec)
+            t1, c_prev, c1 = time.perf_counter(), c1, time.thread_time()
+            rec.guide_ms = rec.info["guide_map_ms"] + rec.info["guide_search_ms"]
+            rec.cpu_ms["guide"] = 1e3 * (c1 - c_prev)
         # Fit: each factory's numbers for this step.
         thetas = [f.numeric_parameters(ctx) for f in self.factories]
         for f in self.factories:
@@ -274,7 +292,7 @@ class RecedingHorizonPlanner:
             rec.fallback = (Fallback.ESCAPE if np.any(escape) else Fallback.STOP).value
             rec.violation = np.inf
             return escape
-        goal = self._local_goal(ctx)
+        goal = self._local_goal(ctx, mem, rec)
         rec.info["local_goal"] = goal.tolist()
         p = pr.parameters(x0, goal, thetas)
         t2, c2 = time.perf_counter(), time.thread_time()
@@ -331,10 +349,30 @@ class RecedingHorizonPlanner:
         """
         return None
 
-    def _local_goal(self, ctx: StepContext) -> np.ndarray:
+    def _local_goal(self, ctx: StepContext, mem: _Memory, rec: StepRecord) -> np.ndarray:
         """The goal the MPC's cost pulls towards this step (world, m); subclasses may
-        replace a far or blocked goal by a local one. Default: the env's goal."""
+        replace a far or blocked goal by a local one (`mem.guide_step` holds this step's
+        guide path when the guide is on). Default: the env's goal."""
         return ctx.goal
+
+    def _guide(self, mem: _Memory, ctx: StepContext, rec: StepRecord) -> None:
+        """Add the scan to this env's map and update the guide path (`mem.guide_step`)."""
+        if mem.guide is None:
+            mem.guide = Guide(
+                float(self.interface.agent_radius), self.config.guide, self.config.bounds_margin
+            )
+        iface = self.interface
+        g = mem.guide.step(
+            ctx.x0[:3], ctx.points, ctx.hits, ctx.goal, iface.bounds_min, iface.bounds_max
+        )
+        mem.guide_step = g
+        rec.info.update(
+            guide_map_ms=g.map_ms,
+            guide_search_ms=g.search_ms,
+            guide_replanned=g.replanned,
+            guide_reason=g.reason,
+            guide_path_points=int(g.path.shape[0]),
+        )
 
     def _guess(self, mem: _Memory, x0: np.ndarray, goal: np.ndarray, t_now: float) -> np.ndarray:
         """Warm start: the last plan shifted to now; cold: a gentle push towards the goal.

@@ -81,11 +81,26 @@ def test_a_closed_wall_leaves_the_goal_unreachable():
     assert s.entry_cell(f, np.array([0, 1, 0]), reach=1) is None
 
 
-def test_entry_cell_is_the_nearest_reachable_cell_not_the_cheapest():
+def test_an_occupied_cell_can_be_left_but_not_entered():
     shape = (6, 1, 1)
     costs = np.ones(6)
-    costs[1] = np.inf  # the drone sits in occupied cell 1
+    costs[2] = np.inf  # occupied: cells 0 and 1 are cut off from the goal at 5
     s = GridSearch(shape)
     f = s.search(costs, goal=5)
-    assert s.entry_cell(f, np.array([1, 0, 0])) == 2  # cell 0 is cut off by cell 1
-    assert s.entry_cell(f, np.array([3, 0, 0])) == 3
+    assert not f.reachable(0) and not f.reachable(1)
+    assert f.cost_to_go[2] == pytest.approx(3.0)  # leaving it is free, entering 3, 4, 5 costs 3
+    assert s.entry_cell(f, np.array([2, 0, 0])) == 2  # a drone in an occupied cell gets out
+    assert s.entry_cell(f, np.array([0, 0, 0])) == 2  # the nearest cell with a way out
+    assert s.entry_cell(f, np.array([0, 0, 0]), reach=1) is None
+    assert s.entry_cell(f, np.array([4, 0, 0])) == 4
+
+
+def test_connectivity_changes_the_diagonal_cost():
+    shape = (3, 3, 3)
+    goal = int(np.ravel_multi_index((2, 2, 2), shape))
+    costs = np.ones(27)
+    assert GridSearch(shape, 26).search(costs, goal).cost_to_go[0] == pytest.approx(2 * 3**0.5)
+    assert GridSearch(shape, 10).search(costs, goal).cost_to_go[0] == pytest.approx(2 * 2**0.5 + 2)
+    assert GridSearch(shape, 6).search(costs, goal).cost_to_go[0] == pytest.approx(6.0)
+    with pytest.raises(ValueError, match="connectivity"):
+        GridSearch(shape, 8)
