@@ -4,7 +4,7 @@
 `gym.make` (string entry points, and nothing here imports PyBullet):
 
 - `ShGym/<Name>-v0` for every built-in scenario (`sh_gym.scenarios.scenario_names()`:
-  NarrowGap, Corridor, Window, Forest, Clutter, BugTrap, Dynamic); the generator's
+  NarrowGap, Corridor, Window, Forest, Clutter, BugTrap, Dynamic, Maze, Rooms); the generator's
   parameters are `gym.make` kwargs, e.g. `gym.make("ShGym/NarrowGap-v0", gap_width=0.8)`.
 - `ShGym/Scenario-v0` with `scenario=` a JSON file path or an equivalent dict
   (default: the bundled `two_boxes.json` example).

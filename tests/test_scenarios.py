@@ -27,7 +27,17 @@ from sh_gym.scenarios import (
 )
 from sh_gym.scenarios.geometry import aabb, signed_distance, swept_signed_distance
 
-NAMES = ["NarrowGap", "Corridor", "Window", "Forest", "Clutter", "BugTrap", "Dynamic"]
+NAMES = [
+    "NarrowGap",
+    "Corridor",
+    "Window",
+    "Forest",
+    "Clutter",
+    "BugTrap",
+    "Dynamic",
+    "Maze",
+    "Rooms",
+]
 SEEDS = range(6)
 
 

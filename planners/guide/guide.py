@@ -3,11 +3,11 @@
 Per decision step (`Guide.step`): the scan's hits go into the map (`VoxelMap`, world frame,
 bounded by the flight volume); the path from the drone's cell to the goal is read off the
 last search's successor field (`GridSearch`); a new search runs when there is none yet, when
-the goal moved by more than a cell or the flight volume changed, every `replan_every` steps, when a cell the scan
-just marked occupied lies within the inflation of the current path (blocked), or when the
-drone's cell has no way to the goal on the last search. The output is plain data
-(`GuideStep`): the path as world points (metres) from the drone to the goal, and why and how
-long. All state is per episode: `reset()` forgets it.
+the goal moved by more than a cell or the flight volume changed, every `replan_every` steps,
+when a cell the scan just marked occupied lies within the inflation of the current path
+(blocked), or when the drone's cell has no way to the goal on the last search. The output is
+plain data (`GuideStep`): the path as world points (metres) from the drone to the goal, and
+why and how long. All state is per episode: `reset()` forgets it.
 """
 
 from __future__ import annotations

@@ -29,6 +29,8 @@ from sh_gym.scenarios.builtin import (
     scenario_names,
 )
 from sh_gym.scenarios.loader import bundled_scenarios, load_scenario, scenario_to_dict
+from sh_gym.scenarios.maze import MazeParams
+from sh_gym.scenarios.rooms import RoomsParams
 from sh_gym.scenarios.types import (
     Box,
     Cylinder,
@@ -52,10 +54,12 @@ __all__ = [
     "Cylinder",
     "DynamicParams",
     "ForestParams",
+    "MazeParams",
     "Motion",
     "NarrowGapParams",
     "Obstacle",
     "PathKind",
+    "RoomsParams",
     "ScenarioError",
     "ScenarioGenerator",
     "ScenarioSpec",

@@ -44,6 +44,8 @@ from sh_gym.scenarios._params import (
     NarrowGapParams,
     WindowParams,
 )
+from sh_gym.scenarios.maze import Layout, MazeParams, maze_layout
+from sh_gym.scenarios.rooms import RoomsParams, rooms_layout
 from sh_gym.scenarios.types import (
     Box,
     Cylinder,
@@ -380,6 +382,19 @@ def dynamic(rng: np.random.Generator, p: DynamicParams) -> ScenarioSpec:
     )
 
 
+def _from_layout(name: str, layout: Callable[[np.random.Generator, object], Layout]):
+    """A generator from a layout function (scenario modules such as `maze`), with the checks."""
+
+    def build(rng: np.random.Generator, p) -> ScenarioSpec:
+        lay = layout(rng, p)
+        return _finish(
+            name, p, lay.start, lay.goal, lay.obstacles, lay.bounds_min, lay.bounds_max, **lay.meta
+        )
+
+    build.__doc__ = layout.__doc__
+    return build
+
+
 @dataclass(frozen=True)
 class ScenarioGenerator:
     """A registered scenario: `gen(rng, **params) -> ScenarioSpec`."""
@@ -435,6 +450,8 @@ SCENARIOS: dict[str, ScenarioGenerator] = {
         _gen("Clutter", ClutterParams, clutter),
         _gen("BugTrap", BugTrapParams, bug_trap),
         _gen("Dynamic", DynamicParams, dynamic),
+        _gen("Maze", MazeParams, _from_layout("Maze", maze_layout)),
+        _gen("Rooms", RoomsParams, _from_layout("Rooms", rooms_layout)),
     )
 }
 
