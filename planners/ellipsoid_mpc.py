@@ -179,7 +179,8 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
             )
             rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
             if lg is not None:
-                return lg
+                rec.info["guide_point"] = lg.point.tolist()
+                return lg.goal
         return local_goal(ctx.x0[:3], ctx.goal, dirs, free, rule.scale, rule.margin)
 
     @property

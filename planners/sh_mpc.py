@@ -204,7 +204,8 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             )
             rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
             if lg is not None:
-                return lg
+                rec.info["guide_point"] = lg.point.tolist()
+                return lg.goal
         rel = ctx.goal - p0
         dist = float(np.linalg.norm(rel))
         if dist < 1e-9:

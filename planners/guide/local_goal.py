@@ -16,10 +16,20 @@ caller then falls back to `planners.mpc.local_goal`).
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["guided_local_goal", "ray_radius"]
+__all__ = ["GuidedGoal", "guided_local_goal", "ray_radius"]
+
+
+class GuidedGoal(NamedTuple):
+    """goal: the local goal (3,) world m; point: the chosen path point q (3,) world m;
+    index: q's index in the path."""
+
+    goal: np.ndarray
+    point: np.ndarray
+    index: int
 
 
 def guided_local_goal(
@@ -29,8 +39,8 @@ def guided_local_goal(
     radius: Callable[[np.ndarray], np.ndarray],
     margin: float = 0.05,
     min_distance: float = 1e-6,
-) -> np.ndarray | None:
-    """The local goal (3,) world m from the guide path, or None (see the module docstring).
+) -> GuidedGoal | None:
+    """The local goal from the guide path (`GuidedGoal`), or None (see the module docstring).
 
     position, goal: (3,) world (m). path: (m, 3) world points (m) from near the drone to the
     goal, in order. radius: maps unit directions (k, 3) (world-aligned) to the region's
@@ -55,10 +65,10 @@ def guided_local_goal(
     last = int(cand[-1])
     q = pts[last]
     if np.linalg.norm(q - g) < 1e-9:
-        return g.copy()
+        return GuidedGoal(g.copy(), q.copy(), last)
     u = rel[last] / dist[last]
     length = max(float(dist[last]), float(np.linalg.norm(g - p0)))
-    return p0 + length * u
+    return GuidedGoal(p0 + length * u, q.copy(), last)
 
 
 def ray_radius(directions: np.ndarray, free: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:

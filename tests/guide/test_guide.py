@@ -15,13 +15,14 @@ def test_farthest_path_point_inside_the_region_keeps_the_goals_distance():
     goal = np.array([0.0, 4.0, 0.0])
     lg = guided_local_goal(np.zeros(3), goal, path, sphere(2.5), margin=0.05)
     # |(2,2)| = 2.83 > 2.45: the last point inside is (2,1); pushed out to |goal| = 4
-    assert lg == pytest.approx(4.0 * np.array([2.0, 1.0, 0.0]) / np.sqrt(5.0))
+    assert lg.index == 2 and lg.point.tolist() == [2.0, 1.0, 0.0]
+    assert lg.goal == pytest.approx(4.0 * np.array([2.0, 1.0, 0.0]) / np.sqrt(5.0))
 
 
 def test_the_goal_itself_when_the_whole_path_is_inside():
     path = np.array([[0.5, 0, 0], [1.0, 0, 0], [1.5, 0, 0]])
     lg = guided_local_goal(np.zeros(3), path[-1], path, sphere(3.0))
-    assert np.array_equal(lg, path[-1])
+    assert np.array_equal(lg.goal, path[-1]) and lg.index == 2
 
 
 def test_none_when_no_path_point_is_inside_and_an_anisotropic_ray_radius():
@@ -34,7 +35,8 @@ def test_none_when_no_path_point_is_inside_and_an_anisotropic_ray_radius():
     lg = guided_local_goal(np.zeros(3), np.array([4.0, 0, 0]), path, radius)
     # (1,0) is beyond the 0.5 m ahead; (1,1) is nearest the +x ray (a tie goes to the first)
     # so also outside; (0.2, 3) is nearest +y (5 m free): chosen, at the goal's distance 4
-    assert lg == pytest.approx(4.0 * np.array([0.2, 3.0, 0]) / np.hypot(0.2, 3.0))
+    assert lg.index == 2
+    assert lg.goal == pytest.approx(4.0 * np.array([0.2, 3.0, 0]) / np.hypot(0.2, 3.0))
 
 
 def wall_points(x, y0, y1, z0=0.0, z1=3.0, step=0.1):
