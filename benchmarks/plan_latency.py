@@ -27,8 +27,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-STAGES = ("preprocess_ms", "fit_ms", "solve_ms", "total_ms")
-CPU_STAGES = ("preprocess", "fit", "solve", "total")
+STAGES = ("preprocess_ms", "guide_ms", "fit_ms", "solve_ms", "total_ms")
+CPU_STAGES = ("preprocess", "guide", "fit", "solve", "total")
 
 
 def run_episode(env, planner, seed: int, traj: Path | None = None) -> tuple[dict, list]:

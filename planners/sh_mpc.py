@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.guide import guided_local_goal
+from planners.guide import carrot, guided_local_goal
 from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -189,31 +189,36 @@ class SHMPCPlanner(RecedingHorizonPlanner):
 
     def _local_goal(self, ctx, mem, rec):
         """With the guide: the farthest guide-path point inside the SH region
-        (`planners.guide.guided_local_goal`). Otherwise, or when no path point is inside: the
-        shared lidar local-goal rule (`planners.mpc.local_goal`) on the fit's own erosion
-        (`region.scan`, no second pass over the rays), with the region's radius as the free
-        distance towards the goal."""
+        (`planners.guide.guided_local_goal`). Otherwise the shared lidar local-goal rule
+        (`planners.mpc.local_goal`) on the fit's own erosion (`region.scan`, no second pass
+        over the rays), with the region's radius as the free distance towards its target: the
+        goal, or with the guide (no path point far enough inside) the path's carrot."""
         region = self.sh_constraint.last_region
         free = None if region is None else region.scan
         if not self.config.local_goal or free is None or free.directions.shape[0] == 0:
             return ctx.goal
         p0 = np.asarray(ctx.x0[:3], dtype=float)
+        target = ctx.goal
+        guide = self.config.guide
         if mem.guide_step is not None and region.ok:
+            path = mem.guide_step.path
             lg = guided_local_goal(
-                p0, ctx.goal, mem.guide_step.path, region.radius, self.config.constraint_margin
+                p0, ctx.goal, path, region.radius, self.config.constraint_margin, guide.min_reach
             )
             rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
             if lg is not None:
                 rec.info["guide_point"] = lg.point.tolist()
                 return lg.goal
-        rel = ctx.goal - p0
+            aim = carrot(path, guide.carrot)
+            target = ctx.goal if aim is None else aim
+        rel = target - p0
         dist = float(np.linalg.norm(rel))
         if dist < 1e-9:
             return ctx.goal
         r_goal = float(np.asarray(region.radius((rel / dist)[None])).ravel()[0])
         return local_goal(
             p0,
-            ctx.goal,
+            target,
             free.directions,
             free.free,
             scale=self.config.local_goal_scale,

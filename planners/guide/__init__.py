@@ -11,7 +11,7 @@ Pure numpy/scipy; no simulator.
 """
 
 from planners.guide.guide import Guide, GuideConfig, GuideStep
-from planners.guide.local_goal import guided_local_goal, ray_radius
+from planners.guide.local_goal import GuidedGoal, carrot, guided_local_goal, ray_radius
 from planners.guide.search import CostField, GridSearch, cell_costs
 from planners.guide.voxel_map import VoxelMap, VoxelMapConfig
 
@@ -21,8 +21,10 @@ __all__ = [
     "Guide",
     "GuideConfig",
     "GuideStep",
+    "GuidedGoal",
     "VoxelMap",
     "VoxelMapConfig",
+    "carrot",
     "cell_costs",
     "guided_local_goal",
     "ray_radius",

@@ -9,8 +9,12 @@ r(u) is the free region's radius (m) in direction u around the measurement posit
 star-convex region, or, for planners without one, the eroded free distance of the lidar ray
 nearest u (`ray_radius`). Since the region is star-shaped about p, q is reachable in a straight
 line inside it; keeping the goal's distance (like `planners.mpc.local_goal`) keeps the cost's
-pull as strong as without the guide. Returns None when no path point is inside the region (the
-caller then falls back to `planners.mpc.local_goal`).
+pull as strong as without the guide. Returns None when no path point at least `min_reach` from
+the drone is inside the region: the path then leaves the region right in front of the drone
+(through an opening the order-L region smooths over, say), and a direction to a point a few
+centimetres away is noise. The caller then falls back to `planners.mpc.local_goal`, aimed at
+`carrot(path, distance)` (the path point that far along the path) instead of the goal: the raw
+rays find the opening the path goes through.
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["GuidedGoal", "guided_local_goal", "ray_radius"]
+__all__ = ["GuidedGoal", "carrot", "guided_local_goal", "ray_radius"]
 
 
 class GuidedGoal(NamedTuple):
@@ -38,14 +42,15 @@ def guided_local_goal(
     path: np.ndarray,
     radius: Callable[[np.ndarray], np.ndarray],
     margin: float = 0.05,
-    min_distance: float = 1e-6,
+    min_reach: float = 0.5,
 ) -> GuidedGoal | None:
     """The local goal from the guide path (`GuidedGoal`), or None (see the module docstring).
 
     position, goal: (3,) world (m). path: (m, 3) world points (m) from near the drone to the
     goal, in order. radius: maps unit directions (k, 3) (world-aligned) to the region's
     radius (k,) in m. margin (m): a point counts as inside only this far within the boundary.
-    Points closer than `min_distance` (m) to the drone count as inside.
+    min_reach (m): the chosen point must be at least this far from the drone (the goal
+    itself excepted).
     """
     p0 = np.asarray(position, dtype=float).reshape(3)
     g = np.asarray(goal, dtype=float).reshape(3)
@@ -54,21 +59,38 @@ def guided_local_goal(
         return None
     rel = pts - p0
     dist = np.linalg.norm(rel, axis=1)
-    far = dist > min_distance
-    inside = ~far
+    far = dist > 1e-6
+    inside = np.zeros(dist.shape, dtype=bool)
     if far.any():
         r = np.asarray(radius(rel[far] / dist[far, None]), dtype=float).reshape(-1)
         inside[far] = dist[far] <= r - margin
-    cand = np.flatnonzero(inside & far)
+    cand = np.flatnonzero(inside)
     if cand.size == 0:
         return None
     last = int(cand[-1])
     q = pts[last]
     if np.linalg.norm(q - g) < 1e-9:
         return GuidedGoal(g.copy(), q.copy(), last)
+    if dist[last] < min_reach:
+        return None
     u = rel[last] / dist[last]
     length = max(float(dist[last]), float(np.linalg.norm(g - p0)))
     return GuidedGoal(p0 + length * u, q.copy(), last)
+
+
+def carrot(path: np.ndarray, distance: float) -> np.ndarray | None:
+    """The point (3,) world m of `path` (m, 3) at `distance` (m) along it (its last point if
+    it is shorter; linear between points); None for an empty path."""
+    pts = np.asarray(path, dtype=float).reshape(-1, 3)
+    if pts.shape[0] == 0:
+        return None
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if distance >= s[-1]:
+        return pts[-1].copy()
+    k = int(np.searchsorted(s, distance, side="right")) - 1
+    t = (distance - s[k]) / seg[k] if seg[k] > 0 else 0.0
+    return pts[k] + t * (pts[k + 1] - pts[k])
 
 
 def ray_radius(directions: np.ndarray, free: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:

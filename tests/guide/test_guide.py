@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from planners.guide import Guide, GuideConfig, guided_local_goal, ray_radius
+from planners.guide import Guide, GuideConfig, carrot, guided_local_goal, ray_radius
 
 
 def sphere(r):
@@ -68,3 +68,13 @@ def test_the_guide_goes_round_a_u_trap_and_replans_when_blocked():
     assert not again.replanned  # nothing new: the successor field still serves
     guide.reset()
     assert not guide.map.occupied.any() and guide.field is None
+
+
+def test_a_path_point_too_close_gives_no_guided_goal_and_the_carrot_is_along_the_path():
+    path = np.array([[0.2, 0, 0], [0.4, 0, 0], [0.4, 3.0, 0], [4.4, 3.0, 0]])
+    goal = path[-1]
+    assert guided_local_goal(np.zeros(3), goal, path, sphere(0.5), min_reach=0.5) is None
+    assert guided_local_goal(np.zeros(3), goal, path, sphere(0.5), min_reach=0.3).index == 1
+    assert carrot(path, 1.4) == pytest.approx([0.4, 1.2, 0.0])  # 0.2 m along x, then 1.2 m up
+    assert carrot(path, 99.0) == pytest.approx(goal)
+    assert carrot(np.zeros((0, 3)), 1.0) is None
