@@ -37,7 +37,7 @@ from planners.ellipsoid.constraints import (
 )
 from planners.ellipsoid.geometry import FACE_SETS, Inflation
 from planners.ellipsoid.sources import EllipsoidSource, LidarClustering, SourceKind
-from planners.guide import carrot, guided_local_goal, ray_radius
+from planners.guide import guided_local_goal, ray_radius
 from planners.mpc.constraints import BoundsConstraint
 from planners.mpc.local_goal import LocalGoalConfig, ScanFreeDistances, local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -167,8 +167,8 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
     def _local_goal(self, ctx, mem, rec) -> np.ndarray:
         """With the guide (config `guide`): the farthest guide-path point inside the eroded
         lidar free space (`planners.guide.ray_radius`). Otherwise, or when no path point is
-        inside: SH-MPC's lidar local goal (`planners.mpc.local_goal`), aimed at the goal (with
-        the guide: at the path's carrot); the goal when off or when the step has no raw scan."""
+        inside: SH-MPC's lidar local goal (`planners.mpc.local_goal`); the goal when off or
+        when the step has no raw scan."""
         if self._scan_free is None or ctx.ranges is None:
             return ctx.goal
         dirs, free = self._scan_free(ctx.ranges, ctx.rotation)
@@ -176,15 +176,14 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         target = ctx.goal
         if mem.guide_step is not None:
             path, guide = mem.guide_step.path, self.config.guide
+            radius = ray_radius(dirs, free)
             lg = guided_local_goal(
-                ctx.x0[:3], ctx.goal, path, ray_radius(dirs, free), rule.margin, guide.min_reach
+                ctx.x0[:3], ctx.goal, path, radius, rule.margin, guide.min_reach, guide.carrot
             )
             rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
             if lg is not None:
                 rec.info["guide_point"] = lg.point.tolist()
                 return lg.goal
-            aim = carrot(path, guide.carrot)
-            target = ctx.goal if aim is None else aim
         return local_goal(ctx.x0[:3], target, dirs, free, rule.scale, rule.margin)
 
     @property

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from planners.guide import carrot, guided_local_goal
+from planners.guide import guided_local_goal
 from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -191,8 +191,7 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         """With the guide: the farthest guide-path point inside the SH region
         (`planners.guide.guided_local_goal`). Otherwise the shared lidar local-goal rule
         (`planners.mpc.local_goal`) on the fit's own erosion (`region.scan`, no second pass
-        over the rays), with the region's radius as the free distance towards its target: the
-        goal, or with the guide (no path point far enough inside) the path's carrot."""
+        over the rays), with the region's radius as the free distance towards the goal."""
         region = self.sh_constraint.last_region
         free = None if region is None else region.scan
         if not self.config.local_goal or free is None or free.directions.shape[0] == 0:
@@ -202,15 +201,14 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         guide = self.config.guide
         if mem.guide_step is not None and region.ok:
             path = mem.guide_step.path
+            margin = self.config.constraint_margin
             lg = guided_local_goal(
-                p0, ctx.goal, path, region.radius, self.config.constraint_margin, guide.min_reach
+                p0, ctx.goal, path, region.radius, margin, guide.min_reach, guide.carrot
             )
             rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
             if lg is not None:
                 rec.info["guide_point"] = lg.point.tolist()
                 return lg.goal
-            aim = carrot(path, guide.carrot)
-            target = ctx.goal if aim is None else aim
         rel = target - p0
         dist = float(np.linalg.norm(rel))
         if dist < 1e-9:

@@ -34,9 +34,9 @@ class GuideConfig:
     replan_every: search again at least every this many steps (>= 1); the map's new hits
     trigger a search sooner when they block the path.
     connectivity: lattice neighbours (6, 10, 18 or 26; `planners.guide.search`).
-    min_reach (m): the guided local goal needs a path point at least this far inside the
-    region; carrot (m): otherwise the lidar rule aims at the path point this far along the
-    path (`planners.guide.local_goal`).
+    min_reach (m), carrot (m): when the last path point inside the region is closer than
+    min_reach, the local goal aims at the path point `carrot` along the path instead
+    (`planners.guide.local_goal`).
     lookahead: path points farther than this (m, along the path) are not handed out
     (no free region reaches that far).
     """
@@ -51,7 +51,7 @@ class GuideConfig:
     lookahead: float = 8.0
     connectivity: int = 10
     min_reach: float = 0.5
-    carrot: float = 4.0
+    carrot: float = 1.0
 
     def __post_init__(self) -> None:
         self.map_config()  # validates resolution

@@ -9,12 +9,13 @@ r(u) is the free region's radius (m) in direction u around the measurement posit
 star-convex region, or, for planners without one, the eroded free distance of the lidar ray
 nearest u (`ray_radius`). Since the region is star-shaped about p, q is reachable in a straight
 line inside it; keeping the goal's distance (like `planners.mpc.local_goal`) keeps the cost's
-pull as strong as without the guide. Returns None when no path point at least `min_reach` from
-the drone is inside the region: the path then leaves the region right in front of the drone
-(through an opening the order-L region smooths over, say), and a direction to a point a few
-centimetres away is noise. The caller then falls back to `planners.mpc.local_goal`, aimed at
-`carrot(path, distance)` (the path point that far along the path) instead of the goal: the raw
-rays find the opening the path goes through.
+pull as strong as without the guide. When the last path point inside the region is closer than
+`min_reach` (the path leaves the region right in front of the drone, through an opening the
+order-L region smooths over, say), the direction to a point a few centimetres away is noise;
+the direction is then that of `carrot(path, carrot_distance)`, the path point that far along the
+path (outside the region: the MPC's constraint still keeps the plan inside). Returns None when no
+path point is inside the region at all (the caller then falls back to
+`planners.mpc.local_goal`).
 """
 
 from __future__ import annotations
@@ -43,14 +44,15 @@ def guided_local_goal(
     radius: Callable[[np.ndarray], np.ndarray],
     margin: float = 0.05,
     min_reach: float = 0.5,
+    carrot_distance: float = 1.0,
 ) -> GuidedGoal | None:
     """The local goal from the guide path (`GuidedGoal`), or None (see the module docstring).
 
     position, goal: (3,) world (m). path: (m, 3) world points (m) from near the drone to the
     goal, in order. radius: maps unit directions (k, 3) (world-aligned) to the region's
     radius (k,) in m. margin (m): a point counts as inside only this far within the boundary.
-    min_reach (m): the chosen point must be at least this far from the drone (the goal
-    itself excepted).
+    min_reach (m), carrot_distance (m): below min_reach, aim at the path point
+    carrot_distance along the path instead (see the module docstring; index -1 then).
     """
     p0 = np.asarray(position, dtype=float).reshape(3)
     g = np.asarray(goal, dtype=float).reshape(3)
@@ -72,7 +74,13 @@ def guided_local_goal(
     if np.linalg.norm(q - g) < 1e-9:
         return GuidedGoal(g.copy(), q.copy(), last)
     if dist[last] < min_reach:
-        return None
+        aim = carrot(pts, carrot_distance)
+        d_aim = float(np.linalg.norm(aim - p0))
+        if d_aim < 1e-6:
+            return None
+        u = (aim - p0) / d_aim
+        length = max(d_aim, float(np.linalg.norm(g - p0)))
+        return GuidedGoal(p0 + length * u, aim, -1)
     u = rel[last] / dist[last]
     length = max(float(dist[last]), float(np.linalg.norm(g - p0)))
     return GuidedGoal(p0 + length * u, q.copy(), last)

@@ -70,10 +70,14 @@ def test_the_guide_goes_round_a_u_trap_and_replans_when_blocked():
     assert not guide.map.occupied.any() and guide.field is None
 
 
-def test_a_path_point_too_close_gives_no_guided_goal_and_the_carrot_is_along_the_path():
+def test_a_path_point_too_close_aims_at_the_carrot_along_the_path():
     path = np.array([[0.2, 0, 0], [0.4, 0, 0], [0.4, 3.0, 0], [4.4, 3.0, 0]])
     goal = path[-1]
-    assert guided_local_goal(np.zeros(3), goal, path, sphere(0.5), min_reach=0.5) is None
+    lg = guided_local_goal(np.zeros(3), goal, path, sphere(0.5), min_reach=0.5, carrot_distance=1.4)
+    # (0.4, 0) is the last point inside, 0.4 m < 0.5 m away: aim 1.4 m along, at (0.4, 1.2)
+    assert lg.index == -1 and lg.point == pytest.approx([0.4, 1.2, 0.0])
+    far = np.linalg.norm(goal)
+    assert lg.goal == pytest.approx(far * np.array([0.4, 1.2, 0.0]) / np.hypot(0.4, 1.2))
     assert guided_local_goal(np.zeros(3), goal, path, sphere(0.5), min_reach=0.3).index == 1
     assert carrot(path, 1.4) == pytest.approx([0.4, 1.2, 0.0])  # 0.2 m along x, then 1.2 m up
     assert carrot(path, 99.0) == pytest.approx(goal)
