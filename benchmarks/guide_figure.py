@@ -19,18 +19,20 @@ PANELS = (("BugTrap", 30), ("Maze", 45), ("Rooms", 45))  # (scenario, step drawn
 
 
 def _episode(env, planner, seed: int, at: int):
-    """Fly one episode; keep the guide's output, the SH region and the local goal at step
-    `at` (the map itself is copied at that step by the caller's hook)."""
+    """Fly one episode; keep the guide's output, a copy of its map, the SH region and the
+    local goal at step `at`."""
+    import copy
+
     obs, _ = env.reset(seed=seed)
     planner.reset()
     pts, snap, done, info, step = [np.array(obs["state"][:3], float)], None, False, {}, 0
     while not done:
         action, _ = planner.predict(obs)
         if step == at:
-            mem = planner._memories[0]
             snap = {
                 "p0": pts[-1].copy(),
-                "path": mem.guide_step.path.copy(),
+                "path": planner.last_percept.parts["guide"].path.copy(),
+                "map": copy.deepcopy(planner.guide_part.guide.map),
                 "region": planner.last_region,
                 "goal": np.asarray(planner.last_record.info["local_goal"]),
                 "point": planner.last_record.info.get("guide_point"),
@@ -46,8 +48,6 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("docs/img/guide_map_path_region.png"))
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
-    import copy
-
     import gymnasium as gym
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
@@ -63,18 +63,9 @@ def main(argv=None) -> int:
         env = gym.make(f"ShGym/{name}-v0")
         env.reset(seed=args.seed)
         planner = planners.make("sh-mpc-guided", env)
-        # keep a copy of the map at the drawn step: the episode goes on writing into it
-        orig = planner._guide
-
-        def spy(mem, ctx, rec, _orig=orig, _at=at):
-            _orig(mem, ctx, rec)
-            if rec.step == _at:
-                mem.snapshot = copy.deepcopy(mem.guide.map)
-
-        planner._guide = spy
         pts, snap, info = _episode(env, planner, args.seed, at)
         spec = env.unwrapped.spec_scenario
-        vmap = planner._memories[0].snapshot if hasattr(planner._memories[0], "snapshot") else None
+        vmap = None if snap is None else snap["map"]
         env.close()
         for ob in spec.obstacles:
             lo, hi = geometry.aabb(ob)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planners.config import knob
 from planners.guide.search import CONNECTIVITY, CostField, GridSearch, cell_costs
 from planners.guide.voxel_map import VoxelMap, VoxelMapConfig
 
@@ -25,70 +26,50 @@ __all__ = ["Guide", "GuideConfig", "GuideStep"]
 
 @dataclass(frozen=True)
 class GuideConfig:
-    """Guide settings (metres, decision steps).
+    """The voxel map and guide path (issue 18), a planner config section (`guide`).
 
-    resolution: voxel edge (m). carve: rays carve free space (`VoxelMapConfig`).
-    inflation_margin: the map is inflated by the agent radius plus this (m).
-    inflated_cost, clearance (m), proximity_weight: the search's cell costs
-    (`planners.guide.search.cell_costs`): paths keep `clearance` from walls where they can.
-    replan_every: search again at least every this many steps (>= 1); the map's new hits
-    trigger a search sooner when they block the path.
-    connectivity: lattice neighbours (6, 10, 18 or 26; `planners.guide.search`).
-    min_reach (m), carrot (m): when the last path point inside the region is closer than
-    min_reach, the local goal aims at the path point `carrot` along the path instead
-    (`planners.guide.local_goal`).
-    lookahead: path points farther than this (m, along the path) are not handed out
-    (no free region reaches that far).
+    enabled: keep the map and take the MPC's local goal from the guide path (`sh-mpc-guided`
+    is `sh-mpc` with guide.enabled). resolution: voxel edge (m). carve: rays carve free space
+    (`VoxelMapConfig`). inflated_cost, clearance (m), proximity_weight: the search's cell
+    costs (`planners.guide.search.cell_costs`; the inflation is the agent radius plus the
+    planner's margins.safety, the bounds strip its margins.bounds). replan_every: search
+    again at least every this many steps; new hits that block the path trigger a search
+    sooner. connectivity: lattice neighbours. min_reach (m), carrot (m): when the last path
+    point inside the region is closer than min_reach, aim at the path point `carrot` along
+    the path (`planners.guide.local_goal`). lookahead (m): path points farther along the
+    path are not handed out (no region reaches that far).
     """
 
-    resolution: float = 0.2
-    carve: bool = False
-    inflation_margin: float = 0.05
-    inflated_cost: float = 25.0
-    clearance: float = 0.8
-    proximity_weight: float = 1.0
-    replan_every: int = 20
-    lookahead: float = 8.0
-    connectivity: int = 10
-    min_reach: float = 0.5
-    carrot: float = 1.0
+    enabled: bool = knob(False, "-", "voxel map + guide path pick the local goal")
+    resolution: float = knob(0.2, "m", "voxel edge of the map and the search grid")
+    carve: bool = knob(False, "-", "rays carve free space in the map (counts per cell)")
+    inflated_cost: float = knob(25.0, "", "cost of a cell within the agent's inflation")
+    clearance: float = knob(0.8, "m", "paths keep this far from walls where they can")
+    proximity_weight: float = knob(1.0, "", "weight of the clearance term in the cell cost")
+    replan_every: int = knob(20, "steps", "search again at least this often")
+    lookahead: float = knob(8.0, "m", "path handed out up to this far along it")
+    connectivity: int = knob(10, "", "lattice neighbours: 6, 10, 18 or 26")
+    min_reach: float = knob(0.5, "m", "nearer than this, the path point is too close to aim at")
+    carrot: float = knob(1.0, "m", "then aim at the path point this far along the path")
 
     def __post_init__(self) -> None:
         self.map_config()  # validates resolution
-        for name in ("inflation_margin", "clearance", "proximity_weight", "min_reach", "carrot"):
+        for name in ("clearance", "proximity_weight", "min_reach", "carrot"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"GuideConfig.{name} must be >= 0, got {v!r}")
+                raise ValueError(f"guide.{name} must be >= 0, got {v!r}")
         if not (np.isfinite(self.inflated_cost) and self.inflated_cost >= 1):
-            raise ValueError(f"GuideConfig.inflated_cost must be >= 1, got {self.inflated_cost!r}")
+            raise ValueError(f"guide.inflated_cost must be >= 1, got {self.inflated_cost!r}")
         if int(self.replan_every) != self.replan_every or self.replan_every < 1:
             raise ValueError(
-                f"GuideConfig.replan_every must be a positive integer, got {self.replan_every!r}"
+                f"guide.replan_every must be a positive integer, got {self.replan_every!r}"
             )
         if self.connectivity not in CONNECTIVITY:
             raise ValueError(
-                f"GuideConfig.connectivity must be one of {CONNECTIVITY}, got {self.connectivity!r}"
+                f"guide.connectivity must be one of {CONNECTIVITY}, got {self.connectivity!r}"
             )
         if not (np.isfinite(self.lookahead) and self.lookahead > 0):
-            raise ValueError(f"GuideConfig.lookahead must be > 0 m, got {self.lookahead!r}")
-
-    @classmethod
-    def coerce(cls, value) -> GuideConfig | None:
-        """None / False: no guide; True: defaults; a dict: overrides (unknown keys are an
-        error listing the valid ones); a GuideConfig as is."""
-        if value is None or value is False:
-            return None
-        if value is True:
-            return cls()
-        if isinstance(value, cls):
-            return value
-        if isinstance(value, dict):
-            valid = sorted(cls.__dataclass_fields__)
-            unknown = sorted(set(value) - set(valid))
-            if unknown:
-                raise ValueError(f"unknown guide setting(s) {unknown}; valid: {valid}")
-            return cls(**value)
-        raise ValueError(f"guide must be None, a bool, a dict or a GuideConfig, got {value!r}")
+            raise ValueError(f"guide.lookahead must be > 0 m, got {self.lookahead!r}")
 
     def map_config(self) -> VoxelMapConfig:
         return VoxelMapConfig(resolution=self.resolution, carve=self.carve)
@@ -100,13 +81,15 @@ class GuideStep:
     centre first and the goal last ((0, 3) when the goal is unreachable on the map).
     replanned: a search ran this step; reason: why ("first", "periodic", "blocked",
     "off-path", "volume", "goal", or ""). map_ms / search_ms: wall time of the map update
-    and of the search plus path walk (ms). new_occupied: cells the scan turned occupied."""
+    and of the search plus path walk (ms); cpu_ms: both in this thread's CPU time (ms).
+    new_occupied: cells the scan turned occupied."""
 
     path: np.ndarray
     replanned: bool = False
     reason: str = ""
     map_ms: float = 0.0
     search_ms: float = 0.0
+    cpu_ms: float = 0.0
     new_occupied: int = 0
     info: dict = field(default_factory=dict)
 
@@ -114,23 +97,29 @@ class GuideStep:
 class Guide:
     """Map plus guide path for one episode (see the module docstring).
 
-    agent_radius (m): the drone's radius; bounds_margin (m): how far inside the flight bounds
-    the drone must stay beyond its radius (the planner's `bounds_margin`).
+    agent_radius (m): the drone's radius; inflation_margin (m): the map is inflated by the
+    radius plus this; bounds_margin (m): how far inside the flight bounds the drone must stay
+    beyond its radius (the planner's margins.safety and margins.bounds).
     """
 
     def __init__(
-        self, agent_radius: float, config: GuideConfig | None = None, bounds_margin: float = 0.05
+        self,
+        agent_radius: float,
+        config: GuideConfig | None = None,
+        bounds_margin: float = 0.05,
+        inflation_margin: float = 0.05,
     ) -> None:
         self.config = GuideConfig() if config is None else config
         self.agent_radius = float(agent_radius)
         self.bounds_margin = float(bounds_margin)
+        self.inflation_margin = float(inflation_margin)
         self.map: VoxelMap | None = None
         self._search: GridSearch | None = None
         self.reset()
 
     @property
     def inflation(self) -> float:
-        return self.agent_radius + self.config.inflation_margin
+        return self.agent_radius + self.inflation_margin
 
     def reset(self) -> None:
         """Forget the map, the search and the step count (episode start)."""
@@ -171,7 +160,7 @@ class Guide:
         it, world-aligned axes (m); hits: (n,) bool; goal: (3,) world (m); bounds_lo/hi:
         the flight volume (world, m).
         """
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         p0 = np.asarray(position, dtype=float).reshape(3)
         g = np.asarray(goal, dtype=float).reshape(3)
         reason = "volume" if self._ensure_volume(bounds_lo, bounds_hi) else ""
@@ -209,6 +198,7 @@ class Guide:
             reason,
             1e3 * (t1 - t0),
             1e3 * (t2 - t1),
+            1e3 * (time.thread_time() - c0),
             n_new,
             {"guide_cost_to_go": self._cost_to_go(entry)},
         )

@@ -1,4 +1,5 @@
-"""Scenarios as plain data: obstacle types, built-in seeded generators, and a JSON loader.
+"""Scenarios as plain data: obstacle primitives (one module each, `primitives`), built-in
+seeded generators, and a JSON loader.
 
     >>> import numpy as np
     >>> from sh_gym.scenarios import make_scenario, scenario_names
@@ -7,7 +8,7 @@
 Nothing here imports PyBullet.
 """
 
-from sh_gym.scenarios import geometry
+from sh_gym.scenarios import geometry, primitives
 from sh_gym.scenarios._params import (
     BugTrapParams,
     ClutterParams,
@@ -30,9 +31,11 @@ from sh_gym.scenarios.builtin import (
 )
 from sh_gym.scenarios.loader import bundled_scenarios, load_scenario, scenario_to_dict
 from sh_gym.scenarios.maze import MazeParams
+from sh_gym.scenarios.primitives import PRIMITIVES, Primitive, primitive_class
 from sh_gym.scenarios.rooms import RoomsParams
 from sh_gym.scenarios.types import (
     Box,
+    Capsule,
     Cylinder,
     Motion,
     Obstacle,
@@ -46,9 +49,11 @@ from sh_gym.scenarios.types import (
 __all__ = [
     "CLEARANCE",
     "NOMINAL_AGENT_RADIUS",
+    "PRIMITIVES",
     "SCENARIOS",
     "Box",
     "BugTrapParams",
+    "Capsule",
     "ClutterParams",
     "CorridorParams",
     "Cylinder",
@@ -60,6 +65,7 @@ __all__ = [
     "Obstacle",
     "PathKind",
     "RoomsParams",
+    "Primitive",
     "ScenarioError",
     "ScenarioGenerator",
     "ScenarioSpec",
@@ -73,6 +79,8 @@ __all__ = [
     "get_generator",
     "load_scenario",
     "make_scenario",
+    "primitive_class",
+    "primitives",
     "scenario_names",
     "scenario_to_dict",
 ]

@@ -40,5 +40,6 @@ def test_guided_sh_mpc_escapes_the_bug_trap_without_collision():
     assert all(r.guide_ms > 0 for r in recs)
     searches = sum(bool(r.info["guide_replanned"]) for r in recs)
     assert 1 <= searches < len(recs) / 2  # replans on events, not every step
+    assert planner.guide_part.guide.map.occupied.any()
     planner.reset()
-    assert planner._memories == {}  # the map goes with the episode
+    assert not planner.guide_part.guide.map.occupied.any()  # the map goes with the episode
