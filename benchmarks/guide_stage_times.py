@@ -2,8 +2,9 @@
 
 Reads `DIR/trajectories/<planner>/<scenario>/seed_*.npz` (written by `sh-gym bench`) and
 prints a markdown table, one row per planner and scenario, of every `stage_*_ms` column
-(preprocess, guide = map update + guide search, fit, solve, total) over all steps, plus the
-share of steps with a guide search (steps whose guide stage took over 5 ms).
+(preprocess, guide = map update + guide search, fit, solve, total) over all steps. Wall
+clock, so on a shared machine they include other processes' load (`benchmarks/plan_latency.py`
+gives the planner thread's CPU time).
 
     .venv/bin/python benchmarks/guide_stage_times.py results/guide_main [more dirs] > times.md
 """
@@ -22,8 +23,8 @@ def table(dirs: list[Path]) -> str:
     rows = [
         "| planner | scenario | steps | "
         + " | ".join(f"{s} p50 / p95" for s in STAGES)
-        + " | steps with guide > 5 ms |",
-        "|---|---|---|" + "---|" * len(STAGES) + "---|",
+        + " |",
+        "|---|---|---|" + "---|" * len(STAGES),
     ]
     for d in dirs:
         for pdir in sorted((d / "trajectories").iterdir()):
@@ -41,11 +42,10 @@ def table(dirs: list[Path]) -> str:
                     f"{np.percentile(cat[s], 50):.2f} / {np.percentile(cat[s], 95):.1f}"
                     for s in STAGES
                 ]
-                share = float(np.mean(cat["guide"] > 5.0))
                 rows.append(
                     f"| {pdir.name} | {sdir.name} | {cat['total'].size} | "
                     + " | ".join(cells)
-                    + f" | {100 * share:.1f}% |"
+                    + " |"
                 )
     return "\n".join(rows)
 
