@@ -21,9 +21,7 @@ STAGES = ("preprocess", "guide", "fit", "solve", "total")
 
 def table(dirs: list[Path]) -> str:
     rows = [
-        "| planner | scenario | steps | "
-        + " | ".join(f"{s} p50 / p95" for s in STAGES)
-        + " |",
+        "| planner | scenario | steps | " + " | ".join(f"{s} p50 / p95" for s in STAGES) + " |",
         "|---|---|---|" + "---|" * len(STAGES),
     ]
     for d in dirs:
