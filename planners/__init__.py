@@ -34,6 +34,13 @@ register(
     config="planners.sh_mpc:SHMPCConfig",
     preset={"moving.speed": 0.8},
 )
+# SH-MPC with the voxel map and guide path picking the local goal (issue 18), a preset too.
+register(
+    "sh-mpc-guided",
+    "planners.sh_mpc:make_sh_mpc",
+    config="planners.sh_mpc:SHMPCConfig",
+    preset={"guide.enabled": True},
+)
 register(
     "goal-seeker", "planners.greedy:make_goal_seeker", config="planners.greedy:GoalSeekerConfig"
 )

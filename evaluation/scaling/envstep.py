@@ -29,7 +29,7 @@ def _make_pybullet(scenario: str, kwargs: dict[str, Any]):
 
     import sh_gym  # noqa: F401  (registers the ids)
 
-    return gym.make(f"ShGym/{scenario}-v0", **kwargs)
+    return gym.make(f"ShGym/{scenario}-v1", **kwargs)
 
 
 BACKENDS = {"pybullet": _make_pybullet}

@@ -63,7 +63,7 @@ def test_config_validates_naming_the_field():
 
 
 def test_one_step_plan_stays_inside_the_polytope_by_the_margin():
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     obs, _ = env.reset(seed=0)
     planner = planners.make("sfc-mpc", env)
     planner.predict(obs)
@@ -79,7 +79,7 @@ def test_one_step_plan_stays_inside_the_polytope_by_the_margin():
 
 def test_wide_gap_passes():
     """A 1.5 m gap between 1 m boxes (the ellipsoids need 1.13 m): through, no collision."""
-    env = gym.make("ShGym/NarrowGap-v0", gap_width=1.5)
+    env = gym.make("ShGym/NarrowGap-v1", gap_width=1.5)
     obs, _ = env.reset(seed=0)
     planner = planners.make("sfc-mpc", env)
     info = rollout(env, planner, obs)
@@ -94,7 +94,7 @@ def test_seed_respects_the_flight_bounds_the_lidar_cannot_see():
     """Seed 1, 1.2 m boxes, 1.5 m gap: the start is in line with a box whose outer face the
     bounds touch; the local goal points round the outside (open to the lidar, closed by the
     bounds). Seeded that way the polytope left out the gap and the drone stayed stuck."""
-    env = gym.make("ShGym/NarrowGap-v0", gap_width=1.5, box_width=1.2)
+    env = gym.make("ShGym/NarrowGap-v1", gap_width=1.5, box_width=1.2)
     obs, _ = env.reset(seed=1)
     planner = planners.make("sfc-mpc", env)
     info = rollout(env, planner, obs)
@@ -103,7 +103,7 @@ def test_seed_respects_the_flight_bounds_the_lidar_cannot_see():
 
 
 def test_open_space_passes():
-    env = gym.make("ShGym/Scenario-v0", scenario=OPEN)
+    env = gym.make("ShGym/Scenario-v1", scenario=OPEN)
     obs, _ = env.reset(seed=0)
     planner = planners.make("sfc-mpc", env)
     info = rollout(env, planner, obs)
@@ -114,7 +114,7 @@ def test_open_space_passes():
 
 
 def test_start_inside_the_inflation_radius_escapes_then_reaches_the_goal():
-    env = gym.make("ShGym/Scenario-v0", scenario=WALL_START)
+    env = gym.make("ShGym/Scenario-v1", scenario=WALL_START)
     obs, _ = env.reset(seed=0)
     planner = planners.make("sfc-mpc", env)
     info = rollout(env, planner, obs)
@@ -127,7 +127,7 @@ def test_start_inside_the_inflation_radius_escapes_then_reaches_the_goal():
 
 def test_registered_and_missing_pydecomp_names_the_extra(monkeypatch):
     assert "sfc-mpc" in planners.registered() and "sfc-mpc" in planners.distinct()
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     monkeypatch.setitem(sys.modules, "pydecomp", None)
     with pytest.raises(ImportError, match=r"sh-gym\[sfc\]"):
         planners.make("sfc-mpc", env)

@@ -128,7 +128,7 @@ def test_env_scans_along_an_episode(scenario, seed):
     import sh_gym  # noqa: F401
     from sh_gym.contract import lidar_points
 
-    env = gym.make(f"ShGym/{scenario}-v0")
+    env = gym.make(f"ShGym/{scenario}-v1")
     obs, _ = env.reset(seed=seed)
     iface = env.unwrapped.planner_interface()
     try:
