@@ -81,3 +81,34 @@ def test_plot_episode_writes_a_png(tmp_path):
     top = fig.axes[0]
     # one patch per obstacle (moving ones twice: start and end pose), plus bounds, agent, goal
     assert len(top.patches) >= len(spec.obstacles) + 3
+
+
+def test_goal_is_drawn_in_frames():
+    """The top-down frame shows a green blob at the goal's pixel; without the marker the
+    same pixel is not green."""
+    env = gym.make(
+        "ShGym/NarrowGap-v0", render_mode="rgb_array", camera="top_down", render_size=(320, 160)
+    )
+    try:
+        env.reset(seed=0)
+        world = env.unwrapped._world
+        frame = env.render().astype(int)
+        world.client.removeBody(world.goal_marker)
+        bare = env.render().astype(int)
+    finally:
+        env.close()
+    # green dominates where the marker was drawn, and only there did the frame change
+    changed = np.abs(frame - bare).sum(axis=2) > 30
+    assert changed.sum() > 20
+    r, g, b = (frame[..., i][changed].mean() for i in range(3))
+    assert g > r + 20 and g > b + 20
+
+
+def test_human_mode_without_display_raises_before_connecting(monkeypatch):
+    from sh_gym.sim.world import DisplayError
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(DisplayError, match="rgb_array"):
+        gym.make("ShGym/NarrowGap-v0", render_mode="human")
+    assert issubclass(DisplayError, RuntimeError)

@@ -97,7 +97,10 @@ class DroneNavEnv(gym.Env):
     - `scenario`: a built-in name (`sh_gym.scenarios.scenario_names()`), a path
       to a JSON scenario file, a dict in that format, or a `ScenarioSpec`.
     - `**scenario_params`: the built-in generator's parameters (e.g. `gap_width`).
-    - `render_mode`: None, "rgb_array" (TinyRenderer, headless) or "human" (GUI).
+    - `render_mode`: None, "rgb_array" (TinyRenderer, headless) or "human" (GUI; raises
+      `sh_gym.sim.world.DisplayError`, a RuntimeError, before connecting when there is no
+      display). Frames show the goal as a translucent green ball of the goal tolerance's
+      radius (visual only: no collision, not seen by the lidar).
     - `camera`: "chase" or "top_down" (rgb_array view); `render_size` (w, h) px.
     - `action_type`: "velocity" or "thrust_rates"; `v_max` (m/s), `yaw_rate_max` (rad/s).
     - `physics_hz` (240), `decision_hz` (10): physics_hz must be an integer multiple.
@@ -245,7 +248,13 @@ class DroneNavEnv(gym.Env):
         self._obstacles_now = tuple(spec.obstacles)
 
         world = self._require_world()
-        world.reset(spec.obstacles, spec.start_position, spec.start_yaw)
+        world.reset(
+            spec.obstacles,
+            spec.start_position,
+            spec.start_yaw,
+            goal=spec.goal_position,
+            goal_radius=spec.goal_tolerance,
+        )
         self._velocity_ctrl.reset(spec.start_yaw)
         self._motors.reset_hover()
         self._needs_reset = False

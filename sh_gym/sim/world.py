@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import functools
 import math
+import os
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -25,6 +27,29 @@ from pybullet_utils.bullet_client import BulletClient
 
 from sh_gym.scenarios.types import Obstacle
 from sh_gym.sim.quadrotor import GRAVITY, QuadrotorParams
+
+GOAL_RGBA = (0.1, 0.8, 0.2, 0.45)  # the goal marker's colour in frames
+
+
+class DisplayError(RuntimeError):
+    """`render_mode="human"` was asked for on a machine with no display to open a window on."""
+
+
+def require_display() -> None:
+    """Raise `DisplayError` unless a GUI window can be opened.
+
+    PyBullet's GUI client ends the whole process (no Python exception) when it cannot
+    connect to an X server, so on Linux the check must come before connecting. macOS and
+    Windows always have a window server for a logged-in user.
+    """
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise DisplayError(
+            'render_mode="human" needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is '
+            'set; use render_mode="rgb_array" (headless frames, e.g. for RecordVideo), or run '
+            "under a virtual display such as xvfb-run"
+        )
 
 
 class World:
@@ -46,6 +71,8 @@ class World:
         self.dt = 1.0 / physics_hz
         self.gui = gui
         self.visual = visual or gui
+        if gui:
+            require_display()
         self._client: BulletClient | None = BulletClient(connection_mode=p.GUI if gui else p.DIRECT)
         # BulletClient.__getattr__ builds a functools.partial on every call; the
         # per-physics-step calls are bound once here instead (about 1 us each saved).
@@ -64,6 +91,7 @@ class World:
         self.drone = -1
         self.floor = -1
         self.obstacle_ids: list[int] = []
+        self.goal_marker = -1  # visual-only body at the goal, -1 when not rendering
         self._rotor_pos = [(x, y, params.rotor_disk_height()) for x, y in params.rotor_positions]
         self._drag = tuple(-d for d in params.drag_coeff)
         self._centers = np.zeros((0, 3))
@@ -81,8 +109,15 @@ class World:
         obstacles: Sequence[Obstacle],
         position: Sequence[float],
         yaw: float,
+        goal: Sequence[float] | None = None,
+        goal_radius: float = 0.3,
     ) -> None:
-        """Rebuild the scene: floor, obstacles (at their given poses) and the drone at rest."""
+        """Rebuild the scene: floor, obstacles (at their given poses) and the drone at rest.
+
+        goal (m, world), goal_radius (m): when the world is visual, a translucent green ball
+        marks the goal in camera frames. It has no collision shape, so neither contacts nor
+        the (exact, numpy) lidar see it.
+        """
         c = self.client
         c.resetSimulation()
         c.setGravity(0.0, 0.0, -GRAVITY)
@@ -96,6 +131,19 @@ class World:
         self._obstacle_quats = [c.getBasePositionAndOrientation(i)[1] for i in self.obstacle_ids]
         self.drone = self._create_drone(position, yaw)
         self._set_bounding_balls(obstacles)
+        self.goal_marker = -1
+        if self.visual and goal is not None:
+            self.goal_marker = self._create_goal_marker(goal, goal_radius)
+
+    def _create_goal_marker(self, goal: Sequence[float], radius: float) -> int:
+        c = self.client
+        vis = c.createVisualShape(p.GEOM_SPHERE, radius=float(radius), rgbaColor=GOAL_RGBA)
+        return c.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=-1,
+            baseVisualShapeIndex=vis,
+            basePosition=[float(x) for x in goal],
+        )
 
     def move_obstacles(self, obstacles: Sequence[Obstacle]) -> None:
         """Teleport the obstacle bodies to the poses in `obstacles` (same order as at reset)."""
