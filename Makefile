@@ -7,9 +7,9 @@ STAMP := $(VENV)/.installed-stamp
 # torch first, pinned: this machine holds a CPU build of 2.13.0 on disk; an
 # unpinned torch (pulled by stable-baselines3) would fetch a multi-GB CUDA build.
 TORCH := torch==2.13.0
-EXTRAS := rl,test,notebooks,ray
+EXTRAS := rl,test,notebooks,ray,docs
 
-.PHONY: demo demo-env test install lint bench clean
+.PHONY: demo demo-env test install lint bench clean docs wheel-smoke
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -25,8 +25,17 @@ install: $(STAMP)
 lint: install
 	$(PY) -m ruff check sh_gym planners evaluation tests benchmarks
 
-test: install lint
+test: install lint docs wheel-smoke
 	$(PY) -m pytest -q -m "not slow"
+
+# The guide and API site (mkdocs-material + mkdocstrings), strict: a broken link, a missing
+# page or an unresolvable API reference fails the build. Output in site/.
+docs: install
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict -q
+
+# Build the wheel, install it in a fresh venv outside the tree and run it (.ci/wheel_smoke.sh).
+wheel-smoke: install
+	bash .ci/wheel_smoke.sh $(PY)
 
 demo: install
 	$(PY) -m evaluation.demo_sh_mpc --out results
@@ -44,4 +53,4 @@ bench: install
 	$(PY) benchmarks/plan_latency.py --scenarios NarrowGap Clutter --seeds 10 --solvers sqp-qpoases
 
 clean:
-	rm -rf $(VENV) results .pytest_cache
+	rm -rf $(VENV) results .pytest_cache site

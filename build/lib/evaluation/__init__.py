@@ -1,0 +1,1 @@
+"""Evaluation: the one place env and planner meet (rollouts, metrics, sweeps, reports, demo)."""

@@ -1,0 +1,351 @@
+"""The receding-horizon loop shared by every MPC planner (SH-MPC, ellipsoid baselines).
+
+Each decision step, as a block diagram:
+
+    observation -> preprocess (state, goal, lidar cloud) -> fit (each factory's
+    numeric parameters) -> solve (primary, then Ipopt) -> fallback (plan tail /
+    stop) -> action = ActionScaling.to_action(u_0)
+
+The MPC problem and its solvers are built once in `__init__`; each step only
+feeds numbers. `predict` has the stable-baselines3 signature and accepts single
+or batched observations (one independent plan memory per batch row). Nothing in
+the loop raises: any error turns into a stop command, written in the record.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from planners.mpc.constraints import ConstraintFactory, StepContext
+from planners.mpc.fallback import Fallback, Plan, replay
+from planners.mpc.local_goal import LocalGoalConfig
+from planners.mpc.model import INPUT_DIM, LinearModel
+from planners.mpc.problem import InputBound, MPCConfig, build_problem
+from planners.mpc.solvers import MPCSolver, SolverConfig, SolverKind
+from sh_gym.contract import POS, QUAT, VEL, quat_to_matrix
+
+
+@dataclass(frozen=True)
+class MPCPlannerConfig:
+    """Settings common to every MPC planner (subclass it to add a constraint's own fields).
+
+    horizon (s), steps, n_intermediate, position_weight (1/m^2), input_weight (s^2/m^2),
+    terminal_position_weight, terminal_velocity_weight: see `MPCConfig`.
+    input_bound: "box" (per axis, default; the env clips per axis) or "norm".
+    solver: "sqp-qpoases" (default; sqpmethod + qpOASES), "sqp" (sqpmethod + qrqp),
+        "ipopt" or "fatrop" (multiple-shooting layout; does not build with CasADi 3.8.2).
+    fallback_ipopt: retry failed solves with Ipopt. max_iter: primary solver iterations.
+    max_iter_ls, retry_cold, rebuild_after: SQP line-search iterations, the cold retry
+    before Ipopt, and the rebuild of a primary solver stuck failing (see `SolverConfig`).
+    tol: feasibility tolerance for accepting a solution or a plan tail.
+    keep_records: keep at most this many step records (oldest dropped).
+    respect_bounds: also keep every sample inside the env's bounds shrunk by the agent
+        radius plus bounds_margin (m) (`BoundsConstraint`).
+    local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`);
+        local_goal_scale in (0, 1] is the fraction of each ray's free distance it may use.
+    """
+
+    horizon: float = 2.0
+    steps: int = 4
+    n_intermediate: int = 3
+    position_weight: Any = 1.0
+    input_weight: Any = 1.0
+    terminal_position_weight: Any = 0.0
+    terminal_velocity_weight: Any = 0.0
+    input_bound: InputBound = InputBound.BOX
+    solver: SolverKind = SolverKind.SQP_QPOASES
+    fallback_ipopt: bool = True
+    max_iter: int = 30
+    tol: float = 1e-4
+    max_iter_ls: int = 20
+    retry_cold: bool = True
+    rebuild_after: int = 3
+    keep_records: int = 100_000
+    respect_bounds: bool = True
+    bounds_margin: float = 0.05
+    local_goal: bool = True
+    local_goal_scale: float = LocalGoalConfig.scale
+
+    def __post_init__(self) -> None:
+        if not 0 < self.local_goal_scale <= 1:
+            raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
+        object.__setattr__(self, "solver", SolverKind(self.solver))
+        object.__setattr__(self, "input_bound", InputBound(self.input_bound))
+        self.mpc_config()  # validates the MPC fields, naming the bad one
+        self.solver_config()
+        if int(self.keep_records) != self.keep_records or self.keep_records < 1:
+            raise ValueError(f"keep_records must be a positive integer, got {self.keep_records!r}")
+
+    def mpc_config(self) -> MPCConfig:
+        formulation = "multiple-shooting" if self.solver is SolverKind.FATROP else "condensed"
+        return MPCConfig(
+            horizon=self.horizon,
+            steps=self.steps,
+            n_intermediate=self.n_intermediate,
+            position_weight=self.position_weight,
+            input_weight=self.input_weight,
+            terminal_position_weight=self.terminal_position_weight,
+            terminal_velocity_weight=self.terminal_velocity_weight,
+            input_bound=self.input_bound,
+            formulation=formulation,
+        )
+
+    def solver_config(self) -> SolverConfig:
+        return SolverConfig(
+            kind=self.solver,
+            fallback_ipopt=self.fallback_ipopt,
+            max_iter=self.max_iter,
+            max_iter_ls=self.max_iter_ls,
+            retry_cold=self.retry_cold,
+            rebuild_after=self.rebuild_after,
+            tol=self.tol,
+        )
+
+
+@dataclass
+class StepRecord:
+    """What happened in one decision step. Times in ms; command in m/s (world).
+
+    solver: the primary solver's name; status: its return status (then the
+    fallback solver's, after " | "); success: a solver solution was used;
+    fallback: `Fallback` value; violation: constraint violation of the used
+    solution (or plan tail); plan: (M, 3) world positions of the plan used
+    (None on stop); info: the factories' `describe()` (e.g. region status).
+    cpu_ms: the same stages ("preprocess", "fit", "solve", "total") in this
+    thread's CPU time (ms; `time.thread_time`), robust to other processes' load
+    where the wall-clock `*_ms` fields are not.
+    """
+
+    step: int
+    time: float
+    solver: str
+    status: str
+    success: bool
+    iterations: int
+    fallback: str
+    violation: float
+    command: np.ndarray
+    preprocess_ms: float = 0.0
+    fit_ms: float = 0.0
+    solve_ms: float = 0.0
+    total_ms: float = 0.0
+    plan: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
+    cpu_ms: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d["command"] = self.command.tolist()
+        d["plan"] = None if self.plan is None else self.plan.tolist()
+        return d
+
+
+@dataclass
+class _Memory:
+    """Per-env state across steps: last accepted plan and solver duals."""
+
+    step: int = 0
+    plan: Plan | None = None
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+
+
+class RecedingHorizonPlanner:
+    """An MPC policy over the env's `PlannerInterface` with the given constraint factories.
+
+    interface_provider: a callable returning the env's current `PlannerInterface` (e.g.
+    `env.unwrapped.planner_interface`), re-read before every step, so per-episode data (the
+    flight bounds, which differ between Corridor seeds; the oracle's obstacles, which move)
+    is never that of the episode the planner was built in. None: keep `interface`. The
+    lidar pattern, agent radius and closed-loop model the problem was built for are fixed.
+    """
+
+    def __init__(
+        self,
+        interface: Any,
+        config: MPCPlannerConfig,
+        factories: Sequence[ConstraintFactory],
+        interface_provider: Callable[[], Any] | None = None,
+    ) -> None:
+        self.interface = interface
+        self._provider = interface_provider
+        self.config = config
+        self.factories = tuple(factories)
+        mpc = config.mpc_config()
+        cl = interface.closed_loop
+        self.model = LinearModel.evenly_sampled(cl.k, cl.tau, mpc.dt, mpc.n_intermediate)
+        self.v_max = float(interface.action_scaling.v_max)
+        self.problem = build_problem(self.model, mpc, self.factories, self.v_max)
+        self.solver = MPCSolver(self.problem, config.solver_config())
+        self.records: list[StepRecord] = []
+        self.last_record: StepRecord | None = None
+        self._memories: dict[int, _Memory] = {}
+
+    # ---- SB3 policy API -------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget plans, warm starts and records (call at episode start)."""
+        self._memories.clear()
+        self.records.clear()
+        self.last_record = None
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """Action(s) in [-1, 1]^4 for one observation dict or a batch of them."""
+        if self._provider is not None:
+            self.interface = self._provider()
+        batched = np.asarray(observation["state"]).ndim == 2
+        if not batched:
+            if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
+                self._memories.pop(0, None)
+            return self._act(0, observation), state
+        n = np.asarray(observation["state"]).shape[0]
+        starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool)
+        actions = []
+        for i in range(n):  # one env per row; SB3 evaluation usually has n = 1
+            if starts.reshape(-1)[i]:
+                self._memories.pop(i, None)
+            actions.append(self._act(i, {k: np.asarray(v)[i] for k, v in observation.items()}))
+        return np.stack(actions), state
+
+    # ---- one step ----------------------------------------------------------------
+    def _act(self, index: int, obs: dict) -> np.ndarray:
+        mem = self._memories.setdefault(index, _Memory())
+        t_now = mem.step * float(self.interface.decision_dt)
+        t0 = time.perf_counter()
+        self._cpu0 = time.thread_time()
+        rec = StepRecord(
+            mem.step, t_now, self.config.solver.value, "", False, -1, "", np.inf, np.zeros(3)
+        )
+        try:
+            u = self._plan(mem, obs, t_now, rec, t0)
+        except Exception as exc:  # never raise in the control loop
+            u = np.zeros(INPUT_DIM)
+            rec.status += f" | exception: {type(exc).__name__}: {exc}"
+            rec.fallback, rec.success, rec.plan = Fallback.STOP.value, False, None
+        if not np.all(np.isfinite(u)):
+            u, rec.fallback = np.zeros(INPUT_DIM), Fallback.STOP.value
+        rec.command = np.asarray(u, dtype=float)
+        rec.total_ms = 1e3 * (time.perf_counter() - t0)
+        rec.cpu_ms["total"] = 1e3 * (time.thread_time() - self._cpu0)
+        mem.step += 1
+        self.last_record = rec
+        self.records.append(rec)
+        if len(self.records) > self.config.keep_records:
+            del self.records[0]
+        return self.interface.action_scaling.to_action(u, 0.0)
+
+    def _plan(self, mem: _Memory, obs: dict, t_now: float, rec: StepRecord, t0: float):
+        pr, cfg = self.problem, self.problem.config
+        c0 = self._cpu0
+        # Preprocess: state, goal, cloud.
+        s = np.asarray(obs["state"], dtype=float)
+        x0 = np.concatenate([s[POS], s[VEL]])
+        goal = np.asarray(obs["goal"], dtype=float) + x0[:3]
+        lidar = self.interface.lidar
+        ranges = np.asarray(obs["lidar"], dtype=float)
+        # A faulty sensor's NaN/inf rays: counted here for every planner's record (the
+        # factories then treat them as no-hit or invalid, each in its own way).
+        rec.info["lidar_n_nonfinite"] = int(np.count_nonzero(~np.isfinite(ranges)))
+        rot = quat_to_matrix(s[QUAT])
+        points = (ranges[:, None] * lidar.directions) @ rot.T  # = lidar_points(world-aligned)
+        hits = ranges < lidar.max_range * (1.0 - 1e-6)
+        guess = self._guess(mem, x0, goal, t_now)
+        prev = self.model.sample_positions(x0, guess)
+        ctx = StepContext(x0, goal, points, hits, self.interface, prev, t_now, ranges, rot)
+        t1, c1 = time.perf_counter(), time.thread_time()
+        rec.preprocess_ms, rec.cpu_ms["preprocess"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
+        # Fit: each factory's numbers for this step.
+        thetas = [f.numeric_parameters(ctx) for f in self.factories]
+        for f in self.factories:
+            rec.info.update(f.describe())
+        escape = self._escape(ctx, rec)
+        if escape is not None:  # no admissible region: a planner-specific move, no solve
+            t2, c2 = time.perf_counter(), time.thread_time()
+            rec.fit_ms, rec.cpu_ms["fit"] = 1e3 * (t2 - t1), 1e3 * (c2 - c1)
+            rec.cpu_ms["solve"] = 0.0
+            mem.plan = None
+            mem.lam_x = mem.lam_g = None
+            rec.status, rec.success, rec.plan = "skipped", False, None
+            escape = np.asarray(escape, dtype=float)
+            rec.fallback = (Fallback.ESCAPE if np.any(escape) else Fallback.STOP).value
+            rec.violation = np.inf
+            return escape
+        goal = self._local_goal(ctx)
+        rec.info["local_goal"] = goal.tolist()
+        p = pr.parameters(x0, goal, thetas)
+        t2, c2 = time.perf_counter(), time.thread_time()
+        rec.fit_ms, rec.cpu_ms["fit"] = 1e3 * (t2 - t1), 1e3 * (c2 - c1)
+        # Solve.
+        w0 = pr.initial_guess(x0, guess)
+        attempts = self.solver.solve(p, w0, mem.lam_x, mem.lam_g)
+        rec.solve_ms = 1e3 * (time.perf_counter() - t2)
+        rec.cpu_ms["solve"] = 1e3 * (time.thread_time() - c2)
+        rec.status = " | ".join(a.status for a in attempts)
+        rec.iterations = attempts[0].iterations
+        used = next((a for a in attempts if a.success), None)
+        if used is not None:
+            U = np.asarray(pr.inputs_of(used.w), dtype=float).T
+            mem.plan = Plan(U, cfg.dt, t_now)
+            if used is attempts[0]:
+                mem.lam_x, mem.lam_g = used.lam_x, used.lam_g
+                rec.fallback = Fallback.NONE.value
+            elif used.solver.endswith("-retry"):
+                mem.lam_x, mem.lam_g = used.lam_x, used.lam_g
+                rec.fallback = Fallback.RETRY.value
+            else:
+                mem.lam_x = mem.lam_g = None
+                rec.fallback = Fallback.IPOPT.value
+            rec.success, rec.violation = True, used.violation
+            rec.plan = np.asarray(pr.positions_of(used.w, p)).T
+            return U[0]
+        mem.lam_x = mem.lam_g = None
+        return self._fallback(mem, x0, p, t_now, rec)
+
+    def _fallback(self, mem: _Memory, x0, p, t_now: float, rec: StepRecord) -> np.ndarray:
+        rec.fallback = Fallback.STOP.value
+        plan = mem.plan
+        if plan is None or t_now >= plan.t_plan + len(plan.inputs) * plan.dt - 1e-9:
+            return np.zeros(INPUT_DIM)  # no plan, or its tail has run out: a stop
+        cl = self.interface.closed_loop
+        pos = replay(mem.plan, cl.k, cl.tau, x0, t_now, self.problem.sample_times)
+        g = np.asarray(self.problem.check(pos.T, p), dtype=float).ravel()
+        tol = self.config.tol
+        viol = max(
+            np.max(self.problem.check_lb - g, initial=0.0),
+            np.max(g - self.problem.check_ub, initial=0.0),
+        )
+        if np.all(np.isfinite(g)) and viol <= tol:
+            rec.fallback, rec.violation, rec.plan = Fallback.PLAN_TAIL.value, float(viol), pos
+            return mem.plan.input_at(t_now)
+        return np.zeros(INPUT_DIM)
+
+    def _escape(self, ctx: StepContext, rec: StepRecord) -> np.ndarray | None:
+        """A command (3,) m/s that replaces the solve this step, or None (solve as usual).
+
+        A nonzero command is recorded as fallback "escape", a zero one as "stop".
+        Called after the fit; SH-MPC uses it to back out of an infeasible region.
+        """
+        return None
+
+    def _local_goal(self, ctx: StepContext) -> np.ndarray:
+        """The goal the MPC's cost pulls towards this step (world, m); subclasses may
+        replace a far or blocked goal by a local one. Default: the env's goal."""
+        return ctx.goal
+
+    def _guess(self, mem: _Memory, x0: np.ndarray, goal: np.ndarray, t_now: float) -> np.ndarray:
+        """Warm start: the last plan shifted to now; cold: a gentle push towards the goal.
+
+        A nonzero cold start keeps the samples off the region centre, where the SH
+        direction is only regularised, not defined.
+        """
+        n = self.config.steps
+        if mem.plan is not None:
+            return mem.plan.shifted_inputs(t_now, n)
+        d = goal - x0[:3]
+        dist = float(np.linalg.norm(d))
+        u = 0.1 * self.v_max * (d / dist if dist > 1e-9 else np.array([1.0, 0.0, 0.0]))
+        return np.tile(u, (n, 1))

@@ -1,0 +1,103 @@
+"""The spherical-harmonic star-convex collision constraint, as a ConstraintFactory.
+
+For each constrained sample p (world frame, m) and the region's centre p0 (the
+drone's position at measurement time, where the region was fitted):
+
+    d = p - p0,  rho = sqrt(d'd + eps^2),  u = d / rho
+    g(p) = r_SH(u) - rho >= 0,   r_SH(u) = c' Y(u)
+
+`rho >= |d|` makes this a (by at most eps) conservative version of
+|p - p0| <= r_SH((p - p0)/|p - p0|) that stays smooth at p = p0 (the direction
+u never divides by zero; its gradient is bounded by 1/eps). Parameters:
+[c ((L+1)^2), p0 (3)]. `c` comes from `SHFreeSpace.fit` on the body-centred,
+world-aligned point cloud each step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from planners.mpc.constraints import ConstraintBlock, StepContext
+
+
+def sh_radius_function(order: int, eps: float) -> ca.Function:
+    """CasADi Function (d (3,1), c (n,1)) -> (g, r_SH) for one offset d from the centre."""
+    from planners.sh import n_coefficients, real_sh_casadi
+
+    d = ca.SX.sym("d", 3)
+    c = ca.SX.sym("c", n_coefficients(order))
+    rho = ca.sqrt(ca.dot(d, d) + eps**2)
+    r = ca.dot(c, real_sh_casadi(order, d / rho))
+    return ca.Function("sh_margin", [d, c], [r - rho, r], ["d", "c"], ["g", "r"])
+
+
+class SHConstraint:
+    """Star-convex SH constraint at every sample (knots and intermediate points).
+
+    order: SH degree L. eps: smoothing length (m). fit: a callable
+    (points (n, 3), StepContext) -> region with `.coefficients` ((L+1)^2,), e.g. a
+    bound `SHFreeSpace.fit`. shrink (m): require r_SH - rho >= shrink, so plans stop
+    short of the region's boundary. growth (m/s), growth_horizon (s): a sample t s ahead
+    must keep growth * min(t, growth_horizon) more (radially), so that an obstacle moving
+    towards the plan at up to `growth` since the scan has not reached it there (0, the
+    default: a static world). The last region is kept in `last_region`.
+    """
+
+    name = "sh"
+
+    def __init__(
+        self,
+        order: int,
+        fit: Callable[[np.ndarray, StepContext], Any],
+        eps: float = 1e-3,
+        shrink: float = 0.0,
+        growth: float = 0.0,
+        growth_horizon: float = 0.5,
+    ) -> None:
+        from planners.sh import n_coefficients
+
+        if not (np.isfinite(eps) and eps > 0):
+            raise ValueError(f"eps must be > 0 m, got {eps!r}")
+        self.order = int(order)
+        self.eps = float(eps)
+        if not (np.isfinite(shrink) and shrink >= 0):
+            raise ValueError(f"shrink must be >= 0 m, got {shrink!r}")
+        self.shrink = float(shrink)
+        for name, value in (("growth", growth), ("growth_horizon", growth_horizon)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be >= 0, got {value!r}")
+        self.growth, self.growth_horizon = float(growth), float(growth_horizon)
+        self.n_coefficients = n_coefficients(self.order)
+        self.n_parameters = self.n_coefficients + 3
+        self._fit = fit
+        self.last_region: Any = None
+
+    def build(self, positions, times, params) -> ConstraintBlock:
+        c, p0 = params[: self.n_coefficients], params[self.n_coefficients :]
+        m = positions.shape[1]
+        margin = sh_radius_function(self.order, self.eps).map(m)
+        d = positions - ca.repmat(p0, 1, m)
+        g = margin(d, ca.repmat(c, 1, m))[0].T
+        ahead = np.minimum(np.asarray(times, dtype=float), self.growth_horizon)
+        return ConstraintBlock(g, self.shrink + self.growth * ahead, np.full(m, np.inf))
+
+    def numeric_parameters(self, context: StepContext) -> np.ndarray:
+        region = self._fit(context.points, context)
+        self.last_region = region
+        coeffs = np.asarray(region.coefficients, dtype=float).reshape(self.n_coefficients)
+        return np.concatenate([coeffs, np.asarray(context.x0, dtype=float)[0:3]])
+
+    def describe(self) -> dict:
+        region = self.last_region
+        if region is None:
+            return {}
+        status = getattr(region, "status", None)
+        return {
+            "region_status": getattr(status, "value", status),
+            "region_n_infeasible": int(getattr(region, "n_infeasible", 0)),
+            "region_n_invalid": int(getattr(region, "n_invalid", 0)),
+        }

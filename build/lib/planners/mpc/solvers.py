@@ -1,0 +1,277 @@
+"""Solver choice for the MPC: built once per planner, re-solved with parameters.
+
+- SQP: CasADi `sqpmethod` with the `qrqp` active-set QP, exact Hessian
+  (regularised to stay convex), warm-started primal and dual. The default.
+- SQP_QPOASES: the same SQP with qpOASES as QP solver (no convexification;
+  qpOASES copes with indefinite Hessians), markedly more robust here.
+- IPOPT: interior point; slower per step here but robust. Also the fallback
+  `MPCSolver` tries when the primary solver fails.
+- FATROP: structure-exploiting interior point, where the CasADi build has it;
+  needs `Formulation.MULTIPLE_SHOOTING` (stage-ordered variables). Experimental:
+  with CasADi 3.8.2 its automatic structure detection rejects this layout
+  ("specified structure of A does not correspond ..."), so building raises.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import enum
+import io
+import os
+import sys
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from planners.clib import libc
+from planners.mpc.problem import Formulation, MPCProblem
+
+
+class SolverKind(str, enum.Enum):
+    SQP = "sqp"  # sqpmethod + qrqp
+    SQP_QPOASES = "sqp-qpoases"  # sqpmethod + qpOASES (handles indefinite QP Hessians)
+    IPOPT = "ipopt"
+    FATROP = "fatrop"
+
+
+@dataclass(frozen=True)
+class SolverConfig:
+    """Solver settings.
+
+    kind: primary `SolverKind`. fallback_ipopt: retry with Ipopt when the primary fails.
+    max_iter: iteration cap of the primary solver (SQP iterations / IP iterations).
+    fallback_max_iter: Ipopt's cap when used as fallback. tol: feasibility tolerance
+    (constraint units, m or m^2) for accepting a returned point.
+    max_iter_ls: SQP line-search iterations per step (CasADi's default 3 halts the
+    backtracking at 0.8^3 of a step; with the SH constraint's indefinite Hessian that
+    left 2-17 % of steps stuck at max_iter, 20 cut it to under 4 %).
+    retry_cold: when a warm-started SQP solve fails, retry it once without the dual
+    warm start (stale multipliers from the previous region can make the QP steps
+    ascent directions), with `retry_max_iter` iterations, before Ipopt.
+    rebuild_after: rebuild the primary (and retry) solver after this many consecutive
+    primary failures (0 = never). qpOASES hot-starts each QP from the last one, and after
+    an infeasible QP it can stay broken for every later call ("unable to perform
+    homotopy as previous QP is not solved"): seen on Forest seed 43, where the primary
+    then failed on every step of the following episodes while a freshly built copy
+    solved them. A rebuild costs about 0.06 s, once.
+    """
+
+    kind: SolverKind = SolverKind.SQP
+    fallback_ipopt: bool = True
+    max_iter: int = 30
+    fallback_max_iter: int = 100
+    tol: float = 1e-4
+    max_iter_ls: int = 20
+    retry_cold: bool = True
+    retry_max_iter: int = 20
+    rebuild_after: int = 3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kind", SolverKind(self.kind))
+        if int(self.max_iter) != self.max_iter or self.max_iter < 1:
+            raise ValueError(f"max_iter must be a positive integer, got {self.max_iter!r}")
+        if int(self.fallback_max_iter) != self.fallback_max_iter or self.fallback_max_iter < 1:
+            raise ValueError(
+                f"fallback_max_iter must be a positive integer, got {self.fallback_max_iter!r}"
+            )
+        for name in ("max_iter_ls", "retry_max_iter"):
+            v = getattr(self, name)
+            if int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if int(self.rebuild_after) != self.rebuild_after or self.rebuild_after < 0:
+            raise ValueError(f"rebuild_after must be an integer >= 0, got {self.rebuild_after!r}")
+        if not (np.isfinite(self.tol) and self.tol > 0):
+            raise ValueError(f"tol must be > 0, got {self.tol!r}")
+
+
+def available_kinds() -> list[SolverKind]:
+    """Solver kinds this CasADi build has."""
+    names = {
+        SolverKind.SQP: "sqpmethod",
+        SolverKind.SQP_QPOASES: "sqpmethod",
+        SolverKind.IPOPT: "ipopt",
+        SolverKind.FATROP: "fatrop",
+    }
+    return [k for k, n in names.items() if ca.has_nlpsol(n)]
+
+
+@contextlib.contextmanager
+def _stdout_silenced():
+    """Drop what is printed to stdout meanwhile: through Python's `sys.stdout` (where
+    CasADi's Python binding sends its C++ messages) and through file descriptor 1.
+
+    printLevel "none" does not stop qpOASES printing its licence banner when a solver is
+    built, twice per build, which floods sweep and soak logs. Errors still raise (CasADi
+    puts the message in the exception). Where fd 1 cannot be redirected, only the Python
+    stream is silenced.
+    """
+    with contextlib.suppress(AttributeError, ValueError, OSError):
+        sys.stdout.flush()  # what was printed before still goes out, not into /dev/null
+    with contextlib.redirect_stdout(io.StringIO()):
+        try:
+            saved = os.dup(1)
+        except OSError:
+            yield
+            return
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, 1)
+            yield
+        finally:
+            c = libc()
+            if c is not None:
+                c.fflush(None)  # C's buffered output must land in /dev/null, not later
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(devnull)
+
+
+def make_nlpsol(
+    problem: MPCProblem, kind: SolverKind, max_iter: int, max_iter_ls: int = 20
+) -> ca.Function:
+    """A CasADi nlpsol for `problem`, quiet, with `max_iter` iterations (and, for the SQP
+    kinds, `max_iter_ls` line-search iterations)."""
+    kind = SolverKind(kind)
+    if kind in (SolverKind.SQP, SolverKind.SQP_QPOASES):
+        sqp = {
+            "hessian_approximation": "exact",
+            "max_iter": int(max_iter),
+            "max_iter_ls": int(max_iter_ls),
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        if kind is SolverKind.SQP:
+            qp = {
+                "qpsol": "qrqp",
+                "qpsol_options": {
+                    "print_iter": False,
+                    "print_header": False,
+                    "error_on_fail": False,
+                },
+                "convexify_strategy": "regularize",
+            }
+            return ca.nlpsol("mpc_sqp", "sqpmethod", problem.nlp, {**sqp, **qp})
+        qp = {"qpsol": "qpoases", "qpsol_options": {"printLevel": "none", "error_on_fail": False}}
+        with _stdout_silenced():  # qpOASES prints its licence banner on every build
+            return ca.nlpsol("mpc_sqp_qpoases", "sqpmethod", problem.nlp, {**sqp, **qp})
+    if kind is SolverKind.IPOPT:
+        opts = {
+            "ipopt": {
+                "print_level": 0,
+                "max_iter": int(max_iter),
+                "sb": "yes",
+                "tol": 1e-8,
+                "warm_start_init_point": "yes",
+                "mu_init": 1e-3,
+            },
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        return ca.nlpsol("mpc_ipopt", "ipopt", problem.nlp, opts)
+    if kind is SolverKind.FATROP:
+        if problem.config.formulation is not Formulation.MULTIPLE_SHOOTING:
+            raise ValueError("FATROP needs MPCConfig(formulation='multiple-shooting')")
+        opts = {
+            "structure_detection": "auto",
+            "equality": [bool(lb == ub) for lb, ub in zip(problem.lbg, problem.ubg, strict=True)],
+            "fatrop": {"print_level": 0, "max_iter": int(max_iter)},
+            "print_time": False,
+            "error_on_fail": False,
+        }
+        return ca.nlpsol("mpc_fatrop", "fatrop", problem.nlp, opts)
+    raise ValueError(f"unknown solver kind {kind!r}")
+
+
+@dataclass
+class SolveResult:
+    """One solve: w (n_w,), duals, status text, success (converged and feasible), iterations."""
+
+    w: np.ndarray
+    lam_x: np.ndarray
+    lam_g: np.ndarray
+    status: str
+    success: bool
+    iterations: int
+    violation: float
+    solver: str
+    time_ms: float
+
+
+class MPCSolver:
+    """The primary solver (and the Ipopt fallback), built once; `solve` re-solves."""
+
+    def __init__(self, problem: MPCProblem, config: SolverConfig) -> None:
+        self.problem = problem
+        self.config = config
+        self._build_primary()
+        self.fallback = None
+        if config.fallback_ipopt:
+            self.fallback = make_nlpsol(problem, SolverKind.IPOPT, config.fallback_max_iter)
+        self._g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
+        self.n_builds = 1  # primary builds; more only after `rebuild_after` failures in a row
+        self._failures = 0
+
+    def _build_primary(self) -> None:
+        config, problem = self.config, self.problem
+        self.primary = make_nlpsol(problem, config.kind, config.max_iter, config.max_iter_ls)
+        self.retry = None
+        if config.retry_cold and config.kind in (SolverKind.SQP, SolverKind.SQP_QPOASES):
+            self.retry = make_nlpsol(
+                problem, config.kind, config.retry_max_iter, config.max_iter_ls
+            )
+
+    def _violation(self, w: np.ndarray, p: np.ndarray) -> float:
+        pr = self.problem
+        if not np.all(np.isfinite(w)):
+            return np.inf
+        g = np.asarray(self._g(w, p)).ravel()
+        if not np.all(np.isfinite(g)):
+            return np.inf
+        v = max(np.max(pr.lbx - w, initial=0.0), np.max(w - pr.ubx, initial=0.0))
+        if g.size:
+            v = max(v, np.max(pr.lbg - g, initial=0.0), np.max(g - pr.ubg, initial=0.0))
+        return float(v)
+
+    def _run(self, solver: ca.Function, name: str, p, w0, lam_x0, lam_g0) -> SolveResult:
+        pr = self.problem
+        t0 = time.perf_counter()
+        try:
+            args = {"x0": w0, "p": p, "lbx": pr.lbx, "ubx": pr.ubx, "lbg": pr.lbg, "ubg": pr.ubg}
+            if lam_x0 is not None:
+                args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
+            sol = solver(**args)
+            stats = solver.stats()
+            w = np.asarray(sol["x"]).ravel()
+            lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+            status = str(stats.get("return_status", "unknown"))
+            ok = bool(stats.get("success", False))
+            iters = int(stats.get("iter_count", -1))
+        except Exception as exc:  # a solver error must never escape the control loop
+            w, lam_x, lam_g = np.full(pr.n_w, np.nan), None, None
+            status, ok, iters = f"exception: {type(exc).__name__}: {exc}", False, -1
+        ms = 1e3 * (time.perf_counter() - t0)
+        viol = self._violation(w, p)
+        success = ok and viol <= self.config.tol
+        return SolveResult(w, lam_x, lam_g, status, success, iters, viol, name, ms)
+
+    def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
+        """Primary solve; if it failed, a cold retry (when it had duals), then the Ipopt
+        fallback. Returns the attempts in order (the retry's `solver` ends in "-retry")."""
+        kind = self.config.kind.value
+        attempts = [self._run(self.primary, kind, p, w0, lam_x0, lam_g0)]
+        self._failures = 0 if attempts[0].success else self._failures + 1
+        if self.config.rebuild_after and self._failures >= self.config.rebuild_after:
+            self._build_primary()  # drop a solver stuck in a broken hot-start state
+            self.n_builds += 1
+            self._failures = 0
+            attempts[0].status += " (primary rebuilt)"
+        if not attempts[-1].success and self.retry is not None and lam_x0 is not None:
+            attempts.append(self._run(self.retry, f"{kind}-retry", p, w0, None, None))
+        if not attempts[-1].success and self.fallback is not None:
+            attempts.append(self._run(self.fallback, SolverKind.IPOPT.value, p, w0, None, None))
+        return attempts

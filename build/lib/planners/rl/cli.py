@@ -1,0 +1,99 @@
+"""`sh-gym train ...` and `python -m planners.rl.cli [train|export] ...`.
+
+train: sh-gym train --algo sac --scenarios Forest,Clutter --timesteps 300000 --n-envs 2
+           --seed 0 --out runs/sac
+    Re-running the same command with a larger --timesteps resumes the run in --out.
+export: python -m planners.rl.cli export --run runs/sac [--which best|last]
+    copies the run's model to planners/rl/checkpoints/<algo>.zip with its JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from planners.rl.config import config_from_dict
+
+
+def _train_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sh-gym train", description="Train PPO or SAC (resumable).")
+    p.add_argument("--algo", choices=("ppo", "sac"), required=True)
+    p.add_argument("--scenarios", default="Forest,Clutter", help="comma-separated names or ids")
+    p.add_argument("--timesteps", type=int, required=True, help="total env steps of the run")
+    p.add_argument("--n-envs", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True, help="run directory (resumed if it exists)")
+    p.add_argument("--env-kwargs", default="{}", help='JSON, e.g. {"Forest": {"density": 0.1}}')
+    p.add_argument("--config", default=None, help="JSON of config overrides (new runs only)")
+    p.add_argument("--eval-freq", type=int, default=10_000, help="env steps between evals")
+    p.add_argument("--eval-seeds", type=int, default=8, help="held-out seeds per scenario")
+    p.add_argument("--checkpoint-freq", type=int, default=25_000)
+    p.add_argument("--tensorboard", action="store_true", help="write TensorBoard logs to OUT/tb")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def train_main(argv: list[str] | None = None) -> int:
+    """Entry point of `sh-gym train`; returns the exit status."""
+    args = _train_parser().parse_args(argv)
+    from planners.rl.loading import _sb3
+
+    _sb3()  # a clear message if the rl extra is missing
+    from planners.rl.config import config_to_dict
+    from planners.rl.train import train
+
+    cfg = None
+    if args.config:
+        from planners.rl.config import PPOConfig, SACConfig
+
+        base = config_to_dict(PPOConfig() if args.algo == "ppo" else SACConfig())
+        for key, value in json.loads(args.config).items():
+            if isinstance(value, dict) and isinstance(base.get(key), dict):
+                base[key].update(value)
+            else:
+                base[key] = value
+        cfg = config_from_dict(args.algo, base)
+    train(
+        args.algo,
+        [s.strip() for s in args.scenarios.split(",") if s.strip()],
+        args.timesteps,
+        args.out,
+        cfg,
+        n_envs=args.n_envs,
+        seed=args.seed,
+        env_kwargs=json.loads(args.env_kwargs),
+        eval_freq=args.eval_freq,
+        n_eval_seeds=args.eval_seeds,
+        checkpoint_freq=args.checkpoint_freq,
+        tensorboard=args.tensorboard,
+        progress=not args.no_progress,
+    )
+    return 0
+
+
+def export_main(argv: list[str] | None = None) -> int:
+    """Copy a run's best (or last) model into planners/rl/checkpoints/ with its JSON."""
+    p = argparse.ArgumentParser(prog="python -m planners.rl.cli export")
+    p.add_argument("--run", required=True)
+    p.add_argument("--which", choices=("best", "last"), default="best")
+    p.add_argument("--dest", default=None, help="directory (default planners/rl/checkpoints)")
+    args = p.parse_args(argv)
+    from planners.rl.export import export_checkpoint
+
+    path = export_checkpoint(args.run, which=args.which, dest=args.dest)
+    print(path)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "export":
+        return export_main(argv[1:])
+    if argv and argv[0] == "train":
+        argv = argv[1:]
+    return train_main(argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,108 @@
+"""Load trained PPO/SAC policies as planners: `planners.make("ppo" | "sac", env)`.
+
+The planner reads only `env.unwrapped.planner_interface()` and the raw observation,
+encodes it exactly as in training (`wrappers.ObservationEncoder`, with the config stored
+beside the checkpoint) and decodes the action to the env's world-frame velocity action.
+`predict` has the SB3 signature and accepts one observation dict or a batch (the dict a
+VecEnv returns), so `stable_baselines3.common.evaluation.evaluate_policy` runs on it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from planners.rl.config import ObsConfig, config_from_dict
+
+CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
+RL_EXTRA_HINT = 'the RL planners need the rl extra: pip install -e ".[rl]"'
+
+
+def _sb3():
+    try:
+        import stable_baselines3
+        import torch  # noqa: F401
+    except ImportError as exc:
+        raise ImportError(f"{RL_EXTRA_HINT} ({exc})") from exc
+    return stable_baselines3
+
+
+class RLPlanner:
+    """A trained SB3 model behind the planner interface.
+
+    predict(observation, state=None, episode_start=None, deterministic=True)
+        -> (action, state): action (4,) float32 in [-1, 1] for one observation dict,
+        or (n, 4) for a batched dict (leading axis n). `state` is passed through (None).
+    """
+
+    def __init__(self, model: Any, env: Any, obs_cfg: ObsConfig, meta: dict[str, Any]) -> None:
+        from planners.rl.wrappers import ActionDecoder
+
+        self.model, self.env, self.meta, self.obs_cfg = model, env, meta, obs_cfg
+        self.encoder: Any = None  # built on first use: the env's interface exists after reset
+        self.decoder = ActionDecoder()
+
+    def reset(self) -> None:
+        """Re-read the env's lidar and flight-volume bounds (call after each env reset)."""
+        from planners.rl.wrappers import ObservationEncoder
+
+        iface = self.env.unwrapped.planner_interface()
+        if self.encoder is None:
+            self.encoder = ObservationEncoder(iface, self.obs_cfg)
+        else:
+            self.encoder.set_bounds(iface)
+
+    def predict(
+        self,
+        observation: dict[str, np.ndarray],
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, Any]:
+        lidar = np.asarray(observation["lidar"])
+        if self.encoder is None or (episode_start is not None and np.any(episode_start)):
+            self.reset()
+        batched = lidar.ndim == 2
+        obs_list = (
+            [{k: np.asarray(v)[i] for k, v in observation.items()} for i in range(lidar.shape[0])]
+            if batched
+            else [observation]
+        )
+        x = np.stack([self.encoder(o) for o in obs_list])
+        a, _ = self.model.predict(x, deterministic=deterministic)
+        actions = np.stack([self.decoder(ai, o) for ai, o in zip(a, obs_list, strict=True)])
+        return (actions if batched else actions[0]), state
+
+
+def load_policy(algo: str, env: Any, path: str | Path | None = None) -> RLPlanner:
+    """Load `path` (default the shipped planners/rl/checkpoints/<algo>.zip) for `env`.
+
+    The JSON beside the zip (same stem) holds the training config; its `obs` section
+    fixes the observation encoding. Raises FileNotFoundError naming a missing file.
+    """
+    sb3 = _sb3()
+    path = Path(path) if path is not None else CHECKPOINT_DIR / f"{algo}.zip"
+    meta_path = path.with_suffix(".json")
+    for p in (path, meta_path):
+        if not p.exists():
+            raise FileNotFoundError(f"no {algo} checkpoint file at {p}")
+    meta = json.loads(meta_path.read_text())
+    if meta.get("algorithm") != algo:
+        raise ValueError(f"{meta_path} is a {meta.get('algorithm')!r} checkpoint, not {algo!r}")
+    cfg = config_from_dict(algo, meta["config"])
+    cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+    model = cls.load(path, device="cpu")
+    return RLPlanner(model, env, cfg.obs, meta)
+
+
+def make_ppo(env: Any, path: str | Path | None = None) -> RLPlanner:
+    """The shipped PPO policy (or the checkpoint at `path`) as a planner for `env`."""
+    return load_policy("ppo", env, path)
+
+
+def make_sac(env: Any, path: str | Path | None = None) -> RLPlanner:
+    """The shipped SAC policy (or the checkpoint at `path`) as a planner for `env`."""
+    return load_policy("sac", env, path)

@@ -1,0 +1,359 @@
+"""Training runs for PPO and SAC, resumable, with evaluation and a learning curve.
+
+A run lives in one directory `out/`:
+
+    out/run.json              algo, scenarios, env kwargs, seed, config, elapsed time, best
+    out/last_model.zip        the latest model (written at every checkpoint and at the end)
+    out/last_replay_buffer.pkl  SAC only: its replay buffer, beside the model
+    out/checkpoints/model_<steps>.zip   periodic checkpoints
+    out/best/best_model.zip   EvalCallback's best model on held-out seeds
+    out/curve.csv             one row per evaluation; appended across resumes
+    out/tb/                   TensorBoard logs (optional)
+
+`train(...)` with an `out` that already holds `last_model.zip` resumes: SB3 `load`, the
+replay buffer for SAC, and `learn(remaining, reset_num_timesteps=False)`, so `timesteps`
+is the total target of the run, and calling the same command again with a larger
+`timesteps` continues it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+import warnings
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from tqdm import tqdm
+
+from planners.rl.config import AlgoConfig, PPOConfig, SACConfig, config_from_dict, config_to_dict
+from planners.rl.policy import policy_kwargs
+from planners.rl.wrappers import (
+    EVAL_SEED_BASE,
+    MixedScenarioEnv,
+    ShapedReward,
+    eval_pairs,
+    make_learning_env,
+)
+
+ALGOS = {"ppo": PPO, "sac": SAC}
+CURVE_FIELDS = (
+    "timesteps", "wall_time_s", "eval_success_rate", "eval_collision_rate",
+    "eval_mean_env_return", "eval_mean_shaped_return", "eval_mean_length",
+    "train_success_rate", "train_mean_env_return", "train_episodes",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """What a training run trains on. timesteps: total env steps (all envs together)."""
+
+    algo: str
+    scenarios: tuple[str, ...]
+    timesteps: int
+    out: Path
+    n_envs: int = 1
+    seed: int = 0
+    env_kwargs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    eval_freq: int = 10_000  # env steps between evaluations
+    n_eval_seeds: int = 8  # per scenario, seeds EVAL_SEED_BASE + i
+    checkpoint_freq: int = 25_000  # env steps between checkpoints
+    tensorboard: bool = False
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {self.algo!r}")
+        if not self.scenarios:
+            raise ValueError("scenarios must name at least one scenario")
+        for name in ("timesteps", "n_envs", "eval_freq", "n_eval_seeds", "checkpoint_freq"):
+            if int(getattr(self, name)) <= 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        object.__setattr__(self, "out", Path(self.out))
+        object.__setattr__(self, "scenarios", tuple(self.scenarios))
+
+
+def _env_factory(spec: RunSpec, cfg: AlgoConfig, pairs=None):
+    def make():
+        env = make_learning_env(spec.scenarios, cfg.obs, cfg.reward, spec.env_kwargs, pairs)
+        return Monitor(env, info_keywords=("is_success",))
+
+    return make
+
+
+def make_vec_env(spec: RunSpec, cfg: AlgoConfig) -> VecEnv:
+    """n_envs training envs: SubprocVecEnv for n_envs > 1, DummyVecEnv otherwise."""
+    fns = [_env_factory(spec, cfg) for _ in range(spec.n_envs)]
+    return SubprocVecEnv(fns) if spec.n_envs > 1 else DummyVecEnv(fns)
+
+
+class TqdmProgress(BaseCallback):
+    """A plain-tqdm progress bar (SB3's own needs `rich`, which the rl extra lacks)."""
+
+    def __init__(self, total: int) -> None:
+        super().__init__()
+        self.total = total
+        self.bar: tqdm | None = None
+
+    def _on_training_start(self) -> None:
+        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, mininterval=10.0)
+
+    def _on_step(self) -> bool:
+        assert self.bar is not None
+        self.bar.n = min(self.model.num_timesteps, self.total)
+        self.bar.refresh() if self.bar.n >= self.total else self.bar.update(0)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class TrainStats(BaseCallback):
+    """Rolling success rate and env return of the last 100 training episodes."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.episodes: deque[dict[str, Any]] = deque(maxlen=100)
+        self.count = 0
+
+    def _on_step(self) -> bool:
+        for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
+            if done and "episode_stats" in info:
+                self.episodes.append(info["episode_stats"])
+                self.count += 1
+        return True
+
+
+class Checkpointer(BaseCallback):
+    """Every `freq` env steps: model_<steps>.zip, last_model.zip (+ SAC's replay buffer)."""
+
+    def __init__(self, run: TrainingRun, freq: int) -> None:
+        super().__init__()
+        self.run, self.freq, self._next = run, freq, 0
+
+    def _on_training_start(self) -> None:
+        self._next = (self.model.num_timesteps // self.freq + 1) * self.freq
+
+    def _on_step(self) -> bool:
+        if self.model.num_timesteps >= self._next:
+            self._next += self.freq
+            self.run.save_checkpoint(self.model)
+        return True
+
+
+class CurveWriter(BaseCallback):
+    """After each evaluation (EvalCallback's callback_after_eval): a row of curve.csv."""
+
+    def __init__(self, run: TrainingRun, eval_log: ShapedReward, restart, stats: TrainStats):
+        super().__init__()
+        self.run, self.eval_log, self.restart, self.stats = run, eval_log, restart, stats
+
+    def _on_step(self) -> bool:
+        eps = self.eval_log.episode_log
+        # evaluate_policy's final auto-reset starts an extra episode; the cycle restarts here
+        self.eval_log.clear_log()
+        self.restart()
+        train = list(self.stats.episodes)
+        row = {
+            "timesteps": self.model.num_timesteps,
+            "wall_time_s": round(self.run.elapsed(), 1),
+            "eval_success_rate": np.mean([e["is_success"] for e in eps]) if eps else np.nan,
+            "eval_collision_rate": np.mean([e["collision"] for e in eps]) if eps else np.nan,
+            "eval_mean_env_return": np.mean([e["env_return"] for e in eps]) if eps else np.nan,
+            "eval_mean_shaped_return": np.mean([e["shaped_return"] for e in eps])
+            if eps
+            else np.nan,
+            "eval_mean_length": np.mean([e["length"] for e in eps]) if eps else np.nan,
+            "train_success_rate": np.mean([e["is_success"] for e in train]) if train else np.nan,
+            "train_mean_env_return": np.mean([e["env_return"] for e in train]) if train else np.nan,
+            "train_episodes": self.stats.count,
+        }
+        self.run.state["train_episodes"] = self.stats.count
+        self.run.append_curve(row)
+        parent = self.parent
+        if parent is not None:
+            self.run.state["best_mean_reward"] = float(parent.best_mean_reward)
+        return True
+
+
+class TrainingRun:
+    """A resumable run directory; see the module docstring for its layout."""
+
+    def __init__(self, spec: RunSpec, cfg: AlgoConfig | None = None) -> None:
+        self.spec = spec
+        self.out = spec.out
+        state_path = self.out / "run.json"
+        if state_path.exists():
+            self.state = json.loads(state_path.read_text())
+            if self.state["algo"] != spec.algo:
+                raise ValueError(f"{self.out} holds a {self.state['algo']} run, not {spec.algo}")
+            saved_cfg = config_from_dict(spec.algo, self.state["config"])
+            if cfg is not None and cfg != saved_cfg:
+                raise ValueError(f"{self.out} was trained with a different config; use a new --out")
+            self.cfg = saved_cfg
+        else:
+            self.cfg = cfg or (PPOConfig() if spec.algo == "ppo" else SACConfig())
+            self.state = {
+                "algo": spec.algo,
+                "scenarios": list(spec.scenarios),
+                "env_kwargs": spec.env_kwargs,
+                "seed": spec.seed,
+                "n_envs": spec.n_envs,
+                "config": config_to_dict(self.cfg),
+                "training_time_s": 0.0,
+                "timesteps": 0,
+                "best_mean_reward": None,
+                "sessions": 0,
+            }
+        self._t0 = time.monotonic()
+        self._time_before = float(self.state["training_time_s"])
+
+    @property
+    def last_model(self) -> Path:
+        return self.out / "last_model.zip"
+
+    @property
+    def replay_buffer(self) -> Path:
+        return self.out / "last_replay_buffer.pkl"
+
+    def elapsed(self) -> float:
+        return self._time_before + time.monotonic() - self._t0
+
+    def write_state(self, model=None) -> None:
+        if model is not None:
+            self.state["timesteps"] = int(model.num_timesteps)
+        self.state["training_time_s"] = round(self.elapsed(), 1)
+        self.out.mkdir(parents=True, exist_ok=True)
+        tmp = self.out / "run.json.tmp"
+        tmp.write_text(json.dumps(self.state, indent=2))
+        os.replace(tmp, self.out / "run.json")
+
+    def save_checkpoint(self, model) -> None:
+        (self.out / "checkpoints").mkdir(parents=True, exist_ok=True)
+        model.save(self.out / "checkpoints" / f"model_{model.num_timesteps}.zip")
+        model.save(self.last_model)
+        if isinstance(model, SAC):
+            model.save_replay_buffer(self.replay_buffer)
+        self.write_state(model)
+
+    def append_curve(self, row: dict[str, Any]) -> None:
+        path = self.out / "curve.csv"
+        new = not path.exists()
+        with path.open("a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=CURVE_FIELDS)
+            if new:
+                w.writeheader()
+            w.writerow({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in row.items()})
+
+    def build_model(self, env: VecEnv):
+        algo_cls = ALGOS[self.spec.algo]
+        tb = str(self.out / "tb") if self.spec.tensorboard else None
+        if self.last_model.exists():
+            model = algo_cls.load(self.last_model, env=env, device="cpu", tensorboard_log=tb)
+            if isinstance(model, SAC) and self.replay_buffer.exists():
+                model.load_replay_buffer(self.replay_buffer)
+            # a fresh, reproducible seed per resume; SB3's load does not reseed the envs
+            env.seed(self.spec.seed + int(model.num_timesteps))
+            return model
+        kwargs = policy_kwargs(self.cfg.policy, self.cfg.obs, self.spec.algo)
+        if isinstance(self.cfg, PPOConfig):
+            kwargs["log_std_init"] = self.cfg.log_std_init
+        return algo_cls(
+            "MlpPolicy",
+            env,
+            policy_kwargs=kwargs,
+            seed=self.spec.seed,
+            device="cpu",
+            tensorboard_log=tb,
+            verbose=0,
+            **self.cfg.sb3_kwargs(),
+        )
+
+    def train(self):
+        """Train (or resume) up to `spec.timesteps` total env steps; returns the model."""
+        spec = self.spec
+        torch.set_num_threads(1)  # small nets; the cores are better spent on the envs
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.state["sessions"] = int(self.state.get("sessions", 0)) + 1
+        env = make_vec_env(spec, self.cfg)
+        pairs = eval_pairs(
+            spec.scenarios, range(EVAL_SEED_BASE, EVAL_SEED_BASE + spec.n_eval_seeds)
+        )
+        eval_raw = _env_factory(spec, self.cfg, pairs)()
+        eval_env = DummyVecEnv([lambda: eval_raw])
+        model = self.build_model(env)
+        stats = TrainStats()
+        stats.count = int(self.state.get("train_episodes", 0))
+        writer = CurveWriter(
+            self,
+            _find(eval_raw, ShapedReward),
+            _find(eval_raw, MixedScenarioEnv).restart_cycle,
+            stats,
+        )
+        # evaluation stays in-process (a fixed cycle of held-out seeds), whatever the training
+        # vec env is; SB3 warns about the type mismatch, which is intended here
+        warnings.filterwarnings("ignore", "Training and eval env are not of the same type")
+        eval_cb = EvalCallback(
+            eval_env,
+            n_eval_episodes=len(pairs),
+            eval_freq=max(spec.eval_freq // spec.n_envs, 1),
+            best_model_save_path=str(self.out / "best"),
+            callback_after_eval=writer,
+            deterministic=True,
+            verbose=0,
+        )
+        if self.state.get("best_mean_reward") is not None:
+            eval_cb.best_mean_reward = float(self.state["best_mean_reward"])
+        callbacks = [stats, eval_cb, Checkpointer(self, spec.checkpoint_freq)]
+        if spec.progress:
+            callbacks.append(TqdmProgress(spec.timesteps))
+        remaining = spec.timesteps - int(model.num_timesteps)
+        try:
+            if remaining > 0:
+                model.learn(
+                    total_timesteps=remaining,
+                    callback=CallbackList(callbacks),
+                    reset_num_timesteps=False,
+                    tb_log_name=spec.algo,
+                )
+            self.save_checkpoint(model)
+        finally:
+            env.close()
+            eval_env.close()
+        return model
+
+
+def _find(env, cls):
+    """The first wrapper of type `cls` in a gymnasium wrapper chain."""
+    while not isinstance(env, cls):
+        if not hasattr(env, "env"):
+            raise ValueError(f"no {cls.__name__} in the wrapper chain")
+        env = env.env
+    return env
+
+
+def train(
+    algo: str,
+    scenarios: Sequence[str],
+    timesteps: int,
+    out: str | Path,
+    cfg: AlgoConfig | None = None,
+    **spec_kwargs: Any,
+):
+    """Train or resume a run; see `RunSpec` for the keyword arguments. Returns the model."""
+    spec = RunSpec(
+        algo=algo, scenarios=tuple(scenarios), timesteps=timesteps, out=Path(out), **spec_kwargs
+    )
+    return TrainingRun(spec, cfg).train()

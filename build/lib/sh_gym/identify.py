@@ -1,0 +1,119 @@
+"""Closed-loop identification of the velocity controller: v_dot = (k u - v) / tau.
+
+The env's default action is a velocity command u (m/s, world frame). The cascaded
+controller tracks it approximately like a first-order lag per axis; the MPC
+planners model it as exactly that. This module measures the response and fits
+`k` (dimensionless) and `tau` (s) by least squares.
+
+Procedure (`identify()`): in an obstacle-free scenario, from hover, hold a
+velocity step of `step` m/s along world x, y and z in turn (one episode each),
+record the velocity every decision step (10 Hz by default) for `duration` s and
+fit v(t) = k u (1 - exp(-t / tau)) to all three axes pooled (one model for every
+axis, as the planners use). Run `python -m sh_gym.identify` to reproduce the
+constants below.
+
+`IDENTIFIED` holds the result, stored as constants so the env does not identify
+at start-up. Identified on 2026-12-13 with the default airframe
+(`QuadrotorParams()`), gains (`ControllerGains()`), 240 Hz physics, 10 Hz
+decisions, step 1.0 m/s, duration 4.0 s. `tests/test_dynamics.py` checks that the
+constants reproduce a fresh step response within 10 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+
+import numpy as np
+
+from sh_gym.contract import VEL, ClosedLoopModel
+
+IDENTIFIED = ClosedLoopModel(k=1.0075, tau=0.4233)
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    """A recorded velocity step: times (s) after the step, commanded step (m/s), velocities."""
+
+    t: np.ndarray
+    u: float
+    v: np.ndarray
+
+
+def first_order_step(model: ClosedLoopModel, u: float, t: np.ndarray) -> np.ndarray:
+    """Velocity (m/s) of v_dot = (k u - v) / tau from rest at times `t` (s)."""
+    return model.k * u * (1.0 - np.exp(-np.asarray(t, dtype=float) / model.tau))
+
+
+def record_step(axis: int, step: float = 1.0, duration: float = 4.0, **env_kwargs) -> StepResponse:
+    """Fly one velocity step along world axis `axis` (0, 1, 2) from hover in an empty scene."""
+    from sh_gym.envs import DroneNavEnv
+    from sh_gym.scenarios.types import ScenarioSpec
+
+    spec = ScenarioSpec(
+        name="identification",
+        start_position=(0.0, 0.0, 20.0),
+        goal_position=(90.0, 90.0, 90.0),
+        bounds_min=(-100.0, -100.0, 0.0),
+        bounds_max=(100.0, 100.0, 100.0),
+        goal_tolerance=0.01,
+        time_limit=duration + 1.0,
+    )
+    env = DroneNavEnv(scenario=spec, **env_kwargs)
+    try:
+        env.reset(seed=0)
+        v_cmd = np.zeros(3)
+        v_cmd[axis] = step
+        action = env.action_scaling.to_action(v_cmd)
+        n = int(round(duration / env.dt))
+        vel = np.empty(n)
+        for i in range(n):
+            obs, *_ = env.step(action)
+            vel[i] = obs["state"][VEL][axis]
+        t = env.dt * np.arange(1, n + 1)
+    finally:
+        env.close()
+    return StepResponse(t=t, u=float(step), v=vel)
+
+
+def fit_first_order(responses: list[StepResponse]) -> ClosedLoopModel:
+    """Least-squares fit of one (k, tau) to all the step responses."""
+    from scipy.optimize import least_squares
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        m = ClosedLoopModel(k=float(x[0]), tau=float(x[1]))
+        return np.concatenate([first_order_step(m, r.u, r.t) - r.v for r in responses])
+
+    sol = least_squares(residual, x0=[1.0, 0.3], bounds=([1e-3, 1e-3], [10.0, 10.0]))
+    return ClosedLoopModel(k=float(sol.x[0]), tau=float(sol.x[1]))
+
+
+def identify(step: float = 1.0, duration: float = 4.0, **env_kwargs) -> ClosedLoopModel:
+    """Record steps along x, y and z and fit one first-order model (see module docstring)."""
+    return fit_first_order([record_step(a, step, duration, **env_kwargs) for a in range(3)])
+
+
+def relative_rms_error(model: ClosedLoopModel, response: StepResponse) -> float:
+    """RMS of (model - measured velocity) over the response, divided by |step|."""
+    err = first_order_step(model, response.u, response.t) - response.v
+    return float(np.sqrt(np.mean(err**2)) / abs(response.u))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--step", type=float, default=1.0, help="velocity step (m/s)")
+    parser.add_argument("--duration", type=float, default=4.0, help="record time (s)")
+    args = parser.parse_args(argv)
+    responses = [record_step(a, args.step, args.duration) for a in range(3)]
+    model = fit_first_order(responses)
+    print(f"identified: k = {model.k:.4f}, tau = {model.tau:.4f} s")
+    for axis, r in zip("xyz", responses, strict=True):
+        print(
+            f"  axis {axis}: relative RMS error {relative_rms_error(model, r):.3f}, "
+            f"max {np.max(np.abs(first_order_step(model, r.u, r.t) - r.v)) / r.u:.3f}"
+        )
+    print(f"stored:     k = {IDENTIFIED.k:.4f}, tau = {IDENTIFIED.tau:.4f} s")
+
+
+if __name__ == "__main__":
+    main()

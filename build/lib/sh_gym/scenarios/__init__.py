@@ -1,0 +1,74 @@
+"""Scenarios as plain data: obstacle types, built-in seeded generators, and a JSON loader.
+
+    >>> import numpy as np
+    >>> from sh_gym.scenarios import make_scenario, scenario_names
+    >>> spec = make_scenario("NarrowGap", np.random.default_rng(0), gap_width=0.8)
+
+Nothing here imports PyBullet.
+"""
+
+from sh_gym.scenarios import geometry
+from sh_gym.scenarios._params import (
+    BugTrapParams,
+    ClutterParams,
+    CorridorParams,
+    DynamicParams,
+    ForestParams,
+    NarrowGapParams,
+    WindowParams,
+)
+from sh_gym.scenarios.builtin import (
+    CLEARANCE,
+    NOMINAL_AGENT_RADIUS,
+    SCENARIOS,
+    ScenarioGenerator,
+    default_params,
+    ellipsoid_required_width,
+    get_generator,
+    make_scenario,
+    scenario_names,
+)
+from sh_gym.scenarios.loader import bundled_scenarios, load_scenario, scenario_to_dict
+from sh_gym.scenarios.types import (
+    Box,
+    Cylinder,
+    Motion,
+    Obstacle,
+    PathKind,
+    ScenarioError,
+    ScenarioSpec,
+    Sphere,
+    at_time,
+)
+
+__all__ = [
+    "CLEARANCE",
+    "NOMINAL_AGENT_RADIUS",
+    "SCENARIOS",
+    "Box",
+    "BugTrapParams",
+    "ClutterParams",
+    "CorridorParams",
+    "Cylinder",
+    "DynamicParams",
+    "ForestParams",
+    "Motion",
+    "NarrowGapParams",
+    "Obstacle",
+    "PathKind",
+    "ScenarioError",
+    "ScenarioGenerator",
+    "ScenarioSpec",
+    "Sphere",
+    "WindowParams",
+    "at_time",
+    "bundled_scenarios",
+    "default_params",
+    "ellipsoid_required_width",
+    "geometry",
+    "get_generator",
+    "load_scenario",
+    "make_scenario",
+    "scenario_names",
+    "scenario_to_dict",
+]

@@ -1,0 +1,44 @@
+site_name: sh-gym
+site_description: Drone collision-avoidance environments, the spherical-harmonics MPC planner and a fair benchmark harness
+repo_url: https://github.com/sh-gym/sh-gym
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [.]
+          options:
+            docstring_style: google
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
+            merge_init_into_class: true
+            show_if_no_docstring: false
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+nav:
+  - Home: index.md
+  - API reference:
+      - sh_gym: api/sh_gym.md
+      - planners: api/planners.md
+      - evaluation: api/evaluation.md
