@@ -17,7 +17,7 @@ plugins:
         python:
           paths: [.]
           options:
-            docstring_style: google
+            docstring_style: null  # free-form docstrings (units in prose), rendered as Markdown
             show_source: false
             show_root_heading: true
             members_order: source
@@ -25,7 +25,7 @@ plugins:
             merge_init_into_class: true
             show_if_no_docstring: false
 validation:
-  omitted_files: warn
+  omitted_files: info  # docs/bench holds result tables linked from the pages
   absolute_links: warn
   unrecognized_links: warn
   anchors: warn
