@@ -9,7 +9,11 @@ PY=${1:-.venv/bin/python}
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
-"$PY" -m build --wheel --no-isolation --outdir "$WORK/dist" "$ROOT" > "$WORK/build.log" 2>&1 \
+# Build from a copy of the committed-or-not source files (git ls-files), so setuptools'
+# build/ and egg-info land in the scratch folder, not in the tree.
+mkdir "$WORK/src"
+(cd "$ROOT" && git ls-files -z --cached --others --exclude-standard | xargs -0 cp --parents -t "$WORK/src")
+"$PY" -m build --wheel --no-isolation --outdir "$WORK/dist" "$WORK/src" > "$WORK/build.log" 2>&1 \
   || { cat "$WORK/build.log"; exit 1; }
 WHEEL=$(ls "$WORK"/dist/*.whl)
 python3 -m venv "$WORK/venv"

@@ -19,7 +19,7 @@ import gymnasium as gym
 
 from sh_gym.scenarios import scenario_names
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 ENTRY_POINT = "sh_gym.envs.drone_env:DroneNavEnv"
 EXAMPLE_SCENARIO = str(resources.files("sh_gym.scenarios") / "files" / "two_boxes.json")

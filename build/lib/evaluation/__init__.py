@@ -1,1 +1,0 @@
-"""Evaluation: the one place env and planner meet (rollouts, metrics, sweeps, reports, demo)."""
