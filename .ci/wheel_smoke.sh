@@ -22,7 +22,8 @@ VPY="$WORK/venv/bin/python"
 "$VPY" -m pip install -q torch==2.13.0        # the CPU build on disk, before SB3 asks for torch
 "$VPY" -m pip install -q "$WHEEL[rl]"
 cd "$WORK"                                     # no source tree on the path
-"$WORK/venv/bin/sh-gym" --help > /dev/null
+"$WORK/venv/bin/sh-gym" list > "$WORK/list.txt"
+grep -q "sh-mpc" "$WORK/list.txt" && grep -q "NarrowGap" "$WORK/list.txt"
 "$VPY" - <<'PY'
 import pathlib
 
