@@ -4,6 +4,10 @@ repo_url: https://github.com/sh-gym/sh-gym
 docs_dir: docs
 site_dir: site
 strict: true
+# docs/bench holds raw sweep outputs (CSV, generated summaries that link to plots kept only
+# locally): data in the repository, not pages of the site. Pages name those folders as paths.
+exclude_docs: |
+  bench/
 theme:
   name: material
   features:
@@ -25,7 +29,7 @@ plugins:
             merge_init_into_class: true
             show_if_no_docstring: false
 validation:
-  omitted_files: info  # docs/bench holds result tables linked from the pages
+  omitted_files: warn
   absolute_links: warn
   unrecognized_links: warn
   anchors: warn
@@ -38,6 +42,8 @@ markdown_extensions:
   - pymdownx.highlight
 nav:
   - Home: index.md
+  - Guides:
+      - The field's metrics: metrics.md
   - API reference:
       - sh_gym: api/sh_gym.md
       - planners: api/planners.md
