@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-stamp
 TORCH := torch==2.13.0
 EXTRAS := rl,test,notebooks,ray,sfc,docs
 
-.PHONY: demo demo-env test install lint bench clean docs wheel-smoke
+.PHONY: demo demo-env test install lint bench clean docs wheel-smoke results
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -43,6 +43,18 @@ demo: install
 
 demo-env: install
 	$(PY) -m evaluation.demo_env --out results
+
+# The README's headline table: one sweep at one commit (docs/results/), then the table
+# between the README's results markers. From scratch unless RESUME=1 (a resumed sweep
+# must be of the same commit). About 20 min per 10 seeds on 2 idle cores.
+RESULTS_SEEDS ?= 0-49
+RESULTS_PLANNERS ?= sh-mpc,sfc-mpc,ellipsoid-mpc,ppo,sac
+RESULTS_SCENARIOS ?= NarrowGap,Window,Forest,Clutter
+RESULTS_CMD = sh-gym bench --planners $(RESULTS_PLANNERS) --scenarios $(RESULTS_SCENARIOS) --seeds $(RESULTS_SEEDS) --workers 2 --out docs/results
+results: install
+	$(if $(RESUME),,rm -rf docs/results)
+	$(PY) -m evaluation $(subst sh-gym ,,$(RESULTS_CMD)) --no-progress
+	$(PY) -m evaluation.results_table docs/results README.md --record "make results RESULTS_SEEDS=$(RESULTS_SEEDS)"
 
 # Speed benchmarks (median and p95; minutes, not seconds). Others in benchmarks/:
 # ellipsoid_baselines.py (acceptance + latency), sh_certificate.py, rl_throughput.py, soak.py.
