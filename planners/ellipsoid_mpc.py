@@ -50,10 +50,12 @@ class EllipsoidMPCConfig(MPCPlannerConfig):
     """Ellipsoid-baseline settings: the common MPC sections (`MPCPlannerConfig`) plus
 
     perception: where the ellipsoids come from (`EllipsoidSource`: kind "oracle" / "lidar",
-    max_obstacles, inflation, and its lidar `clustering` section). The local goal (on by
-    default like SH-MPC's, so only the constraint differs) erodes the scan by the agent
-    radius plus margins.safety and keeps margins.constraint, at SH-MPC's values; the
-    ellipsoid constraints themselves inflate by the agent radius only.
+    max_obstacles, inflation, and its lidar `clustering` section). Equal footing with
+    SH-MPC and SFC-MPC: every ellipsoid is inflated (a true Minkowski outer bound by
+    default) by the agent radius plus margins.safety plus margins.constraint, the clearance
+    SH-MPC keeps (its erosion by r + margins.safety, its plans margins.constraint inside the
+    region). The local goal (on by default like SH-MPC's, so only the constraint differs)
+    erodes the scan by the agent radius plus margins.safety and keeps margins.constraint.
     """
 
     perception: EllipsoidSource = section(EllipsoidSource, "ellipsoid source (perception)")
@@ -110,7 +112,7 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         if config.respect_bounds:
             factories.append(BoundsConstraint(config.margins.bounds))
         self._goal_rule = config.local_goal
-        parts: list = [EllipsoidPart(constraint.source, constraint.part)]
+        parts: list = [EllipsoidPart(constraint.source, constraint.part, constraint.clearance)]
         self.scan_part = None
         if config.local_goal.enabled:
             r = float(interface.agent_radius)
@@ -165,6 +167,11 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         return self.constraint.ellipsoids(self.last_percept)
 
 
+def _clearance(config: MPCPlannerConfig) -> float:
+    """m beyond the agent radius every ellipsoid is grown by: the shared margins."""
+    return float(config.margins.safety + config.margins.constraint)
+
+
 def _n_samples(config: MPCPlannerConfig) -> int:
     return config.mpc.steps * (config.mpc.n_intermediate + 1)
 
@@ -179,14 +186,14 @@ def ellipsoid_planner(
             raise ValueError("the disjunctive baseline needs a DisjunctiveMPCConfig")
         d = cfg.disjunctive
         constraint = DisjunctiveConstraint(
-            cfg.ellipsoid_source(), d.alpha, d.face_set, d.sigma, d.delta
+            cfg.ellipsoid_source(), d.alpha, d.face_set, d.sigma, d.delta, _clearance(cfg)
         )
     elif kind == "ellipsoid":
         cfg = EllipsoidMPCConfig() if config is None else config
-        constraint = EllipsoidConstraint(cfg.ellipsoid_source())
+        constraint = EllipsoidConstraint(cfg.ellipsoid_source(), _clearance(cfg))
     elif kind == "tangent":
         cfg = EllipsoidMPCConfig() if config is None else config
-        constraint = TangentConstraint(cfg.ellipsoid_source(), _n_samples(cfg))
+        constraint = TangentConstraint(cfg.ellipsoid_source(), _n_samples(cfg), _clearance(cfg))
     else:
         raise ValueError(f"unknown ellipsoid baseline {kind!r}")
     return EllipsoidPlanner(interface, cfg, constraint, provider)

@@ -64,8 +64,11 @@ class _EllipsoidFactory:
     name = "ellipsoid"
     per_obstacle = 0  # parameters per slot, excluding the active flag
 
-    def __init__(self, source: EllipsoidSource) -> None:
+    def __init__(self, source: EllipsoidSource, clearance: float = 0.0) -> None:
+        if not (np.isfinite(clearance) and clearance >= 0):
+            raise ValueError(f"clearance must be >= 0 m, got {clearance!r}")
         self.source = source
+        self.clearance = float(clearance)  # m beyond the agent radius (the planner's margins)
         self.K = int(source.max_obstacles)
         self.n_parameters = self.K * (self.per_obstacle + 1)
         self.part = "ellipsoids"  # the perception part whose output this factory reads
@@ -73,7 +76,7 @@ class _EllipsoidFactory:
     def ellipsoids(self, context: StepContext) -> list[Ellipsoid]:
         """This step's ellipsoids: the perception part's output, else from the source."""
         ells = context.parts.get(self.part)
-        return self.source.ellipsoids(context) if ells is None else ells
+        return self.source.ellipsoids(context, self.clearance) if ells is None else ells
 
     def _slot(self, params, k):
         n = self.per_obstacle + 1
@@ -138,10 +141,10 @@ class TangentConstraint(_EllipsoidFactory):
 
     name = "ellipsoid-tangent"
 
-    def __init__(self, source: EllipsoidSource, n_samples: int) -> None:
+    def __init__(self, source: EllipsoidSource, n_samples: int, clearance: float = 0.0) -> None:
         self.M = int(n_samples)
         self.per_obstacle = 4 * self.M
-        super().__init__(source)
+        super().__init__(source, clearance)
 
     def _slot_expr(self, positions, times, theta):
         if positions.shape[1] != self.M:
@@ -184,6 +187,7 @@ class DisjunctiveConstraint(_EllipsoidFactory):
         face_set: str = "box-edges",
         sigma=None,
         delta: float = 0.05,
+        clearance: float = 0.0,
     ) -> None:
         if not (np.isfinite(alpha) and alpha > 0):
             raise ValueError(f"alpha must be > 0 (1/m), got {alpha!r}")
@@ -199,7 +203,7 @@ class DisjunctiveConstraint(_EllipsoidFactory):
             raise ValueError("sigma must be a symmetric positive semi-definite (3, 3) matrix")
         self.kappa = float(norm.ppf(1.0 - delta)) if self.sigma is not None else 0.0
         self.per_obstacle = 3 + 4 * self.F
-        super().__init__(source)
+        super().__init__(source, clearance)
 
     def _slot_expr(self, positions, times, theta):
         F = self.F

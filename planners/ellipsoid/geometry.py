@@ -23,22 +23,26 @@ each primitive computes its own (`Primitive.bounding_ellipsoid` in
 
 Inflation by the agent radius r, `Inflation`:
 
-- AXES (default, as in the compared papers and the issue): every semi-axis + r.
+- AXES (the compared papers'): every semi-axis + r.
   Exact for spheres, and it keeps r of clearance off a box's face centres (the
   gap formula 2 r + w (sqrt(3) - 1)), but it is not an outer bound of the
   Minkowski sum with the ball: in oblique directions the support function falls
   short, measured here by up to 1.7 cm for boxes of 0.5, 0.5, 2.0 m half extents
   and 2.6 cm for NarrowGap's pillars (0.5, 0.5, 4.0 m; r = 0.2 m, towards the
   vertical edges) and up to 3.0 cm for the Forest trees (tests/ellipsoid pin these).
-- MINKOWSKI: the Kurzhanski outer ellipsoid of E + B(r), shape Q = (1 + 1/p) Q_E +
-  (1 + p) r^2 I with p = |a| / (sqrt(3) r) (trace-minimal), which provably contains
-  every point within r of the ellipsoid (so of the obstacle).
+- MINKOWSKI (the planners' default, `EllipsoidSource.inflation`): the Kurzhanski outer
+  ellipsoid of E + B(r), shape Q = (1 + 1/p) Q_E + (1 + p) r^2 I, which provably contains
+  every point within r of the ellipsoid (so of the obstacle) for every p > 0. p is the
+  volume-minimal one (`minkowski_parameter`): on NarrowGap's pillars it is within 1 cm of
+  a + r on the thin axes, where the trace-minimal p = |a| / (sqrt(3) r) was 29 cm wider.
 """
 
 from __future__ import annotations
 
 import enum
+import functools
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +57,29 @@ class Inflation(str, enum.Enum):
 
     AXES = "axes"
     MINKOWSKI = "minkowski"
+
+
+@functools.lru_cache(maxsize=4096)
+def minkowski_parameter(semi_axes: tuple[float, float, float], r: float) -> float:
+    """The p > 0 minimising the volume of the outer ellipsoid (1 + 1/p) a^2 + (1 + p) r^2
+    of E(a) + B(r): the root of sum_i (r^2 - a_i^2 / p^2) / ((1 + 1/p) a_i^2 + (1 + p) r^2),
+    found by bisection in log p (the sum grows with p, negative near 0, positive for large
+    p). Cached: obstacle shapes repeat from step to step."""
+    r2 = r * r
+
+    def slope(p: float) -> float:
+        return sum(
+            (r2 - ai * ai / (p * p)) / ((1 + 1 / p) * ai * ai + (1 + p) * r2) for ai in semi_axes
+        )
+
+    lo, hi = -12.0, 12.0  # log p
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if slope(math.exp(mid)) < 0:
+            lo = mid
+        else:
+            hi = mid
+    return math.exp(0.5 * (lo + hi))
 
 
 @dataclass(frozen=True)
@@ -114,7 +141,7 @@ class Ellipsoid:
             raise ValueError(f"agent radius must be >= 0 m, got {r}")
         if Inflation(inflation) is Inflation.AXES or r == 0.0:
             return Ellipsoid(self.center, self.rotation, a + r)
-        p = float(np.linalg.norm(a)) / (SQRT3 * r)
+        p = minkowski_parameter(tuple(float(x) for x in a), r)
         return Ellipsoid(self.center, self.rotation, np.sqrt((1 + 1 / p) * a**2 + (1 + p) * r**2))
 
     def surface_points(self, n: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -219,3 +246,14 @@ def polytope_faces(ellipsoid: Ellipsoid, directions: np.ndarray) -> tuple[np.nda
     normals = m @ ellipsoid.rotation.T
     offsets = np.linalg.norm(m * ellipsoid.semi_axes, axis=1)
     return normals, offsets
+
+
+def required_gap_width(half_extents, radius: float, inflation: Inflation | str) -> float:
+    """Gap (m) along y between two equal unyawed boxes (half extents (3,) m) that their
+    inflated bounding ellipsoids leave open, the drone's centre at the boxes' mid-height:
+    2 (b_y - h_y), b_y the inflated ellipsoid's y semi-axis. `radius` (m): the agent radius
+    plus the planner's clearance; for AXES inflation this is the paper's 2 r + w (sqrt 3 - 1).
+    """
+    h = np.asarray(half_extents, dtype=float).reshape(3)
+    e = box_ellipsoid((0.0, 0.0, 0.0), h, 0.0, radius, inflation)
+    return float(2.0 * (e.semi_axes[1] - h[1]))

@@ -177,8 +177,12 @@ def nearest(ellipsoids: list[Ellipsoid], position: np.ndarray, k: int) -> list[E
 class EllipsoidSource:
     """Turns a `StepContext` into at most `max_obstacles` inflated ellipsoids, nearest first.
 
-    kind: `SourceKind`. inflation: `Inflation` of the agent radius. clustering: the
-    lidar settings (ignored by the oracle).
+    kind: `SourceKind`. inflation: `Inflation` of the agent radius (default MINKOWSKI, a
+    true outer bound of obstacle-ellipsoid + ball, so the clearance is kept in every
+    direction; AXES, the papers' a + r, falls up to about 3 cm short on these scenes).
+    clustering: the lidar settings (ignored by the oracle). `ellipsoids(context,
+    clearance)` inflates by the agent radius plus `clearance` (m): the planner passes its
+    `margins`, so every MPC planner keeps the same clearance (see `EllipsoidPlanner`).
     """
 
     kind: SourceKind = knob(
@@ -186,7 +190,7 @@ class EllipsoidSource:
     )
     max_obstacles: int = knob(8, "", "K nearest ellipsoids constrained per step")
     inflation: Inflation = knob(
-        Inflation.AXES, "-", "'axes' (semi-axes + r, the papers') or 'minkowski' (outer bound)"
+        Inflation.MINKOWSKI, "-", "'minkowski' (outer bound) or 'axes' (semi-axes + r, the papers')"
     )
     clustering: LidarClustering = section(LidarClustering, "lidar clustering (source 'lidar')")
 
@@ -198,9 +202,10 @@ class EllipsoidSource:
                 f"max_obstacles must be a positive integer, got {self.max_obstacles!r}"
             )
 
-    def ellipsoids(self, context) -> list[Ellipsoid]:
+    def ellipsoids(self, context, clearance: float = 0.0) -> list[Ellipsoid]:
+        """The step's ellipsoids, each grown by the agent radius plus `clearance` (m)."""
         it = context.interface
-        r = float(it.agent_radius)
+        r = float(it.agent_radius) + float(clearance)
         x = np.asarray(context.x0, dtype=float)[0:3]
         if self.kind is SourceKind.ORACLE:
             all_e = oracle_ellipsoids(it.obstacles, r, self.inflation)

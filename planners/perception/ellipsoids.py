@@ -16,17 +16,19 @@ from planners.mpc.constraints import StepContext
 
 
 class EllipsoidPart:
-    """Perception part "ellipsoids": `source.ellipsoids(percept)` once per step."""
+    """Perception part "ellipsoids": `source.ellipsoids(percept, clearance)` once per step
+    (inflated by the agent radius plus `clearance`, m)."""
 
-    def __init__(self, source: Any, name: str = "ellipsoids") -> None:
+    def __init__(self, source: Any, name: str = "ellipsoids", clearance: float = 0.0) -> None:
         self.name = name
         self.source = source
+        self.clearance = float(clearance)
 
     def reset(self) -> None:
         """No per-episode state."""
 
     def __call__(self, percept: StepContext) -> list:
-        return self.source.ellipsoids(percept)
+        return self.source.ellipsoids(percept, self.clearance)
 
 
 class ScanFreePart:

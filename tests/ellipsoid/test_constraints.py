@@ -65,7 +65,7 @@ def test_smooth_max_is_stable_for_large_arguments():
 
 def test_disjunctive_never_admits_a_point_inside_the_polytope_and_tends_to_the_max():
     src = EllipsoidSource(max_obstacles=2)
-    e = box_ellipsoid(BOX.center, BOX.half_extents, BOX.yaw, 0.2)
+    e = box_ellipsoid(BOX.center, BOX.half_extents, BOX.yaw, 0.2, EllipsoidSource().inflation)
     pts = e.center + RNG.uniform(-3, 3, size=(4000, 3))
     gaps = []
     for alpha in (5.0, 20.0, 100.0, 1000.0):
@@ -85,7 +85,7 @@ def test_disjunctive_never_admits_a_point_inside_the_polytope_and_tends_to_the_m
 
 def test_disjunctive_admits_only_points_outside_the_ellipsoid():
     f = DisjunctiveConstraint(EllipsoidSource(max_obstacles=1), alpha=50.0, face_set="all")
-    e = box_ellipsoid(BOX.center, BOX.half_extents, BOX.yaw, 0.2)
+    e = box_ellipsoid(BOX.center, BOX.half_extents, BOX.yaw, 0.2, EllipsoidSource().inflation)
     pts = e.center + RNG.uniform(-3, 3, size=(4000, 3))
     g = _evaluate(f, pts, _context())[0]
     assert np.all(e.level(pts[g >= 0]) > 1.0)
@@ -105,7 +105,7 @@ def test_chance_tightening_offsets():
 
 def test_ellipsoid_constraint_sign_matches_the_level_set():
     f = EllipsoidConstraint(EllipsoidSource(max_obstacles=3))
-    e = box_ellipsoid(BOX.center, BOX.half_extents, BOX.yaw, 0.2)
+    e = box_ellipsoid(BOX.center, BOX.half_extents, BOX.yaw, 0.2, EllipsoidSource().inflation)
     pts = e.center + RNG.uniform(-2, 2, size=(2000, 3))
     g = _evaluate(f, pts, _context())
     assert np.allclose(g[0], e.level(pts) - 1.0)
@@ -115,7 +115,7 @@ def test_ellipsoid_constraint_sign_matches_the_level_set():
 def test_tangent_half_spaces_are_safe_and_touch_at_the_linearisation_point():
     M = 16
     f = TangentConstraint(EllipsoidSource(max_obstacles=1), n_samples=M)
-    e = box_ellipsoid(BOX.center, BOX.half_extents, BOX.yaw, 0.2)
+    e = box_ellipsoid(BOX.center, BOX.half_extents, BOX.yaw, 0.2, EllipsoidSource().inflation)
     pbar = e.center + RNG.normal(size=(M, 3)) * 3
     ctx = _context(prev=pbar)
     # every sample's half-space excludes the whole ellipsoid: put all samples on its surface

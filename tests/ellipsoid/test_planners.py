@@ -5,8 +5,6 @@ The full acceptance numbers come from benchmarks/ellipsoid_baselines.py.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -14,10 +12,18 @@ gym = pytest.importorskip("gymnasium")
 import planners  # noqa: E402
 import sh_gym  # noqa: E402, F401
 from planners.config import build_config  # noqa: E402
+from planners.ellipsoid.geometry import required_gap_width  # noqa: E402
 from planners.ellipsoid_mpc import DisjunctiveMPCConfig, EllipsoidMPCConfig  # noqa: E402
 
 BASELINES = ("ellipsoid-disjunctive", "ellipsoid-mpc", "ellipsoid-tangent")
-WIDE_GAP = 1.2 * (2 * 0.2 + 1.0 * (math.sqrt(3.0) - 1.0))
+# 20% wider than the default baselines need: NarrowGap's 1 m pillars (half extents 0.5, 0.5,
+# 4.0 m) inflated by the agent radius plus the shared margins (`EllipsoidPlanner`).
+_CFG = planners.config_of("ellipsoid-mpc")
+WIDE_GAP = 1.2 * required_gap_width(
+    (0.5, 0.5, 4.0),
+    0.2 + _CFG.margins.safety + _CFG.margins.constraint,
+    _CFG.perception.inflation,
+)
 
 
 def _episode(env, planner, seed):
