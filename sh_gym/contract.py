@@ -30,15 +30,53 @@ STATE_DIM = 13
 
 
 @dataclass(frozen=True)
+class AccelerationLimits:
+    """The acceleration envelope the env's velocity controller can deliver (world frame).
+
+    The controller caps its commanded acceleration a (m/s^2) to
+    ``-max_descent_accel <= a_z <= max_climb_accel`` and tilts the thrust axis at most
+    `max_tilt` (rad) from vertical, so ``|a_xy| <= (gravity + a_z) * tan(max_tilt)``:
+    a second-order cone. Beyond it the first-order model `ClosedLoopModel` predicts
+    accelerations the drone does not achieve.
+    """
+
+    max_tilt: float
+    max_climb_accel: float
+    max_descent_accel: float
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        if not 0 < self.max_tilt < np.pi / 2:
+            raise ValueError(f"max_tilt must be in (0, pi/2) rad, got {self.max_tilt!r}")
+        if not (self.max_climb_accel > 0 and 0 < self.max_descent_accel < self.gravity):
+            raise ValueError(
+                "need max_climb_accel > 0 and 0 < max_descent_accel < gravity (m/s^2), got "
+                f"{self.max_climb_accel!r}, {self.max_descent_accel!r}"
+            )
+
+    def contains(self, accel: np.ndarray, scale: float = 1.0) -> np.ndarray:
+        """Whether each acceleration (..., 3) m/s^2 lies in the envelope shrunk by `scale`."""
+        a = np.asarray(accel, dtype=float)
+        tan = np.tan(self.max_tilt)
+        az_ok = (a[..., 2] <= scale * self.max_climb_accel) & (
+            a[..., 2] >= -scale * self.max_descent_accel
+        )
+        return az_ok & (np.hypot(a[..., 0], a[..., 1]) <= scale * (self.gravity + a[..., 2]) * tan)
+
+
+@dataclass(frozen=True)
 class ClosedLoopModel:
     """Identified response of the env's velocity controller to a velocity command.
 
     Per world axis: v_dot = (k * u - v) / tau, p_dot = v, with u the commanded
     velocity in m/s (after action scaling). `k` is dimensionless, `tau` in seconds.
+    The model holds while that acceleration stays inside `limits` (the controller's
+    tilt and climb limits; None: not stated, e.g. a model from elsewhere).
     """
 
     k: float
     tau: float
+    limits: AccelerationLimits | None = None
 
     def __post_init__(self) -> None:
         if not (self.k > 0 and self.tau > 0):

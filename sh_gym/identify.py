@@ -12,23 +12,39 @@ fit v(t) = k u (1 - exp(-t / tau)) to all three axes pooled (one model for every
 axis, as the planners use). Run `python -m sh_gym.identify` to reproduce the
 constants below.
 
-`IDENTIFIED` holds the result, stored as constants so the env does not identify
-at start-up. Identified on 2026-12-13 with the default airframe
-(`QuadrotorParams()`), gains (`ControllerGains()`), 240 Hz physics, 10 Hz
-decisions, step 1.0 m/s, duration 4.0 s. `tests/test_dynamics.py` checks that the
-constants reproduce a fresh step response within 10 %.
+`IDENTIFIED` holds the result for the default configuration, stored as constants so
+the default env does not identify at start-up. Identified on 2026-12-13 with the
+default airframe (`QuadrotorParams()`), gains (`ControllerGains()`), 240 Hz physics,
+10 Hz decisions, step 1.0 m/s, duration 4.0 s. `tests/test_dynamics.py` checks that
+the constants reproduce a fresh step response within 10 %. Any other configuration
+(airframe, gains, physics or decision rate) is identified the first time an env asks
+for it (`closed_loop_for`, about 0.3 s) and cached for the process.
+
+The 1 m/s step keeps the controller inside its acceleration envelope (initial
+acceleration k_vel * 1 m/s = 2.5 m/s^2, the tilt cap is about 6.7 m/s^2), where the
+first-order model holds; `acceleration_limits` states that envelope so the planners
+can keep their plans inside it (`planners.mpc.acceleration`).
+
+This module imports `sh_gym.envs` only inside `record_step`, at call time, so that
+importing it never imports the env package.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from sh_gym.contract import VEL, ClosedLoopModel
+from sh_gym.contract import VEL, AccelerationLimits, ClosedLoopModel
 
 IDENTIFIED = ClosedLoopModel(k=1.0075, tau=0.4233)
+# The configuration `IDENTIFIED` was measured with (physics and decision rates in Hz).
+IDENTIFIED_PHYSICS_HZ = 240.0
+IDENTIFIED_DECISION_HZ = 10.0
 
 
 @dataclass(frozen=True)
@@ -91,6 +107,44 @@ def fit_first_order(responses: list[StepResponse]) -> ClosedLoopModel:
 def identify(step: float = 1.0, duration: float = 4.0, **env_kwargs) -> ClosedLoopModel:
     """Record steps along x, y and z and fit one first-order model (see module docstring)."""
     return fit_first_order([record_step(a, step, duration, **env_kwargs) for a in range(3)])
+
+
+def acceleration_limits(gains: Any, gravity: float = 9.81) -> AccelerationLimits:
+    """The controller's acceleration envelope from its gains (`ControllerGains`)."""
+    return AccelerationLimits(
+        max_tilt=float(gains.max_tilt),
+        max_climb_accel=float(gains.max_climb_accel),
+        max_descent_accel=float(gains.max_descent_accel),
+        gravity=float(gravity),
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _identified(airframe: Any, gains: Any, physics_hz: float, decision_hz: float):
+    return identify(
+        airframe=airframe, gains=gains, physics_hz=physics_hz, decision_hz=decision_hz
+    )
+
+
+def closed_loop_for(
+    airframe: Any, gains: Any, physics_hz: float, decision_hz: float
+) -> ClosedLoopModel:
+    """The closed-loop model of an env with this airframe (`QuadrotorParams`), controller
+    gains (`ControllerGains`), physics rate and decision rate (Hz), with its acceleration
+    envelope. The default configuration returns the stored `IDENTIFIED`; any other is
+    identified once (three velocity steps in PyBullet) and cached for the process."""
+    from sh_gym.sim.controller import ControllerGains
+    from sh_gym.sim.quadrotor import GRAVITY, QuadrotorParams
+
+    limits = acceleration_limits(gains, GRAVITY)
+    default = (
+        airframe == QuadrotorParams()
+        and gains == ControllerGains()
+        and float(physics_hz) == IDENTIFIED_PHYSICS_HZ
+        and float(decision_hz) == IDENTIFIED_DECISION_HZ
+    )
+    base = IDENTIFIED if default else _identified(airframe, gains, float(physics_hz), float(decision_hz))
+    return dataclasses.replace(base, limits=limits)
 
 
 def relative_rms_error(model: ClosedLoopModel, response: StepResponse) -> float:

@@ -15,7 +15,7 @@ from gymnasium import spaces
 from sh_gym.contract import STATE_DIM, ActionScaling, ClosedLoopModel, PlannerInterface
 from sh_gym.envs.camera import camera_fov, camera_pose
 from sh_gym.envs.config import ActionType, CameraView, RewardConfig
-from sh_gym.identify import IDENTIFIED
+from sh_gym.identify import closed_loop_for
 from sh_gym.scenarios.types import ScenarioSpec, at_time
 from sh_gym.sim.controller import ControllerGains, RateController, VelocityController
 from sh_gym.sim.quadrotor import GRAVITY, MotorModel, QuadrotorParams
@@ -154,6 +154,7 @@ class DroneNavEnv(gym.Env):
         self.reward_config = reward if reward is not None else RewardConfig()
         self.airframe = airframe if airframe is not None else QuadrotorParams()
         self.gains = gains if gains is not None else ControllerGains()
+        self._closed_loop: ClosedLoopModel | None = None
         self.lidar = Lidar(lidar if lidar is not None else LidarConfig())
         self._lidar_spec = self.lidar.spec()
         self._scenario_arg = scenario
@@ -198,8 +199,15 @@ class DroneNavEnv(gym.Env):
 
     @property
     def closed_loop(self) -> ClosedLoopModel:
-        """Identified first-order model of the velocity loop (`sh_gym.identify`)."""
-        return IDENTIFIED
+        """First-order model of the velocity loop identified for this env's airframe, gains
+        and physics and decision rates, with the controller's acceleration envelope
+        (`sh_gym.identify.closed_loop_for`: stored for the defaults, else identified once
+        per configuration and process)."""
+        if self._closed_loop is None:
+            self._closed_loop = closed_loop_for(
+                self.airframe, self.gains, self.physics_hz, self.decision_hz
+            )
+        return self._closed_loop
 
     def _resolve_fixed_scenario(self) -> ScenarioSpec | None:
         """The scenario if it is fixed (file, dict, spec); None for a built-in generator."""
