@@ -178,7 +178,7 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
 
 
 def _n_samples(config: MPCPlannerConfig) -> int:
-    return config.steps * (config.n_intermediate + 1)
+    return config.mpc_config().n_samples  # the horizon's samples and the braking segment's
 
 
 def ellipsoid_planner(

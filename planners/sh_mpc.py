@@ -200,11 +200,15 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         if dist < 1e-9:
             return ctx.goal
         r_goal = float(np.asarray(region.radius((rel / dist)[None])).ravel()[0])
+        room = free.free
+        if self.bounds is not None:  # a ray's free length ends at the flight bounds too
+            lo, hi = self.bounds.box(self.interface)
+            room = np.minimum(room, box_exit_distance(p0, free.directions, lo, hi))
         return local_goal(
             p0,
             ctx.goal,
             free.directions,
-            free.free,
+            room,
             scale=self.config.local_goal_scale,
             margin=self.config.constraint_margin,
             goal_free=r_goal,

@@ -37,12 +37,13 @@ def model_acceleration(u: Any, v: Any, k: float, tau: float) -> Any:
 def cone_rows(a: Any, limits: Any, scale: float = DEFAULT_SCALE) -> tuple[Any, np.ndarray, np.ndarray]:
     """CasADi rows (expr, lb, ub) that hold iff a (3, 1) lies in the shrunk envelope.
 
-    Rows: a_z in [-scale a_desc, scale a_climb]; scale^2 (g + a_z)^2 tan^2 - |a_xy|^2 >= 0
-    together with g + a_z >= 0 (true given the first row, since a_desc < g).
+    Rows: a_z in [-scale a_desc, scale a_climb]; scale (g + a_z) tan - |a_xy|_delta >= 0,
+    a concave function (so a convex set, which SQP linearises safely), with the norm
+    smoothed as sqrt(|a_xy|^2 + delta^2), delta = 1e-3 m/s^2 (conservative by delta).
     """
-    tan2 = float(np.tan(limits.max_tilt)) ** 2
+    tan = float(np.tan(limits.max_tilt))
     g = float(limits.gravity)
-    cone = scale**2 * (g + a[2]) ** 2 * tan2 - (a[0] ** 2 + a[1] ** 2)
+    cone = scale * (g + a[2]) * tan - ca.sqrt(a[0] ** 2 + a[1] ** 2 + 1e-6)
     expr = ca.vertcat(a[2], cone)
     lb = np.array([-scale * limits.max_descent_accel, 0.0])
     ub = np.array([scale * limits.max_climb_accel, np.inf])

@@ -9,12 +9,21 @@ Each decision step, as a block diagram:
 The MPC problem and its solvers are built once in `__init__`; each step only
 feeds numbers. `predict` has the stable-baselines3 signature and accepts single
 or batched observations (one independent plan memory per batch row). Nothing in
-the loop raises: any error turns into a stop command, written in the record.
+the loop raises: an exception is recorded in `StepRecord.error` (type, message and
+where) and the fallback's command is sent (the last checked plan, else braking).
+
+The invariant (see `planners.mpc.problem` and `planners.mpc.fallback`): every accepted
+plan is checked end to end, to rest, against the constraints of the step it was made
+in; the command sent is always the first input of such a plan or of its re-checked
+continuation, except where `info["fallback_checked"] == "none"`. The safety monitor
+records, each step, how far inside the region of the previous step's command the drone
+actually flew (`StepRecord.monitor_margin`, m; `monitor_violation` when outside).
 """
 
 from __future__ import annotations
 
 import time
+import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -22,10 +31,12 @@ from typing import Any
 import numpy as np
 
 from planners.mpc.constraints import ConstraintFactory, StepContext
-from planners.mpc.fallback import Fallback, Plan, replay
+from planners.mpc import fallback as fallbacks
+from planners.mpc.fallback import Fallback, Plan
 from planners.mpc.local_goal import LocalGoalConfig
 from planners.mpc.model import INPUT_DIM, LinearModel
-from planners.mpc.problem import InputBound, MPCConfig, build_problem
+from planners.mpc.monitor import region_margin
+from planners.mpc.problem import InputBound, MPCConfig, TerminalCondition, build_problem
 from planners.mpc.solvers import MPCSolver, SolverConfig, SolverKind
 from sh_gym.contract import POS, QUAT, VEL, quat_to_matrix
 
@@ -48,6 +59,8 @@ class MPCPlannerConfig:
         radius plus bounds_margin (m) (`BoundsConstraint`).
     local_goal: steer the cost towards the lidar local goal (`planners.mpc.local_goal`);
         local_goal_scale in (0, 1] is the fraction of each ray's free distance it may use.
+    terminal, brake_samples, accel_scale: how a plan ends at rest and the share of the
+        controller's acceleration envelope it may use (see `MPCConfig`).
     """
 
     horizon: float = 2.0
@@ -70,6 +83,9 @@ class MPCPlannerConfig:
     bounds_margin: float = 0.05
     local_goal: bool = True
     local_goal_scale: float = LocalGoalConfig.scale
+    terminal: TerminalCondition = TerminalCondition.BRAKE
+    brake_samples: int = 4
+    accel_scale: float | None = MPCConfig.accel_scale
 
     def __post_init__(self) -> None:
         if not 0 < self.local_goal_scale <= 1:
@@ -93,6 +109,9 @@ class MPCPlannerConfig:
             terminal_velocity_weight=self.terminal_velocity_weight,
             input_bound=self.input_bound,
             formulation=formulation,
+            terminal=self.terminal,
+            brake_samples=self.brake_samples,
+            accel_scale=self.accel_scale,
         )
 
     def solver_config(self) -> SolverConfig:
@@ -119,6 +138,11 @@ class StepRecord:
     cpu_ms: the same stages ("preprocess", "fit", "solve", "total") in this
     thread's CPU time (ms; `time.thread_time`), robust to other processes' load
     where the wall-clock `*_ms` fields are not.
+    error: "" or, when the step raised, "Type: message at file:line in function"
+    (the command is then the fallback's). monitor_margin (m): how far inside the
+    region that certified the previous step's command the drone is now (the flown
+    position, this step's measurement; NaN when that command had no region, e.g. an
+    escape or the first step); monitor_violation: that margin is negative.
     """
 
     step: int
@@ -137,6 +161,9 @@ class StepRecord:
     plan: np.ndarray | None = None
     info: dict = field(default_factory=dict)
     cpu_ms: dict = field(default_factory=dict)
+    error: str = ""
+    monitor_margin: float = float("nan")
+    monitor_violation: bool = False
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -153,6 +180,7 @@ class _Memory:
     plan: Plan | None = None
     lam_x: np.ndarray | None = None
     lam_g: np.ndarray | None = None
+    certified: np.ndarray | None = None  # parameters of the region behind the last command
 
 
 class RecedingHorizonPlanner:
@@ -180,7 +208,7 @@ class RecedingHorizonPlanner:
         cl = interface.closed_loop
         self.model = LinearModel.evenly_sampled(cl.k, cl.tau, mpc.dt, mpc.n_intermediate)
         self.v_max = float(interface.action_scaling.v_max)
-        self.problem = build_problem(self.model, mpc, self.factories, self.v_max)
+        self.problem = build_problem(self.model, mpc, self.factories, self.v_max, cl.limits)
         self.solver = MPCSolver(self.problem, config.solver_config())
         self.records: list[StepRecord] = []
         self.last_record: StepRecord | None = None
@@ -220,14 +248,16 @@ class RecedingHorizonPlanner:
         rec = StepRecord(
             mem.step, t_now, self.config.solver.value, "", False, -1, "", np.inf, np.zeros(3)
         )
+        certified, mem.certified = mem.certified, None
         try:
+            self._monitor(certified, obs, rec)
             u = self._plan(mem, obs, t_now, rec, t0)
-        except Exception as exc:  # never raise in the control loop
-            u = np.zeros(INPUT_DIM)
-            rec.status += f" | exception: {type(exc).__name__}: {exc}"
-            rec.fallback, rec.success, rec.plan = Fallback.STOP.value, False, None
-        if not np.all(np.isfinite(u)):
-            u, rec.fallback = np.zeros(INPUT_DIM), Fallback.STOP.value
+            if not np.all(np.isfinite(u)):
+                raise FloatingPointError(f"non-finite command {u!r}")
+        except Exception as exc:  # never raise in the control loop: record it, fly safe
+            rec.error = describe_exception(exc)
+            rec.success = False
+            u = self._safe_command(mem, obs, t_now, rec)
         rec.command = np.asarray(u, dtype=float)
         rec.total_ms = 1e3 * (time.perf_counter() - t0)
         rec.cpu_ms["total"] = 1e3 * (time.thread_time() - self._cpu0)
@@ -237,6 +267,33 @@ class RecedingHorizonPlanner:
         if len(self.records) > self.config.keep_records:
             del self.records[0]
         return self.interface.action_scaling.to_action(u, 0.0)
+
+    def _monitor(self, certified, obs: dict, rec: StepRecord) -> None:
+        """The safety monitor: margin of the flown position in the last command's region."""
+        if certified is None:
+            return
+        pos = np.asarray(obs["state"], dtype=float)[POS]
+        margin = region_margin(self.factories, self.problem.factory_slices, certified, pos)
+        if margin is not None:
+            rec.monitor_margin = float(margin)
+            rec.monitor_violation = bool(margin < 0.0)
+
+    def _safe_command(self, mem: _Memory, obs: dict, t_now: float, rec: StepRecord):
+        """After an exception: the fallback's command from the current state (the last
+        checked plan, else braking); zero if even that fails."""
+        mem.lam_x = mem.lam_g = None
+        try:
+            s = np.asarray(obs["state"], dtype=float)
+            x0 = np.concatenate([s[POS], s[VEL]])
+            u = self._fallback(mem, x0, None, t_now, rec)
+            if np.all(np.isfinite(u)):
+                return u
+        except Exception as exc:
+            rec.error += f"; fallback: {describe_exception(exc)}"
+        rec.fallback, rec.plan = Fallback.STOP.value, None
+        rec.info["fallback_checked"] = "none"
+        mem.plan, mem.certified = None, None
+        return np.zeros(INPUT_DIM)
 
     def _plan(self, mem: _Memory, obs: dict, t_now: float, rec: StepRecord, t0: float):
         pr, cfg = self.problem, self.problem.config
@@ -254,7 +311,7 @@ class RecedingHorizonPlanner:
         points = (ranges[:, None] * lidar.directions) @ rot.T  # = lidar_points(world-aligned)
         hits = ranges < lidar.max_range * (1.0 - 1e-6)
         guess = self._guess(mem, x0, goal, t_now)
-        prev = self.model.sample_positions(x0, guess)
+        prev = self.problem.sample_positions(x0, guess)
         ctx = StepContext(x0, goal, points, hits, self.interface, prev, t_now, ranges, rot)
         t1, c1 = time.perf_counter(), time.thread_time()
         rec.preprocess_ms, rec.cpu_ms["preprocess"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
@@ -267,7 +324,7 @@ class RecedingHorizonPlanner:
             t2, c2 = time.perf_counter(), time.thread_time()
             rec.fit_ms, rec.cpu_ms["fit"] = 1e3 * (t2 - t1), 1e3 * (c2 - c1)
             rec.cpu_ms["solve"] = 0.0
-            mem.plan = None
+            mem.plan = mem.certified = None
             mem.lam_x = mem.lam_g = None
             rec.status, rec.success, rec.plan = "skipped", False, None
             escape = np.asarray(escape, dtype=float)
@@ -289,7 +346,8 @@ class RecedingHorizonPlanner:
         used = next((a for a in attempts if a.success), None)
         if used is not None:
             U = np.asarray(pr.inputs_of(used.w), dtype=float).T
-            mem.plan = Plan(U, cfg.dt, t_now)
+            mem.plan = Plan(U, cfg.dt, t_now, np.asarray(p, dtype=float))
+            mem.certified = mem.plan.params
             if used is attempts[0]:
                 mem.lam_x, mem.lam_g = used.lam_x, used.lam_g
                 rec.fallback = Fallback.NONE.value
@@ -306,22 +364,14 @@ class RecedingHorizonPlanner:
         return self._fallback(mem, x0, p, t_now, rec)
 
     def _fallback(self, mem: _Memory, x0, p, t_now: float, rec: StepRecord) -> np.ndarray:
-        rec.fallback = Fallback.STOP.value
-        plan = mem.plan
-        if plan is None or t_now >= plan.t_plan + len(plan.inputs) * plan.dt - 1e-9:
-            return np.zeros(INPUT_DIM)  # no plan, or its tail has run out: a stop
-        cl = self.interface.closed_loop
-        pos = replay(mem.plan, cl.k, cl.tau, x0, t_now, self.problem.sample_times)
-        g = np.asarray(self.problem.check(pos.T, p), dtype=float).ravel()
-        tol = self.config.tol
-        viol = max(
-            np.max(self.problem.check_lb - g, initial=0.0),
-            np.max(g - self.problem.check_ub, initial=0.0),
-        )
-        if np.all(np.isfinite(g)) and viol <= tol:
-            rec.fallback, rec.violation, rec.plan = Fallback.PLAN_TAIL.value, float(viol), pos
-            return mem.plan.input_at(t_now)
-        return np.zeros(INPUT_DIM)
+        """No solution this step: the last checked plan, re-checked (`fallback.choose`).
+        p: this step's parameter vector (the newest region), or None if there is none."""
+        choice = fallbacks.choose(mem.plan, self.problem, x0, t_now, p, self.config.tol)
+        rec.fallback, rec.violation = choice.fallback, choice.violation
+        rec.plan = choice.positions
+        rec.info["fallback_checked"] = choice.checked
+        mem.plan, mem.certified = choice.plan, choice.params
+        return choice.command
 
     def _escape(self, ctx: StepContext, rec: StepRecord) -> np.ndarray | None:
         """A command (3,) m/s that replaces the solve this step, or None (solve as usual).
@@ -344,8 +394,29 @@ class RecedingHorizonPlanner:
         """
         n = self.config.steps
         if mem.plan is not None:
-            return mem.plan.shifted_inputs(t_now, n)
+            shifted = mem.plan.shifted_inputs(t_now, n)
+            if np.any(np.abs(shifted) > 1e-6):  # a stop plan's zeros: start cold instead
+                return shifted
         d = goal - x0[:3]
         dist = float(np.linalg.norm(d))
         u = 0.1 * self.v_max * (d / dist if dist > 1e-9 else np.array([1.0, 0.0, 0.0]))
         return np.tile(u, (n, 1))
+
+
+def describe_exception(exc: BaseException) -> str:
+    """"Type: message at file:line in function" for the innermost frame of `exc`."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    where = ""
+    if frames:
+        f = frames[-1]
+        where = f" at {_short(f.filename)}:{f.lineno} in {f.name}"
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
+def _short(path: str) -> str:
+    """The path from the package root (planners/..., sh_gym/...) where there is one."""
+    parts = path.replace("\\", "/").split("/")
+    for root in ("planners", "sh_gym", "evaluation"):
+        if root in parts:
+            return "/".join(parts[parts.index(root) :])
+    return parts[-1]

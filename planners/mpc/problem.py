@@ -11,6 +11,18 @@ continuous trajectory inside each step, so a constraint cannot be cut between
 knots. The parameter vector is [x0 (6), goal (3), theta_1, theta_2, ...]: the
 problem (and its solver) is built once and re-solved with new numbers.
 
+**Every accepted plan ends at rest** (`TerminalCondition`, default BRAKE): after the
+N inputs the plan continues with input 0 (the stop command), under which the model
+brakes along a straight segment p(s) = p_N + tau (1 - exp(-s/tau)) v_N that ends at
+rest at p_N + tau v_N; `brake_samples` points of that segment (evenly spaced along it,
+its end included) are constrained like every other sample. So a plan that satisfies
+the constraints is checked end to end, to rest, and the stop the fallback sends when
+the plan's inputs run out is part of what was checked. REST instead requires v_N = 0
+(the plan stops within the horizon). With `limits` (the controller's
+`sh_gym.contract.AccelerationLimits`), the model's acceleration at the start of every
+input piece, and of the braking segment, is kept inside the tilt cone
+(`planners.mpc.acceleration`): inside it the first-order model holds.
+
 Frames and units: world frame, metres, seconds, m/s.
 """
 
@@ -23,6 +35,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from planners.mpc import acceleration
 from planners.mpc.constraints import ConstraintFactory
 from planners.mpc.model import INPUT_DIM, STATE_DIM, LinearModel
 
@@ -44,6 +57,16 @@ class Formulation(str, enum.Enum):
     MULTIPLE_SHOOTING = "multiple-shooting"
 
 
+class TerminalCondition(str, enum.Enum):
+    """How a plan ends (see the module docstring). BRAKE: a constrained braking segment
+    under input 0 after the horizon; REST: v_N = 0; NONE: nothing (the paper's MPC: a
+    feasible plan now does not imply one at the next step)."""
+
+    BRAKE = "brake"
+    REST = "rest"
+    NONE = "none"
+
+
 def _diag3(value, name: str) -> tuple[float, float, float]:
     arr = np.broadcast_to(np.asarray(value, dtype=float), (3,))
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
@@ -60,6 +83,10 @@ class MPCConfig:
     position_weight, input_weight: diagonals of P (1/m^2) and Q (s^2/m^2).
     terminal_position_weight, terminal_velocity_weight: diagonals of P_f, V_f (0 = off).
     input_bound: `InputBound`. formulation: `Formulation`.
+    terminal: `TerminalCondition`. brake_samples: constrained points on the braking
+    segment (BRAKE only; evenly spaced along it, its end at rest included).
+    accel_scale: share in (0, 1] of the controller's acceleration envelope the plan may
+    use (when the model states one); None: no acceleration constraint.
     """
 
     horizon: float = 2.0
@@ -71,8 +98,20 @@ class MPCConfig:
     terminal_velocity_weight: tuple[float, float, float] | float = 0.0
     input_bound: InputBound = InputBound.BOX
     formulation: Formulation = Formulation.CONDENSED
+    terminal: TerminalCondition = TerminalCondition.BRAKE
+    brake_samples: int = 4
+    accel_scale: float | None = acceleration.DEFAULT_SCALE
 
     def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "terminal", TerminalCondition(self.terminal))
+        except ValueError:
+            names = [t.value for t in TerminalCondition]
+            raise ValueError(f"terminal must be one of {names}, got {self.terminal!r}") from None
+        if int(self.brake_samples) != self.brake_samples or self.brake_samples < 1:
+            raise ValueError(f"brake_samples must be a positive integer, got {self.brake_samples!r}")
+        if self.accel_scale is not None and not (0 < self.accel_scale <= 1):
+            raise ValueError(f"accel_scale must be in (0, 1] or None, got {self.accel_scale!r}")
         if not (np.isfinite(self.horizon) and self.horizon > 0):
             raise ValueError(f"horizon must be > 0 s, got {self.horizon!r}")
         if int(self.steps) != self.steps or self.steps < 1:
@@ -93,6 +132,20 @@ class MPCConfig:
     def dt(self) -> float:
         """MPC step length (s)."""
         return self.horizon / self.steps
+
+    @property
+    def n_brake(self) -> int:
+        """Constrained samples on the braking segment (0 unless terminal is BRAKE)."""
+        return int(self.brake_samples) if self.terminal is TerminalCondition.BRAKE else 0
+
+    @property
+    def n_samples(self) -> int:
+        """Constrained positions per plan: intermediates and knots, then the braking segment."""
+        return self.steps * (self.n_intermediate + 1) + self.n_brake
+
+    def brake_fractions(self) -> np.ndarray:
+        """Where the braking samples sit along the segment p_N -> p_N + tau v_N (fractions)."""
+        return np.arange(1, self.n_brake + 1) / max(self.n_brake, 1)
 
 
 @dataclass
@@ -127,6 +180,14 @@ class MPCProblem:
     sample_times: np.ndarray
     stage_of_w: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
 
+    def sample_positions(self, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """World positions (n_samples, 3) of every constrained sample for inputs (N, 3) from
+        x0 (6,): the horizon's samples, then the braking segment's (numpy, no solve)."""
+        inputs = np.asarray(inputs, dtype=float).reshape(self.config.steps, INPUT_DIM)
+        horizon = self.model.sample_positions(x0, inputs)
+        xN = self.model.rollout(x0, inputs)[-1]
+        return np.vstack([horizon, brake_positions(xN, self.model.tau, self.config)])
+
     def parameters(
         self, x0: np.ndarray, goal: np.ndarray, thetas: Sequence[np.ndarray]
     ) -> np.ndarray:
@@ -158,10 +219,29 @@ class MPCProblem:
         return np.concatenate(parts)
 
 
+def brake_positions(x_end: np.ndarray, tau: float, config: MPCConfig) -> np.ndarray:
+    """Positions (n_brake, 3) on the braking segment from state x_end (6,) under input 0."""
+    x_end = np.asarray(x_end, dtype=float).reshape(STATE_DIM)
+    f = config.brake_fractions()
+    return x_end[None, :3] + (f[:, None] * tau) * x_end[None, 3:6]
+
+
+def brake_times(tau: float, config: MPCConfig) -> np.ndarray:
+    """Times (s, after the horizon's end) of the braking samples; the segment's end (rest,
+    reached asymptotically) is given horizon + 10 tau as a finite stand-in."""
+    f = np.minimum(config.brake_fractions(), 1.0 - np.exp(-10.0))
+    return -tau * np.log1p(-f)
+
+
 def build_problem(
-    model: LinearModel, config: MPCConfig, factories: Sequence[ConstraintFactory], v_max: float
+    model: LinearModel,
+    config: MPCConfig,
+    factories: Sequence[ConstraintFactory],
+    v_max: float,
+    limits=None,
 ) -> MPCProblem:
-    """Build the MPC once. `model` must use dt = config.dt and the samples config asks for."""
+    """Build the MPC once. `model` must use dt = config.dt and the samples config asks for.
+    limits: the controller's `AccelerationLimits` (None: no acceleration constraint)."""
     if abs(model.dt - config.dt) > 1e-12:
         raise ValueError(f"model dt {model.dt} s differs from the MPC step {config.dt} s")
     if len(model.fractions) != config.n_intermediate:
@@ -176,7 +256,7 @@ def build_problem(
         if not isinstance(f, ConstraintFactory):
             raise ValueError(f"{f!r} does not implement ConstraintFactory")
     N, m = config.steps, config.n_intermediate
-    n_samples = N * (m + 1)
+    n_samples = N * (m + 1)  # the horizon's; the braking segment adds config.n_brake
     ms = config.formulation is Formulation.MULTIPLE_SHOOTING
 
     # Parameters.
@@ -216,8 +296,12 @@ def build_problem(
             col_stage.append(t)
         cols.append(X[t + 1][0:3])
         col_stage.append(t + 1)
+    tau = model.tau
+    for f in config.brake_fractions()[: config.n_brake]:
+        cols.append(X[N][0:3] + (f * tau) * X[N][3:6])
+        col_stage.append(N)
     positions = ca.horzcat(*cols)
-    sample_times = model.sample_times(N)
+    sample_times = np.concatenate([model.sample_times(N), N * model.dt + brake_times(tau, config)])
 
     # Cost.
     P, Q = np.diag(config.position_weight), np.diag(config.input_weight)
@@ -230,7 +314,7 @@ def build_problem(
     cost += ca.bilin(Pf, eN, eN) + ca.bilin(Vf, vN, vN)
 
     # Factory constraints, built once on free symbols so the same Function can re-check a plan.
-    pos_sym = ca.SX.sym("pos", 3, n_samples)
+    pos_sym = ca.SX.sym("pos", 3, config.n_samples)
     blocks = [f.build(pos_sym, sample_times, th) for f, th in zip(factories, thetas, strict=True)]
     g_fac = ca.vertcat(*[b.expr for b in blocks]) if blocks else ca.SX(0, 1)
     check_lb = np.concatenate([b.lb for b in blocks]) if blocks else np.zeros(0)
@@ -253,6 +337,15 @@ def build_problem(
     if config.input_bound is InputBound.NORM:
         for t in range(N):
             add(ca.sumsqr(U[t]), -np.inf, v_max**2, t, 1)
+    if config.terminal is TerminalCondition.REST:
+        add(X[N][3:6], 0.0, 0.0, N, 1)
+    if limits is not None and config.accel_scale is not None:
+        pieces = [(acceleration.model_acceleration(U[t], X[t][3:6], model.k, tau), t) for t in range(N)]
+        if config.terminal is TerminalCondition.BRAKE:
+            pieces.append((-X[N][3:6] / tau, N))  # the braking segment starts here
+        for a, t in pieces:
+            expr, lb, ub = acceleration.cone_rows(a, limits, config.accel_scale)
+            add(expr, lb, ub, t, 1)
     g_all = check(positions, p) if g_fac.shape[0] else ca.SX(0, 1)
     if g_all.shape[0]:
         # Stage of each factory row = the latest stage it depends on (for stage ordering).

@@ -91,6 +91,21 @@ class SHConstraint:
         coeffs = np.asarray(region.coefficients, dtype=float).reshape(self.n_coefficients)
         return np.concatenate([coeffs, np.asarray(context.x0, dtype=float)[0:3]])
 
+    def region_margin(self, theta: np.ndarray, position: np.ndarray) -> float:
+        """Radial margin (m) of `position` (3,) world inside the region with parameters
+        `theta` ([c, p0]): r_SH(u) - |p - p0|, u the unit direction (the safety monitor's
+        measure, `planners.mpc.monitor`; the plan margins `shrink` and growth are not
+        subtracted). At the centre itself: the smallest radius over the sphere samples."""
+        from planners.sh import fibonacci_sphere, real_sh
+
+        theta = np.asarray(theta, dtype=float)
+        c, p0 = theta[: self.n_coefficients], theta[self.n_coefficients :]
+        d = np.asarray(position, dtype=float).reshape(3) - p0
+        dist = float(np.linalg.norm(d))
+        if dist < 1e-9:
+            return float(np.min(real_sh(self.order, fibonacci_sphere(200)) @ c))
+        return float(real_sh(self.order, (d / dist)[None])[0] @ c) - dist
+
     def describe(self) -> dict:
         region = self.last_region
         if region is None:

@@ -52,7 +52,7 @@ def test_knot_only_constraints_cut_the_notch_and_samples_prevent_it(kind):
     theta = np.concatenate([coeffs, x0[:3]])
     plans, problems = {}, {}
     for n_int in (0, MPCConfig().n_intermediate):
-        cfg = MPCConfig(n_intermediate=n_int)
+        cfg = MPCConfig(n_intermediate=n_int, terminal="none")  # the samples' effect alone
         model = LinearModel.evenly_sampled(K, TAU, cfg.dt, n_int)
         pr = build_problem(model, cfg, [SHConstraint(order, lambda pts, ctx: region)], v_max=2.0)
         p = pr.parameters(x0, goal, [theta])
