@@ -29,14 +29,23 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "plan_ms_max",
     "solver_failures",
     "fallbacks",
+    "region_violations",
+    "min_region_margin_m",
 )
 KEY_COLUMNS: tuple[str, ...] = ("planner", "scenario", "seed")
 # `error` is empty for a normal episode; otherwise it says why the episode has no
-# metrics (planner raised, wall-clock timeout, worker died, ...).
+# metrics (planner raised, wall-clock timeout, worker died, ...) or, when the planner
+# caught an exception of its own and flew on (its step record's `error`), which one:
+# "planner error at step k (n steps): Type: message at file:line in function".
+# `region_violations` / `min_region_margin_m`: the safety monitor (the planner's step
+# record `monitor_violation` / `monitor_margin`): steps whose flown position lay outside
+# the region its command was planned in, and the smallest margin (m) inside it.
 CSV_COLUMNS: tuple[str, ...] = KEY_COLUMNS + METRIC_COLUMNS + ("error",)
 
 BOOL_COLUMNS = frozenset({"success", "collision", "timeout", "stuck"})
-INT_COLUMNS = frozenset({"seed", "steps", "solver_failures", "fallbacks"})
+INT_COLUMNS = frozenset({"seed", "steps", "solver_failures", "fallbacks", "region_violations"})
+# Columns added after files were written without them, with the value an old row reads as.
+ADDED_COLUMNS: dict[str, str] = {"region_violations": "0", "min_region_margin_m": ""}
 
 
 @dataclass(frozen=True)
@@ -86,6 +95,8 @@ class EpisodeResult:
     plan_ms_max: float = math.nan
     solver_failures: int = 0
     fallbacks: int = 0
+    region_violations: int = 0
+    min_region_margin_m: float = math.nan
     error: str = ""
     trajectory: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     frames: list = field(default_factory=list, repr=False, compare=False)  # RGB, if rendered

@@ -20,7 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from evaluation.metrics import CSV_COLUMNS, EpisodeResult, format_value, parse_value
+from evaluation.metrics import (
+    ADDED_COLUMNS,
+    CSV_COLUMNS,
+    EpisodeResult,
+    format_value,
+    parse_value,
+)
 
 
 class ResultsFileError(RuntimeError):
@@ -130,13 +136,15 @@ def read_episodes(path: str | os.PathLike) -> list[dict[str, Any]]:
     header = next(reader, None)
     if header is None:
         return []
-    if tuple(header) != CSV_COLUMNS:
+    older = tuple(c for c in CSV_COLUMNS if c not in ADDED_COLUMNS)
+    if tuple(header) not in (CSV_COLUMNS, older):
         raise ResultsFileError(f"{path} has columns {header}, expected {list(CSV_COLUMNS)}")
     rows: dict[tuple, dict[str, Any]] = {}
     for values in reader:
-        if len(values) != len(CSV_COLUMNS):
+        if len(values) != len(header):
             continue
-        row = {c: parse_value(c, v) for c, v in zip(CSV_COLUMNS, values, strict=True)}
+        text = dict(ADDED_COLUMNS) | dict(zip(header, values, strict=True))
+        row = {c: parse_value(c, text[c]) for c in CSV_COLUMNS}
         rows[(row["planner"], row["scenario"], row["seed"])] = row
     return list(rows.values())
 

@@ -256,6 +256,9 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     env, planner = pair
     obs, info = env.reset(seed=seed)
     planner.reset()
+    seed_episode = getattr(planner, "seed_episode", None)
+    if callable(seed_episode):  # planners with randomness of their own (evaluation.faults)
+        seed_episode(seed)
     pi = env.unwrapped.planner_interface()
     dt = float(pi.decision_dt)
     max_steps = math.inf if cfg.time_limit_s is None else int(round(cfg.time_limit_s / dt))
@@ -268,6 +271,9 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     best = [dist[0]]
     actions, clearance, plan_ms, stages, failed, fell_back = [], [], [], [], [], []
     status: list[str] = []
+    margins: list[float] = []
+    violations: list[bool] = []
+    planner_errors: list[str] = []
     collision = terminated = truncated = stuck = capped = False
     success = False
     policy_state = None
@@ -284,6 +290,10 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         failed.append(_solver_failed(rec))
         fell_back.append(str(rec.get("fallback", "none")).lower() not in _NO_FALLBACK)
         status.append(str(rec.get("status", "")))
+        margin = rec.get("monitor_margin", math.nan)
+        margins.append(float(margin) if _num(margin) else math.nan)
+        violations.append(bool(rec.get("monitor_violation", False)))
+        planner_errors.append(str(rec.get("error", "") or ""))
         obs, _reward, terminated, truncated, info = env.step(action)
         step += 1
         actions.append(np.asarray(action, dtype=float).ravel())
@@ -328,6 +338,9 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         plan_ms_max=pmax,
         solver_failures=int(sum(failed)),
         fallbacks=int(sum(fell_back)),
+        region_violations=int(sum(violations)),
+        min_region_margin_m=float(np.nanmin(margins)) if np.isfinite(margins).any() else math.nan,
+        error=_planner_error(planner_errors),
     )
     stage_names = sorted({k for s in stages for k in s})
     traj: dict[str, Any] = {
@@ -342,6 +355,9 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         "solver_failed": np.asarray(failed, dtype=bool),
         "fallback": np.asarray(fell_back, dtype=bool),
         "solver_status": np.asarray(status, dtype=str),
+        "region_margin": np.asarray(margins, dtype=float),
+        "region_violation": np.asarray(violations, dtype=bool),
+        "planner_error": np.asarray(planner_errors, dtype=str),
         "terminal_info_json": np.array(json.dumps(_plain(info), default=_json_default)),
         "goal": goal_world,
         "agent_radius": np.float64(pi.agent_radius),
@@ -359,6 +375,15 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
 
 
 _NO_FALLBACK = frozenset({"none", "", "false"})
+
+
+def _planner_error(errors: list[str]) -> str:
+    """The `error` column for exceptions the planner caught itself (its records' `error`):
+    empty if none, else the first with its step and how many steps raised."""
+    bad = [i for i, e in enumerate(errors) if e]
+    if not bad:
+        return ""
+    return f"planner error at step {bad[0]} ({len(bad)} steps): {errors[bad[0]]}"
 
 
 def _solver_failed(rec: dict[str, Any]) -> bool:

@@ -99,20 +99,47 @@ class LidarFaults(gym.ObservationWrapper):
 
     def corrupt(self, ranges: np.ndarray) -> np.ndarray:
         """The faulty copy of one scan `ranges` (n,) m, as float32."""
-        r = np.array(ranges, dtype=np.float64)
-        n, rng = r.shape[0], self.fault_rng
-        if self.mode is LidarFaultMode.ALL_NO_HIT:
-            r[:] = self.max_range
-        elif self.mode is LidarFaultMode.ALL_MIN_RANGE:
-            r[:] = self.min_range
-        if self.noise_std > 0.0:
-            hit = r < self.max_range
-            noisy = np.clip(r + rng.normal(0.0, self.noise_std, n), self.min_range, self.max_range)
-            r = np.where(hit, noisy, r)
-        if self.dropout > 0.0:
-            r[rng.random(n) < self.dropout] = self.max_range
-        if self.nan_fraction > 0.0:
-            r[rng.random(n) < self.nan_fraction] = np.nan
-        if self.inf_fraction > 0.0:
-            r[rng.random(n) < self.inf_fraction] = np.inf
-        return r.astype(np.float32)
+        return corrupt_ranges(
+            ranges,
+            self.fault_rng,
+            self.max_range,
+            self.min_range,
+            noise_std=self.noise_std,
+            dropout=self.dropout,
+            nan_fraction=self.nan_fraction,
+            inf_fraction=self.inf_fraction,
+            mode=self.mode,
+        )
+
+
+def corrupt_ranges(
+    ranges: np.ndarray,
+    rng: np.random.Generator,
+    max_range: float,
+    min_range: float,
+    noise_std: float = 0.0,
+    dropout: float = 0.0,
+    nan_fraction: float = 0.0,
+    inf_fraction: float = 0.0,
+    mode: LidarFaultMode | None = None,
+) -> np.ndarray:
+    """A faulty float32 copy of one scan `ranges` (n,) m, in `LidarFaults`' order (mode,
+    noise on hits, dropout to max range, NaN, inf), drawing from `rng`. Also used to
+    switch faults on mid-flight (`evaluation.faults`)."""
+    r = np.array(ranges, dtype=np.float64)
+    n = r.shape[0]
+    if mode is LidarFaultMode.ALL_NO_HIT:
+        r[:] = max_range
+    elif mode is LidarFaultMode.ALL_MIN_RANGE:
+        r[:] = min_range
+    if noise_std > 0.0:
+        hit = r < max_range
+        noisy = np.clip(r + rng.normal(0.0, noise_std, n), min_range, max_range)
+        r = np.where(hit, noisy, r)
+    if dropout > 0.0:
+        r[rng.random(n) < dropout] = max_range
+    if nan_fraction > 0.0:
+        r[rng.random(n) < nan_fraction] = np.nan
+    if inf_fraction > 0.0:
+        r[rng.random(n) < inf_fraction] = np.inf
+    return r.astype(np.float32)

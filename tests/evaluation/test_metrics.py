@@ -29,7 +29,7 @@ from evaluation.results_io import (
 ISSUE_METRICS = (
     "success collision timeout stuck steps time_to_goal_s path_length_m min_clearance_m "
     "mean_speed_mps plan_ms_p50 plan_ms_p95 plan_ms_max solver_failures fallbacks"
-).split()
+).split() + ["region_violations", "min_region_margin_m"]  # issue 15's safety monitor
 
 
 def test_schema_is_the_issues_metric_names_plus_keys_and_error():
