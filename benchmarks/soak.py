@@ -18,6 +18,18 @@ fails: RSS growth after the warm-up above --max-rss-growth-mb, any fd growth, mo
 clients than the rollout cache holds, a CPU-time median drift over --max-drift (ratio),
 or any episode error.
 Not part of CI (minutes to hours); the README's reliability section quotes it.
+
+Faults (issue 15): `--fault-every K` gives every K-th episode a fault switched on
+mid-flight (`evaluation.faults`), alternating the solver disabled and lidar noise /
+dropout / NaN bursts, each triggered when flying toward an obstacle within 2 m; the
+report counts, per fault kind, the episodes, how many triggered, and the outcomes.
+`--block B` runs B consecutive episodes of one scenario and planner before moving on
+(fewer env/planner rebuilds; seeds stay the episode index). `--scenarios static` is
+every built-in scenario but Dynamic. Every collision and every step whose flown position
+left its planned region (`region_violations`) is listed with its scenario and seed.
+
+    nice -n 10 .venv/bin/python benchmarks/soak.py --episodes 10000 --scenarios static \
+        --fault-every 5 --block 25 --time-limit 20 --out docs/bench/soak_faults/soak.json
 """
 
 from __future__ import annotations
@@ -58,15 +70,30 @@ def main() -> int:
     ap.add_argument("--episodes", type=int, default=2000)
     ap.add_argument("--planner", default="sh-mpc")
     ap.add_argument("--scenarios", nargs="*", default=scenario_names())
+    ap.add_argument("--fault-every", type=int, default=0, help="every K-th episode faulted")
+    ap.add_argument("--block", type=int, default=1, help="episodes per scenario in a row")
+    ap.add_argument("--first", type=int, default=0, help="first episode index (to resume)")
     ap.add_argument("--time-limit", type=float, default=10.0, help="s of sim time per episode")
     ap.add_argument("--max-rss-growth-mb", type=float, default=50.0)
     ap.add_argument("--max-drift", type=float, default=1.5, help="last/first CPU median ratio")
     ap.add_argument("--out", type=Path, default=None, help="write the figures as JSON")
+    ap.add_argument(
+        "--log", type=Path, default=None, help="append one JSON line per episode (partial runs)"
+    )
     args = ap.parse_args()
+    if args.scenarios == ["static"]:
+        args.scenarios = [s for s in scenario_names() if s != "Dynamic"]
+    from evaluation.faults import FaultKind, FaultSpec, register_faulty
+
+    faulty = {
+        k: register_faulty(args.planner, FaultSpec(kind=k)) for k in FaultKind
+    }  # FaultKind -> registered planner name
+    fault_stats: dict[str, Counter[str]] = {k.value: Counter() for k in FaultKind}
+    violations: list[dict] = []
 
     proc = psutil.Process()
     cfg = RolloutConfig(time_limit_s=args.time_limit, stuck=StuckRule(window_s=4.0))
-    n_warm = min(2 * len(args.scenarios), args.episodes)  # warm-up: two rounds
+    n_warm = min(2 * len(args.scenarios) * max(1, args.block), args.episodes)  # two rounds
     trace: list[dict] = []
     outcomes: Counter[str] = Counter()
     by_scenario: dict[str, Counter[str]] = {s: Counter() for s in args.scenarios}
@@ -76,10 +103,15 @@ def main() -> int:
     cpu_ms: list[np.ndarray] = []
     start = mid = None
     t0 = time.perf_counter()
-    for i in range(args.episodes):
-        scenario = args.scenarios[i % len(args.scenarios)]
+    block = max(1, args.block)
+    for i in range(args.first, args.first + args.episodes):
+        scenario = args.scenarios[(i // block) % len(args.scenarios)]
+        planner, kind = args.planner, None
+        if args.fault_every and i % args.fault_every == args.fault_every - 1:
+            kind = list(FaultKind)[(i // args.fault_every) % len(FaultKind)]
+            planner = faulty[kind]
         try:
-            r = run_episode(scenario, args.planner, seed=i, config=cfg)
+            r = run_episode(scenario, planner, seed=i, config=cfg)
         except Exception as exc:  # a soak counts failures, it does not stop at one
             errors.append(f"{scenario} seed {i}: {type(exc).__name__}: {exc}")
             traceback.print_exc()
@@ -89,21 +121,61 @@ def main() -> int:
         )
         outcomes[outcome] += 1
         by_scenario[scenario][outcome] += 1
+        fault = None if kind is None else kind.value
+        if args.log:
+            line = {
+                "episode": i,
+                "scenario": scenario,
+                "planner": planner,
+                "fault": fault,
+                "triggered": bool(np.any(r.trajectory["fault_active"])),
+                "outcome": outcome,
+                "collision": r.collision,
+                "region_violations": r.region_violations,
+                "min_region_margin_m": r.min_region_margin_m,
+                "min_clearance_m": r.min_clearance_m,
+                "error": r.error,
+            }
+            with args.log.open("a") as fh:
+                fh.write(json.dumps(line) + "\n")
+        if kind is not None:
+            fault_stats[fault]["episodes"] += 1
+            fault_stats[fault]["triggered"] += bool(np.any(r.trajectory["fault_active"]))
+            fault_stats[fault][outcome] += 1
+        if r.error:
+            errors.append(f"{scenario} seed {i} ({planner}): {r.error}")
         if r.collision:
             collisions.append(
-                {"scenario": scenario, "seed": i, "steps": r.steps, "fallbacks": r.fallbacks}
+                {
+                    "scenario": scenario,
+                    "seed": i,
+                    "planner": planner,
+                    "steps": r.steps,
+                    "fallbacks": r.fallbacks,
+                }
+            )
+        if r.region_violations:
+            violations.append(
+                {
+                    "scenario": scenario,
+                    "seed": i,
+                    "planner": planner,
+                    "steps": r.region_violations,
+                    "min_margin_m": r.min_region_margin_m,
+                }
             )
         wall_ms.append(np.asarray(r.trajectory["plan_ms"], dtype=float))
         cpu_ms.append(np.asarray(r.trajectory.get("stage_total_ms", []), dtype=float))
-        if i + 1 == n_warm:  # every env/planner built (and, cache of 4, rebuilt) once
+        done = i + 1 - args.first
+        if done == n_warm:  # every env/planner built (and, cache of 4, rebuilt) once
             start = {**snapshot(proc), "after_episodes": n_warm}
-        if i + 1 == max(n_warm, args.episodes // 2):
-            mid = {**snapshot(proc), "after_episodes": i + 1}
-        if (i + 1) % max(1, args.episodes // 20) == 0:
+        if done == max(n_warm, args.episodes // 2):
+            mid = {**snapshot(proc), "after_episodes": done}
+        if done % max(1, args.episodes // 20) == 0:
             s = snapshot(proc)
-            trace.append({**s, "episodes": i + 1})
+            trace.append({**s, "episodes": done})
             print(
-                f"{i + 1}/{args.episodes} episodes, {time.perf_counter() - t0:.0f} s, "
+                f"{done}/{args.episodes} episodes, {time.perf_counter() - t0:.0f} s, "
                 f"RSS {s['rss_mb']:.1f} MB, fds {s['open_fds']}, {dict(outcomes)}",
                 flush=True,
             )
@@ -146,6 +218,11 @@ def main() -> int:
         "outcomes": dict(outcomes),
         "outcomes_by_scenario": {k: dict(v) for k, v in by_scenario.items()},
         "collisions": collisions,
+        "faults": {k: dict(v) for k, v in fault_stats.items()},
+        "region_violation_episodes": violations,
+        "first_episode": args.first,
+        "block": block,
+        "fault_every": args.fault_every,
         "errors": errors,
         "trace": trace,
         "machine": f"{os.cpu_count()} cores (shared)",

@@ -12,11 +12,12 @@ seeded generator, once the drone is near obstacles (and, for the solver fault, m
   random 20 % of steps, 30 % of the rays read NaN), via `sh_gym.wrappers.corrupt_ranges`.
 
 The trigger: the step at which the nearest lidar hit inside a cone of half-angle
-`ahead_deg` around the velocity (hits ahead of the drone) is within `near_m` (m) and
-the speed is at least `min_speed` (m/s), plus a random delay of 0 to `max_delay` steps;
-the flight before it is clean; floor hits (world z < 5 cm) do not count. (The lidar's rays are in the body frame; the cone is
-taken in the world-aligned frame, from the observation's attitude.) The env, its physics and its own lidar noise are
-untouched, so collisions are the true geometry's.
+`ahead_deg` around the velocity (hits ahead of the drone; floor hits, world z < 5 cm,
+do not count) is within `near_m` (m) and the speed is at least `min_speed` (m/s), plus
+a random delay of 0 to `max_delay` steps; the flight before it is clean. The lidar's
+rays are in the body frame; the cone is taken in the world-aligned frame, from the
+observation's attitude. The env, its physics and its own lidar noise are untouched,
+so collisions are the true geometry's.
 
 Randomness: `numpy.random.default_rng([fault seed, episode seed])`; the rollout hands
 the episode seed over through `seed_episode(seed)` (`evaluation.rollout`), so an episode
@@ -35,7 +36,6 @@ from typing import Any
 
 import numpy as np
 
-
 FLOOR_Z = 0.05  # m: hits below this height are the floor, not an obstacle ahead
 
 
@@ -48,8 +48,8 @@ class FaultKind(str, enum.Enum):
 
 @dataclass(frozen=True)
 class FaultSpec:
-    """A mid-flight fault. near_m (m), min_speed (m/s), ahead_deg (deg): the trigger; max_delay (steps):
-    random delay after it; noise_std (m), dropout, burst_probability (per step),
+    """A mid-flight fault. near_m (m), min_speed (m/s), ahead_deg (deg): the trigger;
+    max_delay (steps): random delay after it; noise_std (m), dropout, burst_probability (per step),
     burst_nan_fraction: the lidar fault's parameters; seed: the fault generator's seed."""
 
     kind: FaultKind = FaultKind.SOLVER_OFF

@@ -274,6 +274,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     margins: list[float] = []
     violations: list[bool] = []
     planner_errors: list[str] = []
+    fault_active: list[bool] = []
     collision = terminated = truncated = stuck = capped = False
     success = False
     policy_state = None
@@ -294,6 +295,10 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         margins.append(float(margin) if _num(margin) else math.nan)
         violations.append(bool(rec.get("monitor_violation", False)))
         planner_errors.append(str(rec.get("error", "") or ""))
+        rec_info = rec.get("info")
+        fault_active.append(
+            bool(rec_info.get("fault_active", False)) if isinstance(rec_info, dict) else False
+        )
         obs, _reward, terminated, truncated, info = env.step(action)
         step += 1
         actions.append(np.asarray(action, dtype=float).ravel())
@@ -358,6 +363,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         "region_margin": np.asarray(margins, dtype=float),
         "region_violation": np.asarray(violations, dtype=bool),
         "planner_error": np.asarray(planner_errors, dtype=str),
+        "fault_active": np.asarray(fault_active, dtype=bool),  # evaluation.faults
         "terminal_info_json": np.array(json.dumps(_plain(info), default=_json_default)),
         "goal": goal_world,
         "agent_radius": np.float64(pi.agent_radius),

@@ -121,9 +121,7 @@ def acceleration_limits(gains: Any, gravity: float = 9.81) -> AccelerationLimits
 
 @functools.lru_cache(maxsize=32)
 def _identified(airframe: Any, gains: Any, physics_hz: float, decision_hz: float):
-    return identify(
-        airframe=airframe, gains=gains, physics_hz=physics_hz, decision_hz=decision_hz
-    )
+    return identify(airframe=airframe, gains=gains, physics_hz=physics_hz, decision_hz=decision_hz)
 
 
 def closed_loop_for(
@@ -143,7 +141,11 @@ def closed_loop_for(
         and float(physics_hz) == IDENTIFIED_PHYSICS_HZ
         and float(decision_hz) == IDENTIFIED_DECISION_HZ
     )
-    base = IDENTIFIED if default else _identified(airframe, gains, float(physics_hz), float(decision_hz))
+    base = (
+        IDENTIFIED
+        if default
+        else _identified(airframe, gains, float(physics_hz), float(decision_hz))
+    )
     return dataclasses.replace(base, limits=limits)
 
 

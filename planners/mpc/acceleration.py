@@ -34,7 +34,9 @@ def model_acceleration(u: Any, v: Any, k: float, tau: float) -> Any:
     return (k * u - v) / tau
 
 
-def cone_rows(a: Any, limits: Any, scale: float = DEFAULT_SCALE) -> tuple[Any, np.ndarray, np.ndarray]:
+def cone_rows(
+    a: Any, limits: Any, scale: float = DEFAULT_SCALE
+) -> tuple[Any, np.ndarray, np.ndarray]:
     """CasADi rows (expr, lb, ub) that hold iff a (3, 1) lies in the shrunk envelope.
 
     Rows: a_z in [-scale a_desc, scale a_climb]; scale (g + a_z) tan - |a_xy|_delta >= 0,

@@ -161,4 +161,6 @@ def choose(
             if v <= tol:
                 command = cand.input_at(t_now)
                 return FallbackChoice(command, kind.value, name, cand, v, params, pos)
-    return FallbackChoice(np.zeros(INPUT_DIM), Fallback.STOP.value, "none", None, np.inf, None, None)
+    return FallbackChoice(
+        np.zeros(INPUT_DIM), Fallback.STOP.value, "none", None, np.inf, None, None
+    )

@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from planners.mpc.constraints import ConstraintFactory, StepContext
 from planners.mpc import fallback as fallbacks
+from planners.mpc.constraints import ConstraintFactory, StepContext
 from planners.mpc.fallback import Fallback, Plan
 from planners.mpc.local_goal import LocalGoalConfig
 from planners.mpc.model import INPUT_DIM, LinearModel
@@ -404,7 +404,7 @@ class RecedingHorizonPlanner:
 
 
 def describe_exception(exc: BaseException) -> str:
-    """"Type: message at file:line in function" for the innermost frame of `exc`."""
+    """ "Type: message at file:line in function" for the innermost frame of `exc`."""
     frames = traceback.extract_tb(exc.__traceback__)
     where = ""
     if frames:

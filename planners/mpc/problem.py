@@ -109,7 +109,9 @@ class MPCConfig:
             names = [t.value for t in TerminalCondition]
             raise ValueError(f"terminal must be one of {names}, got {self.terminal!r}") from None
         if int(self.brake_samples) != self.brake_samples or self.brake_samples < 1:
-            raise ValueError(f"brake_samples must be a positive integer, got {self.brake_samples!r}")
+            raise ValueError(
+                f"brake_samples must be a positive integer, got {self.brake_samples!r}"
+            )
         if self.accel_scale is not None and not (0 < self.accel_scale <= 1):
             raise ValueError(f"accel_scale must be in (0, 1] or None, got {self.accel_scale!r}")
         if not (np.isfinite(self.horizon) and self.horizon > 0):
@@ -256,7 +258,6 @@ def build_problem(
         if not isinstance(f, ConstraintFactory):
             raise ValueError(f"{f!r} does not implement ConstraintFactory")
     N, m = config.steps, config.n_intermediate
-    n_samples = N * (m + 1)  # the horizon's; the braking segment adds config.n_brake
     ms = config.formulation is Formulation.MULTIPLE_SHOOTING
 
     # Parameters.
@@ -340,7 +341,9 @@ def build_problem(
     if config.terminal is TerminalCondition.REST:
         add(X[N][3:6], 0.0, 0.0, N, 1)
     if limits is not None and config.accel_scale is not None:
-        pieces = [(acceleration.model_acceleration(U[t], X[t][3:6], model.k, tau), t) for t in range(N)]
+        pieces = [
+            (acceleration.model_acceleration(U[t], X[t][3:6], model.k, tau), t) for t in range(N)
+        ]
         if config.terminal is TerminalCondition.BRAKE:
             pieces.append((-X[N][3:6] / tau, N))  # the braking segment starts here
         for a, t in pieces:

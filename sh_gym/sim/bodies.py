@@ -60,9 +60,7 @@ def _orientation(ob: Obstacle) -> tuple[float, float, float, float]:
     return _yaw_quat(ob.yaw) if isinstance(ob, Box) and ob.yaw != 0.0 else _IDENTITY
 
 
-def create_obstacle_bodies(
-    client, obstacles: Sequence[Obstacle], visual: bool = True
-) -> list[int]:
+def create_obstacle_bodies(client, obstacles: Sequence[Obstacle], visual: bool = True) -> list[int]:
     """Create one static multibody per obstacle; returns their body ids, in order.
 
     visual=False skips the visual shapes (about 40 % of the creation cost): only
