@@ -61,6 +61,10 @@ class MPCPlannerConfig:
         local_goal_scale in (0, 1] is the fraction of each ray's free distance it may use.
     terminal, brake_samples, accel_scale: how a plan ends at rest and the share of the
         controller's acceleration envelope it may use (see `MPCConfig`).
+    fallback_slack (m): when the fallback re-checks a plan's continuation replayed from the
+        measured state, it accepts violations up to this much: the replay may use that much
+        of the plan margins (SH-MPC's constraint_margin and bounds_margin, 0.05 m each),
+        which are there for model error, and stays inside the region itself.
     """
 
     horizon: float = 2.0
@@ -86,8 +90,11 @@ class MPCPlannerConfig:
     terminal: TerminalCondition = TerminalCondition.BRAKE
     brake_samples: int = 4
     accel_scale: float | None = MPCConfig.accel_scale
+    fallback_slack: float = 0.04
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.fallback_slack) and self.fallback_slack >= 0):
+            raise ValueError(f"fallback_slack must be >= 0 m, got {self.fallback_slack!r}")
         if not 0 < self.local_goal_scale <= 1:
             raise ValueError(f"local_goal_scale must be in (0, 1], got {self.local_goal_scale!r}")
         object.__setattr__(self, "solver", SolverKind(self.solver))
@@ -366,7 +373,8 @@ class RecedingHorizonPlanner:
     def _fallback(self, mem: _Memory, x0, p, t_now: float, rec: StepRecord) -> np.ndarray:
         """No solution this step: the last checked plan, re-checked (`fallback.choose`).
         p: this step's parameter vector (the newest region), or None if there is none."""
-        choice = fallbacks.choose(mem.plan, self.problem, x0, t_now, p, self.config.tol)
+        tol = self.config.tol + self.config.fallback_slack
+        choice = fallbacks.choose(mem.plan, self.problem, x0, t_now, p, tol)
         rec.fallback, rec.violation = choice.fallback, choice.violation
         rec.plan = choice.positions
         rec.info["fallback_checked"] = choice.checked

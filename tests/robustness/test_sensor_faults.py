@@ -1,9 +1,13 @@
-"""Sensor faults (issue 9): lidar noise, dropout, blind or saturated scans, NaN/inf rays.
+"""Sensor faults (issues 9 and 15): lidar noise, dropout, blind or saturated scans, NaN/inf.
 
-The faults come from `sh_gym.wrappers.LidarFaults` on the real env. SH-MPC and a
-lidar-fed ellipsoid baseline fly a few steps under each; the SH estimator is also fed
-the corrupted scans directly. Nothing may raise, every action must be finite and in
-[-1, 1], and the planner's step record must say what happened.
+The faults come from `sh_gym.wrappers.LidarFaults` on the real env. SH-MPC flies whole
+episodes in the simulator with 10 cm noise, 30 % dropout and NaN bursts switched on
+mid-flight once it flies toward an obstacle within 2 m (`evaluation.faults`), on
+NarrowGap, Window, Forest, Clutter and Corridor: no collision, no exception, and the NaN
+bursts visible in the records. A lidar-fed ellipsoid baseline flies a few steps under
+each whole-episode fault; the SH estimator is also fed the corrupted scans directly.
+Nothing may raise, every action must be finite and in [-1, 1], and the planner's step
+record must say what happened.
 """
 
 from __future__ import annotations
@@ -14,6 +18,9 @@ import pytest
 
 import planners
 import sh_gym  # noqa: F401  (registers the ShGym ids)
+from evaluation.faults import FaultKind, FaultSpec, faulty_factory
+from evaluation.metrics import StuckRule
+from evaluation.rollout import RolloutConfig, run_episode
 from planners.mpc.fallback import Fallback
 from planners.sh import FitStatus, SHFreeSpace
 from sh_gym.wrappers import LidarFaults
@@ -99,26 +106,39 @@ def test_wrapper_rejects_bad_settings(kwargs, match):
         env.close()
 
 
-@pytest.mark.parametrize("fault", FAULTS)
-def test_sh_mpc_survives_and_records(fault):
-    records, scans = _fly("sh-mpc", FAULTS[fault])
-    for rec in records:
-        assert rec.fallback in FALLBACKS and rec.status
-        assert np.all(np.isfinite(rec.command))
-    regions = {r.info["region_status"] for r in records}
-    nonfinite = [r.info["lidar_n_nonfinite"] for r in records]
-    if fault == "nan_inf":
-        assert regions == {"degenerate"} and all(n > 0 for n in nonfinite)
-        assert all(r.info["region_n_invalid"] >= n for r, n in zip(records, nonfinite, strict=True))
-    else:
-        assert not any(nonfinite)
-    if fault == "all_min_range":  # 5 cm all round, inside the 0.2 m body: no escape
-        assert regions == {"infeasible"}
-        assert all(r.fallback == Fallback.STOP.value and not r.success for r in records)
-        assert all(np.allclose(r.command, 0.0) for r in records)
-    if fault in ("noise_10cm", "dropout_30pc", "all_no_hit"):  # start is 1+ m from anything
-        assert regions == {"ok"}
-        assert any(r.success for r in records)
+BUILT: dict[str, object] = {}
+LIDAR_FAULT = "test-sh-mpc+lidar"
+if LIDAR_FAULT not in planners.registered():
+    _make = faulty_factory("sh-mpc", FaultSpec(FaultKind.LIDAR))
+
+    def _spy(env, **config):
+        BUILT[LIDAR_FAULT] = _make(env, **config)
+        return BUILT[LIDAR_FAULT]
+
+    planners.register(LIDAR_FAULT, _spy)
+
+
+@pytest.mark.parametrize(
+    "scenario, seed",
+    [("NarrowGap", 0), ("Window", 0), ("Forest", 1), ("Clutter", 0), ("Corridor", 0)],
+)
+def test_sh_mpc_with_lidar_faults_switched_on_near_obstacles(scenario, seed):
+    cfg = RolloutConfig(time_limit_s=6.0, stuck=StuckRule(window_s=3.0), reuse=False)
+    r = run_episode(scenario, LIDAR_FAULT, seed=seed, config=cfg)
+    planner = BUILT[LIDAR_FAULT]
+    k = planner.active_from
+    assert k is not None and r.steps > k + 10  # it flew on under the faults
+    assert not r.collision and r.error == "" and r.min_clearance_m > 0.0
+    actions = r.trajectory["action"]
+    assert np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)
+    before, after = planner.records[:k], planner.records[k:]
+    assert all(rec.info["lidar_n_nonfinite"] == 0 for rec in before)
+    bursts = [rec for rec in after if rec.info["lidar_n_nonfinite"] > 0]
+    statuses = [rec.info["region_status"] for rec in bursts]
+    # NaN rays are dropped and reported; a noisy point inside the erosion makes it infeasible
+    assert "degenerate" in statuses and set(statuses) <= {"degenerate", "infeasible"}
+    for rec in after:
+        assert rec.fallback in FALLBACKS and rec.status and np.all(np.isfinite(rec.command))
 
 
 @pytest.mark.parametrize("fault", FAULTS)

@@ -1,10 +1,12 @@
-"""Solver faults for a whole episode (issue 9), through `evaluation.rollout.run_episode`.
+"""Solver faults mid-flight, in the simulator (issue 15; replaces issue 9's start-at-rest cases).
 
-SH-MPC on NarrowGap with its solver made to fail on every step (iteration limit 1 with
-the retry and Ipopt fallbacks on, and every attempt then marked failed), with a
-corrupt warm start (NaN/huge guesses and duals), after a few good steps (so the last
-plan's tail is replayed), and with an infeasible region every step. Each episode must
-end as `stuck` or `timeout` with no exception and no collision.
+The primary solver, its cold retry and Ipopt are disabled (`evaluation.faults`) at a
+random step once SH-MPC flies at 1 m/s or more toward an obstacle within 2 m, on
+NarrowGap, Window, Forest, Clutter and Corridor. The PyBullet drone is the plant. The
+planner must then fly only checked commands (the last accepted plan, re-checked, which
+ends at rest: `planners.mpc.fallback`), come to rest, and touch nothing. An exception
+inside the planner mid-flight must be recorded (type, message, where) in the step record
+and the CSV's `error` column, with the fallback's command still sent.
 """
 
 from __future__ import annotations
@@ -13,53 +15,102 @@ import numpy as np
 import pytest
 
 import planners
+from evaluation.faults import FaultKind, FaultSpec, faulty_factory
 from evaluation.metrics import StuckRule
 from evaluation.rollout import RolloutConfig, run_episode
 from planners.mpc.fallback import Fallback
 from planners.sh_mpc import make_sh_mpc
 
-FAILING = dict(max_iter=1, fallback_ipopt=True, retry_cold=True)
+BUILT: dict[str, object] = {}
 
 
-def _force_failure(planner, after: int = 0):
-    """Every solver attempt from step `after` on reports failure (the solves still run)."""
-    solve, calls = planner.solver.solve, [0]
+def _spy(name: str, factory):
+    """Register `name` (once) so that the planner the rollout builds is kept in BUILT."""
 
-    def failing(*args, **kwargs):
-        attempts = solve(*args, **kwargs)
+    def make(env, **config):
+        BUILT[name] = factory(env, **config)
+        return BUILT[name]
+
+    if name not in planners.registered():
+        planners.register(name, make)
+    return name
+
+
+SOLVER_OFF = _spy(
+    "test-sh-mpc+solver-off", faulty_factory("sh-mpc", FaultSpec(FaultKind.SOLVER_OFF))
+)
+CONFIG = RolloutConfig(time_limit_s=9.0, stuck=StuckRule(window_s=3.0), reuse=False)
+CHECKED = {"newest", "planning"}
+
+# (scenario, seed): NarrowGap 1 and Window 1 are cases where a plan without its braking
+# segment (terminal="none") leads to unchecked stops after the solver dies.
+CASES = [
+    ("NarrowGap", 1),
+    ("NarrowGap", 2),
+    ("Window", 1),
+    ("Forest", 1),
+    ("Clutter", 0),
+    ("Corridor", 0),
+]
+
+
+@pytest.mark.parametrize("scenario, seed", CASES)
+def test_solver_disabled_at_speed_brakes_to_rest_on_checked_plans(scenario, seed):
+    r = run_episode(scenario, SOLVER_OFF, seed=seed, config=CONFIG)
+    planner = BUILT[SOLVER_OFF]
+    k = planner.active_from
+    assert k is not None, "the fault never switched on"
+    assert np.linalg.norm(r.trajectory["vel"][k]) >= 1.0  # it was flying when it hit
+    assert not r.collision and r.error == ""
+    assert r.min_clearance_m > 0.0
+    records = planner.records[k:]
+    assert records and all(not rec.success for rec in records)
+    assert all(rec.fallback in (Fallback.PLAN_TAIL.value, Fallback.STOP.value) for rec in records)
+    # Every command after the fault was checked against a region, to rest:
+    checked = [rec.info.get("fallback_checked") for rec in records]
+    assert set(checked) <= CHECKED, checked
+    assert np.linalg.norm(r.trajectory["vel"][-1]) < 0.05  # at rest
+    assert r.region_violations == 0  # it flew inside the regions its commands were planned in
+
+
+class _Boom(RuntimeError):
+    pass
+
+
+def make_raising_after(env, **config):
+    """SH-MPC whose region fit raises from its 25th step on (a coding bug mid-flight)."""
+    planner = make_sh_mpc(env, **config)
+    fit, calls = planner.sh_constraint._fit, [0]
+
+    def broken(points, ctx):
         calls[0] += 1
-        if calls[0] > after:
-            for a in attempts:
-                a.success = False
-        return attempts
+        if calls[0] > 25:
+            raise _Boom("fit exploded")
+        return fit(points, ctx)
 
-    planner.solver.solve = failing
+    planner.sh_constraint._fit = broken
     return planner
 
 
-def make_always_failing(env, **config):
-    return _force_failure(make_sh_mpc(env, **{**FAILING, **config}))
+RAISING = _spy("test-sh-mpc-raising", make_raising_after)
 
 
-def make_failing_after_5(env, **config):
-    return _force_failure(make_sh_mpc(env, **config), after=5)
-
-
-def make_corrupt_warm_start(env, **config):
-    planner = make_sh_mpc(env, **{**FAILING, **config})
-    guess = planner._guess
-
-    def corrupt(mem, x0, goal, t_now):
-        g = guess(mem, x0, goal, t_now)
-        mem.lam_x = None if mem.lam_x is None else np.full_like(mem.lam_x, np.nan)
-        mem.lam_g = None if mem.lam_g is None else np.full_like(mem.lam_g, 1e12)
-        g = np.array(g, dtype=float)
-        g[0, 0] = np.nan
-        g[1:] = 1e6
-        return g
-
-    planner._guess = corrupt
-    return _force_failure(planner)
+def test_exception_in_predict_is_an_error_and_the_safe_command_is_sent():
+    r = run_episode("NarrowGap", RAISING, seed=0, config=CONFIG)
+    planner = BUILT[RAISING]
+    rec = planner.records[25]
+    assert rec.error.startswith("_Boom: fit exploded at ") and " in broken" in rec.error
+    assert "test_solver_faults.py" in rec.error
+    assert r.error.startswith("planner error at step 25 (")
+    assert "_Boom: fit exploded" in r.error
+    assert np.linalg.norm(r.trajectory["vel"][25]) > 1.0  # mid-flight
+    # the command is the last checked plan's, not a bare zero, and it brakes to rest
+    assert rec.fallback == Fallback.PLAN_TAIL.value
+    assert rec.info["fallback_checked"] in CHECKED
+    assert np.linalg.norm(rec.command) > 0.5
+    assert not r.collision and np.linalg.norm(r.trajectory["vel"][-1]) < 0.05
+    errs = r.trajectory["planner_error"]
+    assert errs[24] == "" and all(e for e in errs[25:])
 
 
 class InfeasibleRegion:
@@ -81,59 +132,15 @@ class InfeasibleRegion:
         return self.inner.predict(obs, state, episode_start, deterministic)
 
 
-FACTORIES = {
-    "test-sh-mpc-always-failing": make_always_failing,
-    "test-sh-mpc-failing-after-5": make_failing_after_5,
-    "test-sh-mpc-corrupt-warm-start": make_corrupt_warm_start,
-    "test-sh-mpc-infeasible-region": InfeasibleRegion,
-}
-for _name, _factory in FACTORIES.items():
-    if _name not in planners.registered():
-        planners.register(_name, _factory)
-
-CONFIG = RolloutConfig(time_limit_s=4.0, stuck=StuckRule(window_s=2.0), reuse=False)
+if "test-sh-mpc-infeasible-region" not in planners.registered():
+    planners.register("test-sh-mpc-infeasible-region", InfeasibleRegion)
 
 
-@pytest.mark.parametrize("name", FACTORIES)
-def test_whole_episode_of_solver_failures_ends_stuck_or_timeout(name):
+def test_infeasible_region_every_step_stops_without_escape():
     # all-min-range scans cost ~0.3-0.6 s per step in SH erosion (every ray meets every
-    # point), so that case gets a shorter stuck window
-    slow = name == "test-sh-mpc-infeasible-region"
+    # point), so a short stuck window
     cfg = RolloutConfig(time_limit_s=4.0, stuck=StuckRule(window_s=1.0), reuse=False)
-    r = run_episode("NarrowGap", name, seed=0, config=cfg if slow else CONFIG)
-    assert r.error == ""
-    assert not r.collision and not r.success
-    assert r.stuck or r.timeout
-    assert r.min_clearance_m > 0.0
-    actions = r.trajectory["action"]
-    assert np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)
-    status = r.trajectory["solver_status"]
-    if name == "test-sh-mpc-failing-after-5":
-        assert r.solver_failures == r.steps - 5
-        assert r.fallbacks >= r.steps - 5
-        assert any("Solve_Succeeded" in s for s in status[:5])
-    elif name == "test-sh-mpc-infeasible-region":
-        assert r.fallbacks == r.steps and set(status) == {"skipped"}
-        assert np.allclose(actions, 0.0)  # surrounded: no escape, so stop
-    else:
-        assert r.solver_failures == r.steps and r.fallbacks == r.steps
-        assert all(" | " in s for s in status)  # the retry/Ipopt attempts ran and are recorded
-
-
-def test_failing_after_5_replays_the_plan_tail_then_stops():
-    env_planner = {}
-
-    def spy(env, **config):
-        env_planner["p"] = make_failing_after_5(env, **config)
-        return env_planner["p"]
-
-    if "test-spy-failing-after-5" not in planners.registered():
-        planners.register("test-spy-failing-after-5", lambda env, **c: spy(env, **c))
-    r = run_episode("NarrowGap", "test-spy-failing-after-5", seed=0, config=CONFIG)
-    assert not r.collision
-    fb = [rec.fallback for rec in env_planner["p"].records]
-    assert fb[5] == Fallback.PLAN_TAIL.value
-    assert fb[-1] == Fallback.STOP.value
-    # the tail runs out (horizon 2 s = 20 steps) and every step after it is a stop
-    first_stop = fb.index(Fallback.STOP.value)
-    assert 5 < first_stop <= 26 and set(fb[first_stop:]) == {Fallback.STOP.value}
+    r = run_episode("NarrowGap", "test-sh-mpc-infeasible-region", seed=0, config=cfg)
+    assert r.error == "" and not r.collision and r.stuck
+    assert set(r.trajectory["solver_status"]) == {"skipped"}
+    assert np.allclose(r.trajectory["action"], 0.0)  # surrounded: no escape, so stop
