@@ -1,0 +1,161 @@
+"""The SH region certified on the env's own 1024-ray lidar, every static scenario (issue 15).
+
+    PYTHONPATH=. .venv/bin/python benchmarks/env_certificate.py [--seeds 4] [--every 5] \
+        [--out docs/bench/env_certificate/certificate.json]
+
+Clouds: SH-MPC flies each static built-in scenario (NarrowGap, Corridor, Window, Forest,
+Clutter, BugTrap; seeds 0..n-1, default env and lidar: 1024-ray Fibonacci pattern, 8 m,
+no noise) and every `every`-th observation is kept (position, attitude, ranges). For each
+the region is fitted exactly as SH-MPC does (`SHFreeSpace`, order 4, R = v_max T + r,
+erosion radius r + safety margin = 0.25 m, in the lidar's body pattern rotated to world
+axes) with the angular-resolution margin at several scales. The truth is a dense cloud
+from the env's exact ray caster (`sh_gym.sim.raycast`, obstacles and floor): 50,000
+Fibonacci rays from the same position (0.9 deg apart: 6 cm at 4 m, where balls of 0.25 m
+around the points sag 2 mm between them). `certify` measures, on 10,000 directions (2 deg
+apart), how far each region reaches into the obstacles inflated by 0.25 m (the region's
+own promise), and for the default margin also by 0.20 m (the drone's collision radius);
+tolerance 0.
+
+Table: per margin scale, the worst violation (m) over all clouds for both radii, the
+share of clouds with any violation, the mean region volume and its cost against no margin.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+STATIC = ("NarrowGap", "Corridor", "Window", "Forest", "Clutter", "BugTrap")
+SCALES = (0.0, 1.0, 2.0)
+DENSE_RAYS = 50_000
+CERT_DIRECTIONS = 10_000
+
+
+def collect_clouds(seeds: int, every: int) -> list[dict]:
+    """Observations along SH-MPC flights: scenario, seed, step, position, rotation, ranges."""
+    import gymnasium as gym
+
+    import planners
+    import sh_gym  # noqa: F401
+    from sh_gym.contract import POS, QUAT, quat_to_matrix
+
+    clouds = []
+    for scenario in STATIC:
+        env = gym.make(f"ShGym/{scenario}-v0")
+        try:
+            for seed in range(seeds):
+                obs, _ = env.reset(seed=seed)
+                planner = planners.make("sh-mpc", env)
+                planner.reset()
+                for step in range(250):
+                    if step % every == 0:
+                        s = np.asarray(obs["state"], dtype=float)
+                        clouds.append(
+                            {
+                                "scenario": scenario,
+                                "seed": seed,
+                                "step": step,
+                                "position": s[POS].copy(),
+                                "rotation": quat_to_matrix(s[QUAT]),
+                                "ranges": np.asarray(obs["lidar"], dtype=float).copy(),
+                                "obstacles": env.unwrapped.planner_interface().obstacles,
+                            }
+                        )
+                    action, _ = planner.predict(obs)
+                    obs, _, terminated, truncated, _ = env.step(action)
+                    if terminated or truncated:
+                        break
+        finally:
+            env.close()
+    return clouds
+
+
+def dense_cloud(cloud: dict, directions: np.ndarray, reach: float) -> np.ndarray:
+    """Hit points (k, 3), body-centred world-aligned, of the dense rays (obstacles + floor)."""
+    from sh_gym.sim.raycast import PrimitiveRaycaster
+
+    d = PrimitiveRaycaster(cloud["obstacles"], floor=True).cast(
+        cloud["position"], directions, reach
+    )
+    hit = np.isfinite(d) & (d <= reach)
+    return d[hit, None] * directions[hit]
+
+
+def main(argv=None) -> None:
+    from planners.sh import SHFreeSpace, fibonacci_sphere, radius_of_concern
+    from planners.sh.certify import certify
+    from sh_gym.sim.lidar import Lidar
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--every", type=int, default=5, help="keep every k-th step's scan")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+
+    t0 = time.perf_counter()
+    clouds = collect_clouds(args.seeds, args.every)
+    pattern = Lidar().spec().directions
+    r_fit, r_hit = 0.25, 0.20
+    R = radius_of_concern(2.0, 2.0, 0.2)
+    ests = {m: SHFreeSpace(order=4, radius=R, agent_radius=r_fit, margin_scale=m) for m in SCALES}
+    for est in ests.values():
+        est.prepare(pattern)
+    dense_dirs = fibonacci_sphere(DENSE_RAYS)
+    rows = {m: [] for m in SCALES}
+    for c in clouds:
+        dense = dense_cloud(c, dense_dirs, R + 1.5)
+        for m, est in ests.items():
+            reg = est.fit_directions(pattern, c["ranges"], c["rotation"])
+            a = certify(reg, dense, r_fit, n_directions=CERT_DIRECTIONS, tol=0.0)
+            b = certify(reg, dense, r_hit, n_directions=CERT_DIRECTIONS, tol=0.0) if m == 2.0 else a
+            rows[m].append(
+                {
+                    "scenario": c["scenario"],
+                    "seed": c["seed"],
+                    "step": c["step"],
+                    "status": reg.status.value,
+                    "worst_025": a.worst_violation,
+                    "worst_020": b.worst_violation,
+                    "frac_025": a.violating_fraction,
+                    "volume": reg.volume(),
+                }
+            )
+    base = np.mean([r["volume"] for r in rows[0.0]])
+    lines = [
+        f"{len(clouds)} clouds from SH-MPC flights on {', '.join(STATIC)} (seeds 0-"
+        f"{args.seeds - 1}, every {args.every}th step), 1024-ray env pattern, {DENSE_RAYS} "
+        f"dense rays, certified on {CERT_DIRECTIONS} directions, tolerance 0; "
+        f"{time.perf_counter() - t0:.0f} s",
+        "",
+        "| margin scale | worst violation vs r + 0.05 = 0.25 m (m) | clouds violating | "
+        "worst vs r = 0.20 m (m) | clouds violating | mean volume (m^3) | vs no margin |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for m, vals in rows.items():
+        w25 = np.array([v["worst_025"] for v in vals])
+        w20 = np.array([v["worst_020"] for v in vals]) if m == 2.0 else np.array([np.nan])
+        vol = np.mean([v["volume"] for v in vals])
+        lines.append(
+            f"| {m:g}{' (default)' if m == 2.0 else ''} | {w25.max():.4f} | "
+            f"{int(np.sum(w25 > 0))}/{len(vals)} | {np.max(w20):.4f} | "
+            f"{int(np.sum(w20 > 0))}/{len(w20)} | {vol:.1f} | {100 * (vol / base - 1):+.0f}% |"
+        )
+    per = {}
+    for v in rows[2.0]:
+        per.setdefault(v["scenario"], []).append(v["worst_025"])
+    lines += ["", "Default (margin x2), per scenario: clouds, worst violation vs 0.25 m (m):", ""]
+    lines += [f"- {k}: {len(w)} clouds, {max(w):.4f}" for k, w in per.items()]
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({str(m): v for m, v in rows.items()}, indent=1))
+        args.out.with_suffix(".md").write_text(text + "\n")
+
+
+if __name__ == "__main__":
+    main()
