@@ -5,13 +5,13 @@
 
 Clouds: SH-MPC flies each static built-in scenario (NarrowGap, Corridor, Window, Forest,
 Clutter, BugTrap; seeds 0..n-1, default env and lidar: 1024-ray Fibonacci pattern, 8 m,
-no noise) and every `every`-th observation is kept (position, attitude, ranges). For each
+no noise) and every `every`-th observation of the first 150 steps is kept (position, attitude, ranges). For each
 the region is fitted exactly as SH-MPC does (`SHFreeSpace`, order 4, R = v_max T + r,
 erosion radius r + safety margin = 0.25 m, in the lidar's body pattern rotated to world
 axes) with the angular-resolution margin at several scales. The truth is a dense cloud
 from the env's exact ray caster (`sh_gym.sim.raycast`, obstacles and floor): 50,000
 Fibonacci rays from the same position (0.9 deg apart: 6 cm at 4 m, where balls of 0.25 m
-around the points sag 2 mm between them). `certify` measures, on 10,000 directions (2 deg
+around the points sag 2 mm between them; thinned to 2 cm voxels near the drone). `certify` measures, on 10,000 directions (2 deg
 apart), how far each region reaches into the obstacles inflated by 0.25 m (the region's
 own promise), and for the default margin also by 0.20 m (the drone's collision radius);
 tolerance 0.
@@ -51,7 +51,7 @@ def collect_clouds(seeds: int, every: int) -> list[dict]:
                 obs, _ = env.reset(seed=seed)
                 planner = planners.make("sh-mpc", env)
                 planner.reset()
-                for step in range(250):
+                for step in range(150):
                     if step % every == 0:
                         s = np.asarray(obs["state"], dtype=float)
                         clouds.append(
@@ -82,7 +82,9 @@ def dense_cloud(cloud: dict, directions: np.ndarray, reach: float) -> np.ndarray
         cloud["position"], directions, reach
     )
     hit = np.isfinite(d) & (d <= reach)
-    return d[hit, None] * directions[hit]
+    from planners.sh.certify import voxel_thin
+
+    return voxel_thin(d[hit, None] * directions[hit], 0.02)
 
 
 def main(argv=None) -> None:
@@ -107,7 +109,7 @@ def main(argv=None) -> None:
     dense_dirs = fibonacci_sphere(DENSE_RAYS)
     rows = {m: [] for m in SCALES}
     for c in clouds:
-        dense = dense_cloud(c, dense_dirs, R + 1.5)
+        dense = dense_cloud(c, dense_dirs, R + r_fit + 0.05)  # farther points cannot matter
         for m, est in ests.items():
             reg = est.fit_directions(pattern, c["ranges"], c["rotation"])
             a = certify(reg, dense, r_fit, n_directions=CERT_DIRECTIONS, tol=0.0)

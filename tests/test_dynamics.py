@@ -161,3 +161,32 @@ def test_first_order_fit_recovers_a_known_model():
     t = np.arange(1, 41) * 0.1
     fit = fit_first_order([StepResponse(t=t, u=2.0, v=first_order_step(true, 2.0, t))])
     assert fit.k == pytest.approx(0.9, rel=1e-4) and fit.tau == pytest.approx(0.3, rel=1e-4)
+
+
+def test_closed_loop_is_identified_for_the_envs_own_gains_and_cached():
+    import dataclasses
+
+    from sh_gym.identify import closed_loop_for
+
+    env = empty_env()
+    try:
+        default = env.closed_loop
+    finally:
+        env.close()
+    assert (default.k, default.tau) == (IDENTIFIED.k, IDENTIFIED.tau)
+    assert default.limits.max_tilt == ControllerGains().max_tilt
+    # a stiffer velocity loop is a faster first-order lag; a softer one is slower
+    fast = dataclasses.replace(ControllerGains(), k_vel=4.0)
+    slow = dataclasses.replace(ControllerGains(), k_vel=1.5, max_tilt=0.4)
+    m_fast = closed_loop_for(QuadrotorParams(), fast, 240.0, 10.0)
+    m_slow = closed_loop_for(QuadrotorParams(), slow, 240.0, 10.0)
+    assert m_fast.tau < IDENTIFIED.tau - 0.1 < IDENTIFIED.tau + 0.1 < m_slow.tau
+    assert m_slow.limits.max_tilt == 0.4
+    assert closed_loop_for(QuadrotorParams(), fast, 240.0, 10.0) == m_fast  # cached
+    env = empty_env(gains=slow)
+    try:
+        env.reset(seed=0)
+        assert env.closed_loop == m_slow
+        assert env.planner_interface().closed_loop == m_slow
+    finally:
+        env.close()

@@ -19,7 +19,7 @@ from planners.sh.preprocess import DirectionIndex, erode_geometric, split_cloud
 from planners.sh.region import SHRegion
 from planners.sh.sampling import fibonacci_sphere
 
-__all__ = ["Certificate", "certify"]
+__all__ = ["Certificate", "certify", "voxel_thin"]
 
 _INDEX_CACHE: dict[int, DirectionIndex] = {}
 
@@ -80,3 +80,20 @@ def certify(
         n_directions=n_directions,
         tol=tol,
     )
+
+
+def voxel_thin(points: np.ndarray, voxel: float = 0.02) -> np.ndarray:
+    """One point (the first) per cubic voxel of side ``voxel`` (m) of ``points (k, 3)``.
+
+    A dense ray-cast cloud is angularly uniform, so surfaces near the sensor get far more
+    points than the certificate needs (and :func:`certify`'s erosion pays for every one
+    with a wide cone). Thinned to ``voxel`` spacing, balls of the agent radius ``r`` around
+    the kept points still cover the surface up to a sag of about
+    ``r - sqrt(r^2 - 3 voxel^2 / 4)`` (0.6 mm for r = 0.25 m, voxel = 2 cm).
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(pts) == 0:
+        return pts
+    keys = np.floor(pts / voxel).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return pts[np.sort(first)]
