@@ -1,23 +1,24 @@
-"""The SH region certified on the env's own 1024-ray lidar, every static scenario (issue 15).
+"""The SH region certified on the env's own 1024-ray lidar, every static scenario.
 
     PYTHONPATH=. .venv/bin/python benchmarks/env_certificate.py [--seeds 4] [--every 5] \
         [--out docs/bench/env_certificate/certificate.json]
 
 Clouds: SH-MPC flies each static built-in scenario (NarrowGap, Corridor, Window, Forest,
 Clutter, BugTrap; seeds 0..n-1, default env and lidar: 1024-ray Fibonacci pattern, 8 m,
-no noise) and every `every`-th observation of the first 150 steps is kept (position, attitude, ranges). For each
-the region is fitted exactly as SH-MPC does (`SHFreeSpace`, order 4, R = v_max T + r,
-erosion radius r + safety margin = 0.25 m, in the lidar's body pattern rotated to world
-axes) with the angular-resolution margin at several scales. The truth is a dense cloud
-from the env's exact ray caster (`sh_gym.sim.raycast`, obstacles and floor): 50,000
-Fibonacci rays from the same position (0.9 deg apart: 6 cm at 4 m, where balls of 0.25 m
-around the points sag 2 mm between them; thinned to 2 cm voxels near the drone). `certify` measures, on 10,000 directions (2 deg
-apart), how far each region reaches into the obstacles inflated by 0.25 m (the region's
-own promise), and for the default margin also by 0.20 m (the drone's collision radius);
-tolerance 0.
+no noise) and every `every`-th observation of the first 150 steps is kept (position,
+attitude, ranges). For each the region is fitted exactly as SH-MPC does (`SHFreeSpace`,
+order 4, R = v_max T + r, erosion radius r + safety margin = 0.25 m, in the lidar's body
+pattern rotated to world axes) with the angular-resolution margin at several scales. The
+truth is a dense cloud from the env's exact ray caster (`sh_gym.sim.raycast`, obstacles
+and floor): 50,000 Fibonacci rays from the same position (0.9 deg apart: 6 cm at 4 m,
+where balls of 0.25 m around the points sag 2 mm between them; thinned to 2 cm voxels
+near the drone). `certify` measures, on 10,000 directions (2 deg apart), how far each
+region reaches into the obstacles inflated by 0.25 m (the region's own promise), and for
+the default margin also by 0.20 m (the drone's collision radius); tolerance 0.
 
 Table: per margin scale, the worst violation (m) over all clouds for both radii, the
-share of clouds with any violation, the mean region volume and its cost against no margin.
+share of clouds with any violation, the mean region volume and its cost against no
+margin.
 """
 
 from __future__ import annotations
