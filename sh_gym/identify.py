@@ -39,9 +39,22 @@ from typing import Any
 
 import numpy as np
 
-from sh_gym.contract import VEL, AccelerationLimits, ClosedLoopModel
+from sh_gym.contract import IDENTIFIED, VEL, AccelerationLimits, ClosedLoopModel
 
-IDENTIFIED = ClosedLoopModel(k=1.0075, tau=0.4233)
+__all__ = [
+    "IDENTIFIED",
+    "IDENTIFIED_DECISION_HZ",
+    "IDENTIFIED_PHYSICS_HZ",
+    "StepResponse",
+    "acceleration_limits",
+    "closed_loop_for",
+    "first_order_step",
+    "fit_first_order",
+    "identify",
+    "record_step",
+    "relative_rms_error",
+]
+
 # The configuration `IDENTIFIED` was measured with (physics and decision rates in Hz).
 IDENTIFIED_PHYSICS_HZ = 240.0
 IDENTIFIED_DECISION_HZ = 10.0

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from planners.config import knob
 from planners.mpc import acceleration
 from planners.mpc.constraints import ConstraintFactory
 from planners.mpc.model import INPUT_DIM, STATE_DIM, LinearModel
@@ -89,18 +90,36 @@ class MPCConfig:
     use (when the model states one); None: no acceleration constraint.
     """
 
-    horizon: float = 2.0
-    steps: int = 4
-    n_intermediate: int = 3
-    position_weight: tuple[float, float, float] | float = 1.0
-    input_weight: tuple[float, float, float] | float = 1.0
-    terminal_position_weight: tuple[float, float, float] | float = 0.0
-    terminal_velocity_weight: tuple[float, float, float] | float = 0.0
-    input_bound: InputBound = InputBound.BOX
-    formulation: Formulation = Formulation.CONDENSED
-    terminal: TerminalCondition = TerminalCondition.BRAKE
-    brake_samples: int = 4
-    accel_scale: float | None = acceleration.DEFAULT_SCALE
+    horizon: float = knob(2.0, "s", "prediction horizon T (dt = T / steps)")
+    steps: int = knob(4, "", "number of MPC steps N")
+    n_intermediate: int = knob(3, "", "constrained samples strictly inside each step")
+    position_weight: tuple[float, float, float] | float = knob(
+        1.0, "1/m^2", "diagonal of the position cost P (scalar or 3 values)"
+    )
+    input_weight: tuple[float, float, float] | float = knob(
+        1.0, "s^2/m^2", "diagonal of the input cost Q (scalar or 3 values)"
+    )
+    terminal_position_weight: tuple[float, float, float] | float = knob(
+        0.0, "1/m^2", "diagonal of the terminal position cost P_f (0 = off)"
+    )
+    terminal_velocity_weight: tuple[float, float, float] | float = knob(
+        0.0, "s^2/m^2", "diagonal of the terminal velocity cost V_f (0 = off)"
+    )
+    input_bound: InputBound = knob(
+        InputBound.BOX, "-", "'box' (per axis, as the env clips) or 'norm'"
+    )
+    formulation: Formulation = knob(
+        Formulation.CONDENSED,
+        "-",
+        "'condensed' or 'multiple-shooting' (the planner uses the latter with fatrop)",
+    )
+    terminal: TerminalCondition = knob(
+        TerminalCondition.BRAKE, "-", "'brake' (checked braking segment), 'rest' or 'none'"
+    )
+    brake_samples: int = knob(4, "", "constrained samples on the braking segment")
+    accel_scale: float | None = knob(
+        acceleration.DEFAULT_SCALE, "-", "share of the tilt-limited acceleration (None: off)"
+    )
 
     def __post_init__(self) -> None:
         try:

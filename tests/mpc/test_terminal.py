@@ -118,7 +118,7 @@ def test_region_margin_of_a_sphere_region():
 
     c = np.zeros(25)
     c[0] = 2.0 * np.sqrt(np.pi) * 1.5  # a sphere of 1.5 m
-    sh = SHConstraint(4, fit=lambda pts, ctx: None)
+    sh = SHConstraint(4)
     theta = np.concatenate([c, [1.0, 2.0, 3.0]])
     sl = [slice(0, 28)]
     assert region_margin([sh], sl, theta, np.array([1.0, 2.5, 3.0])) == pytest.approx(1.0)

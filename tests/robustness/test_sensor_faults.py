@@ -143,7 +143,7 @@ def test_sh_mpc_with_lidar_faults_switched_on_near_obstacles(scenario, seed):
 
 @pytest.mark.parametrize("fault", FAULTS)
 def test_lidar_ellipsoid_baseline_survives_and_records(fault):
-    records, _ = _fly("ellipsoid-tangent", FAULTS[fault], source="lidar")
+    records, _ = _fly("ellipsoid-tangent", FAULTS[fault], **{"perception.kind": "lidar"})
     for rec in records:
         assert rec.fallback in FALLBACKS and rec.status
         assert np.all(np.isfinite(rec.command))

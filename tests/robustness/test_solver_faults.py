@@ -80,15 +80,15 @@ class _Boom(RuntimeError):
 def make_raising_after(env, **config):
     """SH-MPC whose region fit raises from its 25th step on (a coding bug mid-flight)."""
     planner = make_sh_mpc(env, **config)
-    fit, calls = planner.sh_constraint._fit, [0]
+    fit, calls = planner.free_space.fit_directions, [0]
 
-    def broken(points, ctx):
+    def broken(*args, **kwargs):
         calls[0] += 1
         if calls[0] > 25:
             raise _Boom("fit exploded")
-        return fit(points, ctx)
+        return fit(*args, **kwargs)
 
-    planner.sh_constraint._fit = broken
+    planner.free_space.fit_directions = broken
     return planner
 
 
