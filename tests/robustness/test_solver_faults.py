@@ -80,16 +80,24 @@ class _Boom(RuntimeError):
 def make_raising_after(env, **config):
     """SH-MPC whose region fit raises from its 25th step on (a coding bug mid-flight)."""
     planner = make_sh_mpc(env, **config)
-    fit, calls = planner.free_space.fit_directions, [0]
-
-    def broken(*args, **kwargs):
-        calls[0] += 1
-        if calls[0] > 25:
-            raise _Boom("fit exploded")
-        return fit(*args, **kwargs)
-
-    planner.free_space.fit_directions = broken
+    planner.sh_part.free_space = _BreaksAfter(planner.sh_part.free_space, 25)
     return planner
+
+
+class _BreaksAfter:
+    """The SH estimator, whose `fit_directions` raises after `n` calls."""
+
+    def __init__(self, inner, n: int) -> None:
+        self.inner, self.n, self.calls = inner, n, 0
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def fit_directions(self, *args, **kwargs):
+        self.calls += 1
+        if self.calls > self.n:
+            raise _Boom("fit exploded")
+        return self.inner.fit_directions(*args, **kwargs)
 
 
 RAISING = _spy("test-sh-mpc-raising", make_raising_after)
@@ -99,7 +107,7 @@ def test_exception_in_predict_is_an_error_and_the_safe_command_is_sent():
     r = run_episode("NarrowGap", RAISING, seed=0, config=CONFIG)
     planner = BUILT[RAISING]
     rec = planner.records[25]
-    assert rec.error.startswith("_Boom: fit exploded at ") and " in broken" in rec.error
+    assert rec.error.startswith("_Boom: fit exploded at ") and " in fit_directions" in rec.error
     assert "test_solver_faults.py" in rec.error
     assert r.error.startswith("planner error at step 25 (")
     assert "_Boom: fit exploded" in r.error
