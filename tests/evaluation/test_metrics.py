@@ -125,3 +125,18 @@ def test_wilson_contains_the_rate_exactly_at_the_ends():
             lo, hi = wilson_interval(k, n)
             assert 0.0 <= lo <= k / n <= hi <= 1.0
         assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0
+
+
+def test_files_written_before_the_safety_columns_still_read(tmp_path):
+    from evaluation.metrics import ADDED_COLUMNS
+
+    old = [c for c in CSV_COLUMNS if c not in ADDED_COLUMNS]
+    row = {c: "" for c in old} | {"planner": "p", "scenario": "s", "seed": "3", "steps": "7"}
+    path = tmp_path / "episodes.csv"
+    path.write_text(",".join(old) + "\n" + ",".join(row[c] for c in old) + "\n")
+    (got,) = read_episodes(path)
+    assert got["seed"] == 3 and got["steps"] == 7
+    assert got["region_violations"] == 0 and math.isnan(got["min_region_margin_m"])
+    path.write_text("planner,seed\np,1\n")
+    with pytest.raises(ResultsFileError):
+        read_episodes(path)
