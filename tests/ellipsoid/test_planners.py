@@ -64,7 +64,8 @@ def test_registered_and_one_step(narrow_gap, name):
     assert action.shape == (4,) and np.all(np.abs(action) <= 1) and state is None
     rec = planner.last_record
     assert rec.success and rec.fallback == "none" and rec.info["n_ellipsoids"] == 2
-    assert rec.solve_ms > 0 and rec.plan.shape == (16, 3)
+    # 4 steps x (3 intermediate + knot), then the 4 braking samples (planners.mpc.problem)
+    assert rec.solve_ms > 0 and rec.plan.shape == (16 + 4, 3)
     assert len(planner.last_ellipsoids) == 2
 
 
