@@ -97,7 +97,8 @@ def test_reproduces_sh_mpc_local_goal():
         goal = p0 + np.array([8.0, rng.uniform(-1, 1), 0.0])
         ctx = SimpleNamespace(x0=np.concatenate([p0, np.zeros(3)]), goal=goal)
         ctx.parts = {"sh": region}
-        fake = SimpleNamespace(config=cfg, sh_part=SimpleNamespace(name="sh"))
+        # bounds=None: the shared rule has no flight bounds (SH-MPC clips its rays to them)
+        fake = SimpleNamespace(config=cfg, sh_part=SimpleNamespace(name="sh"), bounds=None)
         expected = SHMPCPlanner._local_goal(fake, ctx)
         rel = goal - p0
         r_goal = float(np.asarray(region.radius((rel / np.linalg.norm(rel))[None])).ravel()[0])
