@@ -29,6 +29,8 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "plan_ms_max",
     "solver_failures",
     "fallbacks",
+    "region_violations",
+    "min_region_margin_m",
 )
 # The field's metrics (AvoidBench, Yu et al. 2022; see `evaluation.field_metrics` and
 # docs/metrics.md): per episode, then per scenario and seed.
@@ -47,14 +49,21 @@ FIELD_COLUMNS: tuple[str, ...] = (
 KEY_COLUMNS: tuple[str, ...] = ("label", "scenario", "seed")
 ID_COLUMNS: tuple[str, ...] = ("planner", "config_hash")
 # `error` is empty for a normal episode; otherwise it says why the episode has no
-# metrics (planner raised, wall-clock timeout, worker died, ...).
+# metrics (planner raised, wall-clock timeout, worker died, ...) or, when the planner
+# caught an exception of its own and flew on (its step record's `error`), which one:
+# "planner error at step k (n steps): Type: message at file:line in function".
+# `region_violations` / `min_region_margin_m`: the safety monitor (the planner's step
+# record `monitor_violation` / `monitor_margin`): steps whose flown position lay outside
+# the region its command was planned in, and the smallest margin (m) inside it.
 CSV_COLUMNS: tuple[str, ...] = (
     KEY_COLUMNS + ID_COLUMNS + METRIC_COLUMNS + FIELD_COLUMNS + ("error",)
 )
 TEXT_COLUMNS = frozenset(KEY_COLUMNS + ID_COLUMNS + ("error",)) - {"seed"}
 
 BOOL_COLUMNS = frozenset({"success", "collision", "timeout", "stuck"})
-INT_COLUMNS = frozenset({"seed", "steps", "solver_failures", "fallbacks"})
+INT_COLUMNS = frozenset({"seed", "steps", "solver_failures", "fallbacks", "region_violations"})
+# Columns added after files were written without them, with the value an old row reads as.
+ADDED_COLUMNS: dict[str, str] = {"region_violations": "0", "min_region_margin_m": ""}
 
 
 @dataclass(frozen=True)
@@ -108,6 +117,8 @@ class EpisodeResult:
     plan_ms_max: float = math.nan
     solver_failures: int = 0
     fallbacks: int = 0
+    region_violations: int = 0
+    min_region_margin_m: float = math.nan
     plan_ms_mean: float = math.nan
     shortest_path_m: float = math.nan
     optimality_factor: float = math.nan

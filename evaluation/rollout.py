@@ -254,6 +254,9 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     reset = getattr(planner, "reset", None)
     if callable(reset):  # optional (planners.protocol)
         reset()
+    seed_episode = getattr(planner, "seed_episode", None)
+    if callable(seed_episode):  # planners with randomness of their own (evaluation.faults)
+        seed_episode(seed)
     pi = env.unwrapped.planner_interface()
     dt = float(pi.decision_dt)
     max_steps = math.inf if cfg.time_limit_s is None else int(round(cfg.time_limit_s / dt))
@@ -266,6 +269,10 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
     best = [dist[0]]
     actions, clearance, plan_ms, stages, failed, fell_back = [], [], [], [], [], []
     status: list[str] = []
+    margins: list[float] = []
+    violations: list[bool] = []
+    planner_errors: list[str] = []
+    fault_active: list[bool] = []
     collision = terminated = truncated = stuck = capped = False
     success = False
     policy_state = None
@@ -282,6 +289,13 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         failed.append(rec.solver_failed)
         fell_back.append(rec.fell_back)
         status.append(str(rec.status))
+        margins.append(float(rec.monitor_margin) if _num(rec.monitor_margin) else math.nan)
+        violations.append(bool(rec.monitor_violation))
+        planner_errors.append(str(rec.error or ""))
+        rec_info = getattr(rec, "info", None)  # evaluation.faults marks its steps there
+        fault_active.append(
+            bool(rec_info.get("fault_active", False)) if isinstance(rec_info, dict) else False
+        )
         obs, _reward, terminated, truncated, info = env.step(action)
         step += 1
         actions.append(np.asarray(action, dtype=float).ravel())
@@ -326,6 +340,9 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         plan_ms_max=pmax,
         solver_failures=int(sum(failed)),
         fallbacks=int(sum(fell_back)),
+        region_violations=int(sum(violations)),
+        min_region_margin_m=float(np.nanmin(margins)) if np.isfinite(margins).any() else math.nan,
+        error=_planner_error(planner_errors),
     )
     stage_names = sorted({k for s in stages for k in s})  # "stage_<name>", "extra_<name>"
     traj: dict[str, Any] = {
@@ -340,6 +357,10 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         "solver_failed": np.asarray(failed, dtype=bool),
         "fallback": np.asarray(fell_back, dtype=bool),
         "solver_status": np.asarray(status, dtype=str),
+        "region_margin": np.asarray(margins, dtype=float),
+        "region_violation": np.asarray(violations, dtype=bool),
+        "planner_error": np.asarray(planner_errors, dtype=str),
+        "fault_active": np.asarray(fault_active, dtype=bool),  # evaluation.faults
         "terminal_info_json": np.array(json.dumps(_plain(info), default=_json_default)),
         "goal": goal_world,
         "goal_tolerance": np.float64(pi.goal_tolerance),
@@ -364,6 +385,15 @@ def _stage_times(rec: Any) -> dict[str, float]:
     out = {f"stage_{k}": float(v) for k, v in rec.timings_ms().items() if _num(v)}
     out.update({f"extra_{k}": float(v) for k, v in rec.extra_timings_ms().items() if _num(v)})
     return out
+
+
+def _planner_error(errors: list[str]) -> str:
+    """The `error` column for exceptions the planner caught itself (its records' `error`):
+    empty if none, else the first with its step and how many steps raised."""
+    bad = [i for i, e in enumerate(errors) if e]
+    if not bad:
+        return ""
+    return f"planner error at step {bad[0]} ({len(bad)} steps): {errors[bad[0]]}"
 
 
 def _plain(info: dict[str, Any]) -> dict[str, Any]:

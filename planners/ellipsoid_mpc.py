@@ -173,7 +173,7 @@ def _clearance(config: MPCPlannerConfig) -> float:
 
 
 def _n_samples(config: MPCPlannerConfig) -> int:
-    return config.mpc.steps * (config.mpc.n_intermediate + 1)
+    return config.mpc_config().n_samples  # the horizon's samples and the braking segment's
 
 
 def ellipsoid_planner(

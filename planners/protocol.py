@@ -15,8 +15,9 @@ Two members are optional, and the harness (`evaluation.rollout`) uses them only 
   forget per-episode state (plans, warm starts, perception memory).
 - `last_record`: a `StepRecord` (or None) describing the latest `predict` call. The
   harness reads exactly its fields: the stage timings (`timings_ms()`) and further
-  timings (`extra_timings_ms()`), `success`, `fallback`, `status` and `error`. Planners
-  may subclass it to add their own fields.
+  timings (`extra_timings_ms()`), `success`, `fallback`, `status`, `error` and the safety
+  monitor's `monitor_margin` / `monitor_violation`. Planners may subclass it to add their
+  own fields.
 """
 
 from __future__ import annotations
@@ -56,7 +57,9 @@ class StepRecord:
         ("none" when nothing did; for MPC planners a `planners.mpc.fallback.Fallback`
         value); anything else counts as a fallback. status: the solver's status text.
         error: the text of an exception the planner caught and turned into a safe action
-        ("" when none).
+        ("" when none). monitor_margin (m): the safety monitor, how far inside the free
+        region its previous command was planned in the drone's measured position is (NaN:
+        not measured); monitor_violation: it was outside (`planners.mpc.monitor`).
     Stage timings come from `timings_ms()`: {stage name ending in "_ms": milliseconds}
     (wall clock; the stages of one step); `extra_timings_ms()` gives further per-step
     timings in ms that are not stages of that sum (e.g. CPU times of the stages, parts of
@@ -67,6 +70,8 @@ class StepRecord:
     fallback: str = NO_FALLBACK
     status: str = ""
     error: str = ""
+    monitor_margin: float = float("nan")
+    monitor_violation: bool = False
 
     def timings_ms(self) -> dict[str, float]:
         """Wall-clock time (ms) of each stage of the step, keyed "<stage>_ms"."""
@@ -120,6 +125,8 @@ def as_step_record(record: Any) -> StepRecord:
             fallback=str(record.get("fallback", NO_FALLBACK)),
             status=str(record.get("status", "")),
             error=str(record.get("error", "")),
+            monitor_margin=float(record.get("monitor_margin", float("nan"))),
+            monitor_violation=bool(record.get("monitor_violation", False)),
             timings=timings,
         )
     raise TypeError(

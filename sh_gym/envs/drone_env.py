@@ -11,7 +11,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from sh_gym.contract import IDENTIFIED, ActionScaling, ClosedLoopModel, PlannerInterface
+from sh_gym.contract import (
+    ActionScaling,
+    ClosedLoopModel,
+    PlannerInterface,
+)
 from sh_gym.envs.camera import camera_fov, camera_pose
 from sh_gym.envs.config import ActionType, CameraView, RewardConfig
 from sh_gym.envs.spaces import POS_LIMIT, action_space, observation_space, state_high
@@ -182,6 +186,7 @@ class DroneNavEnv(gym.Env):
         self.reward_config = reward if reward is not None else RewardConfig()
         self.airframe = airframe if airframe is not None else QuadrotorParams()
         self.gains = gains if gains is not None else ControllerGains()
+        self._closed_loop: ClosedLoopModel | None = None
         self.lidar = Lidar(lidar if lidar is not None else LidarConfig())
         self._lidar_spec = self.lidar.spec()
         self._scenario_arg = scenario
@@ -218,8 +223,18 @@ class DroneNavEnv(gym.Env):
 
     @property
     def closed_loop(self) -> ClosedLoopModel:
-        """Identified first-order model of the velocity loop (`sh_gym.identify`)."""
-        return IDENTIFIED
+        """First-order model of the velocity loop identified for this env's airframe, gains
+        and physics and decision rates, with the controller's acceleration envelope
+        (`sh_gym.identify.closed_loop_for`: stored for the defaults, else identified once
+        per configuration and process)."""
+        if self._closed_loop is None:
+            # imported here: the env module itself never imports the identification code
+            from sh_gym.identify import closed_loop_for
+
+            self._closed_loop = closed_loop_for(
+                self.airframe, self.gains, self.physics_hz, self.decision_hz
+            )
+        return self._closed_loop
 
     def _resolve_fixed_scenario(self) -> ScenarioSpec | None:
         return resolve_fixed_scenario(self._scenario_arg, self._scenario_params)
