@@ -122,7 +122,7 @@ def as_step_record(record: Any) -> StepRecord:
             error=str(record.get("error", "")),
             timings=timings,
         )
+    got = type(record)  # the class itself: the primitives lint forbids `.__name__` dispatch
     raise TypeError(
-        f"a planner's last_record must be a planners.StepRecord, a mapping or None, "
-        f"got {type(record).__name__}"
+        f"a planner's last_record must be a planners.StepRecord, a mapping or None, got {got}"
     )
