@@ -27,8 +27,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-STAGES = ("preprocess_ms", "fit_ms", "solve_ms", "total_ms")
-CPU_STAGES = ("preprocess", "fit", "solve", "total")
+STAGES = ("preprocess_ms", "guide_ms", "fit_ms", "solve_ms", "total_ms")
+CPU_STAGES = ("preprocess", "guide", "fit", "solve", "total")
 
 
 def run_episode(env, planner, seed: int, traj: Path | None = None) -> tuple[dict, list]:
@@ -117,7 +117,7 @@ def main(argv=None) -> int:
         from sh_gym.sim.lidar import LidarConfig
 
         lidar = LidarConfig(noise_std=args.lidar_noise)
-        env = gym.make(f"ShGym/{scen}-v0", lidar=lidar, **args.env_kwargs)
+        env = gym.make(f"ShGym/{scen}-v1", lidar=lidar, **args.env_kwargs)
         env.reset(seed=args.first_seed)  # the interface is read after a reset
         for solver in args.solvers:
             t0 = time.perf_counter()

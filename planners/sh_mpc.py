@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from planners.config import knob, section
+from planners.guide import guided_local_goal
 from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -201,15 +202,30 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         rec.info["escape_free"] = free
         return speed * direction
 
-    def _local_goal(self, ctx):
-        """The shared lidar local-goal rule (`planners.mpc.local_goal`) on the fit's own
-        erosion (`region.scan`, no second pass over the rays), with the region's radius as
-        the free distance towards the goal."""
+    def _local_goal(self, ctx, rec=None):
+        """With the guide (guide.enabled): the farthest guide-path point inside the SH region
+        (`planners.guide.guided_local_goal`). Otherwise, or when no path point is inside: the
+        shared lidar local-goal rule (`planners.mpc.local_goal`) on the fit's own erosion
+        (`region.scan`, no second pass over the rays), with the region's radius as the free
+        distance towards the goal."""
         region = ctx.parts[self.sh_part.name]
         free = region.scan
         if not self.config.local_goal.enabled or free is None or free.directions.shape[0] == 0:
             return ctx.goal
         p0 = np.asarray(ctx.x0[:3], dtype=float)
+        step = ctx.parts.get("guide")
+        if step is not None and region.ok:
+            guide = self.config.guide
+            margin = self.config.margins.constraint
+            lg = guided_local_goal(
+                p0, ctx.goal, step.path, region.radius, margin, guide.min_reach, guide.carrot
+            )
+            if rec is not None:
+                rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
+                if lg is not None:
+                    rec.info["guide_point"] = lg.point.tolist()
+            if lg is not None:
+                return lg.goal
         rel = ctx.goal - p0
         dist = float(np.linalg.norm(rel))
         if dist < 1e-9:

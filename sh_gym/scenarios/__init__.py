@@ -30,7 +30,9 @@ from sh_gym.scenarios.builtin import (
     scenario_names,
 )
 from sh_gym.scenarios.loader import bundled_scenarios, load_scenario, scenario_to_dict
+from sh_gym.scenarios.maze import MazeParams
 from sh_gym.scenarios.primitives import PRIMITIVES, Primitive, primitive_class
+from sh_gym.scenarios.rooms import RoomsParams
 from sh_gym.scenarios.types import (
     Box,
     Capsule,
@@ -57,10 +59,12 @@ __all__ = [
     "Cylinder",
     "DynamicParams",
     "ForestParams",
+    "MazeParams",
     "Motion",
     "NarrowGapParams",
     "Obstacle",
     "PathKind",
+    "RoomsParams",
     "Primitive",
     "ScenarioError",
     "ScenarioGenerator",
