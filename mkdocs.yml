@@ -42,8 +42,22 @@ markdown_extensions:
   - pymdownx.highlight
 nav:
   - Home: index.md
+  - Results: results.md
   - Guides:
-      - The field's metrics: metrics.md
+      - The environment: guides/environment.md
+      - Writing a planner: guides/writing-a-planner.md
+      - Writing a scenario: guides/writing-a-scenario.md
+      - Planner architecture: guides/architecture.md
+      - The SH free-space estimator: guides/sh-estimator.md
+      - SH-MPC: guides/sh-mpc.md
+      - Baselines: guides/baselines.md
+      - Comparing planners: guides/benchmark.md
+      - Reinforcement learning: guides/rl.md
+      - Reproducing the paper: guides/reproducing-the-paper.md
+  - The field's metrics: metrics.md
+  - Scaling: scaling.md
+  - Reliability: reliability.md
+  - Status and known gaps: status.md
   - API reference:
       - sh_gym: api/sh_gym.md
       - planners: api/planners.md

@@ -141,7 +141,11 @@ def test_wilson_contains_the_rate_exactly_at_the_ends():
 
 
 def test_an_older_episodes_csv_is_still_read(tmp_path):
-    old = ["planner", "scenario", "seed", *ISSUE_METRICS, "error"]
+    from evaluation.metrics import ADDED_COLUMNS
+
+    # the schema before the label, the field metrics and the safety-monitor columns
+    old = ["planner", "scenario", "seed", *(c for c in ISSUE_METRICS if c not in ADDED_COLUMNS)]
+    old.append("error")
     path = tmp_path / "episodes.csv"
     row = ["sh-mpc", "NarrowGap", "3", "1", "0", "0", "0", "90", "9", "12.5", "0.2", "1.3"]
     path.write_text(",".join(old) + "\n" + ",".join(row + ["1", "2", "3", "0", "0", ""]) + "\n")
