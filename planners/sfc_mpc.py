@@ -134,7 +134,7 @@ class SFCPlanner(RecedingHorizonPlanner):
         parts = [self.scan_part, self.sfc_part]
         super().__init__(interface, config, factories, interface_provider, parts)
 
-    def _local_goal(self, ctx: StepContext) -> np.ndarray:
+    def _local_goal(self, ctx: StepContext, rec=None) -> np.ndarray:
         """The local goal the polytope was seeded towards (the percept's "sfc" part)."""
         return ctx.parts[self.sfc_part.name].local_goal
 
