@@ -34,6 +34,20 @@ register(
     config="planners.sh_mpc:SHMPCConfig",
     preset={"moving.speed": 0.8},
 )
+# SH-MPC with lidar tracks of moving obstacles (issue 17), and the same planner fed the
+# env's true obstacle positions and velocities (the upper bound of the tracker).
+register(
+    "sh-mpc-tracking",
+    "planners.sh_mpc:make_sh_mpc",
+    config="planners.sh_mpc:SHMPCConfig",
+    preset={"tracks.enabled": True},
+)
+register(
+    "sh-mpc-tracking-truth",
+    "planners.sh_mpc:make_sh_mpc",
+    config="planners.sh_mpc:SHMPCConfig",
+    preset={"tracks.enabled": True, "tracks.source": "truth"},
+)
 register(
     "goal-seeker", "planners.greedy:make_goal_seeker", config="planners.greedy:GoalSeekerConfig"
 )

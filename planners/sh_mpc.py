@@ -24,10 +24,14 @@ import numpy as np
 
 from planners.config import knob, section
 from planners.mpc.constraints import BoundsConstraint, box_exit_distance
+from planners.mpc.fallback import Fallback
 from planners.mpc.local_goal import local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.mpc.sh_constraint import SHConstraint
+from planners.mpc.track_constraint import TrackConstraint
+from planners.mpc.track_escape import best_direction, predicted_scores, qualified
 from planners.perception.sh import SHRegionPart
+from planners.perception.tracks import TrackerConfig, TrackerPart, TruthTracksPart
 
 
 @dataclass(frozen=True)
@@ -127,6 +131,7 @@ class SHMPCConfig(MPCPlannerConfig):
     sh: SHConfig = section(SHConfig, "SH free-space fit and constraint")
     escape: EscapeConfig = section(EscapeConfig, "escape from an INFEASIBLE fit")
     moving: MovingObstacleConfig = section(MovingObstacleConfig, "moving-obstacle margins")
+    tracks: TrackerConfig = section(TrackerConfig, "lidar tracks and their predicted clearance")
 
 
 class SHMPCPlanner(RecedingHorizonPlanner):
@@ -166,10 +171,33 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             part=self.sh_part.name,
         )
         factories = [self.sh_constraint]
+        parts = [self.sh_part]
+        # Moving obstacles from tracks (issue 17): a perception part and a time-indexed
+        # clearance constraint per moving track; the SH region stays the static one.
+        self.track_part, self.track_constraint = None, None
+        if config.tracks.enabled:
+            tc = config.tracks
+            self.track_part = TrackerPart(tc) if tc.source == "lidar" else TruthTracksPart()
+            self.track_constraint = TrackConstraint(
+                tc.slots, r_agent, margin=tc.margin, kappa=tc.kappa, part=self.track_part.name
+            )
+            factories.append(self.track_constraint)
+            parts.append(self.track_part)
         self.bounds = BoundsConstraint(config.margins.bounds) if config.respect_bounds else None
         if self.bounds is not None:
             factories.append(self.bounds)
-        super().__init__(interface, config, factories, interface_provider, [self.sh_part])
+        super().__init__(interface, config, factories, interface_provider, parts)
+
+    def _moving_tracks(self, ctx) -> list:
+        """The moving tracks the constraint holds this step (nearest first), or []."""
+        if self.track_part is None:
+            return []
+        return ctx.parts[self.track_part.name].moving(ctx.x0[0:3], self.track_constraint.slots)
+
+    def _escape_speed(self, tracks) -> float:
+        """escape.speed + moving.speed, plus the fastest moving track's speed (m/s)."""
+        fastest = max((float(np.linalg.norm(t.velocity[0:2])) for t in tracks), default=0.0)
+        return self.config.escape.speed + self.config.moving.speed + fastest
 
     def _escape(self, ctx, rec):
         from planners.sh import FitStatus
@@ -180,7 +208,8 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         rec.info["escape_direction"] = None
         if not self.config.escape.enabled or region.scan is None:
             return np.zeros(3)
-        speed = self.config.escape.speed + self.config.moving.speed
+        tracks = self._moving_tracks(ctx)
+        speed = self._escape_speed(tracks)
         limit = None
         if self.bounds is not None:
             # Never escape out of the flight bounds: a direction must leave room to stop
@@ -188,9 +217,16 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             lo, hi = self.bounds.box(self.interface)
             room = box_exit_distance(ctx.x0[:3], region.scan.directions, lo, hi)
             limit = room - speed * float(self.interface.closed_loop.tau)
+        if tracks:
+            # Predictions: only directions still clear of the moving tracks' predicted
+            # shapes over the escape window (or the least bad ones) qualify.
+            dirs = region.scan.directions
+            scores = predicted_scores(self.track_constraint, tracks, ctx.x0[:3], dirs, speed)
+            keep = np.where(qualified(scores), np.inf, 0.0)
+            limit = keep if limit is None else np.minimum(limit, keep)
         direction, free = self.free_space.escape_direction(region.scan, limit)
         rec.info["escape_leaves_bounds"] = False
-        if direction is None and limit is not None and self.config.moving.speed > 0:
+        if direction is None and limit is not None and (self.config.moving.speed > 0 or tracks):
             # Cornered against the bounds: stopping is safe only if nothing moves, so with
             # moving obstacles assumed, crossing the (virtual) bounds beats being hit.
             direction, free = self.free_space.escape_direction(region.scan)
@@ -199,6 +235,35 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             return np.zeros(3)
         rec.info["escape_direction"] = direction.tolist()
         rec.info["escape_free"] = free
+        return speed * direction
+
+    def _fallback(self, mem, x0, p, t_now, rec):
+        """The shared fallback (plan tail, else stop); with moving tracks near, a stop is
+        not safe, so it becomes an escape along the direction whose predicted clearance
+        from them stays best (with free static space and room in the bounds)."""
+        u = super()._fallback(mem, x0, p, t_now, rec)
+        ctx = self.last_percept
+        if rec.fallback != Fallback.STOP.value or ctx is None or not self.config.escape.enabled:
+            return u
+        tracks = self._moving_tracks(ctx)
+        region = ctx.parts[self.sh_part.name]
+        if not tracks or region.scan is None or region.scan.directions.shape[0] == 0:
+            return u
+        speed = self._escape_speed(tracks)
+        dirs = region.scan.directions
+        scores = predicted_scores(self.track_constraint, tracks, x0[:3], dirs, speed)
+        room = None
+        if self.bounds is not None:
+            lo, hi = self.bounds.box(self.interface)
+            room = box_exit_distance(x0[:3], dirs, lo, hi) - speed * float(
+                self.interface.closed_loop.tau
+            )
+        direction = best_direction(scores, dirs, region.scan.free, room, min_free=0.3)
+        if direction is None:
+            return u
+        rec.fallback = Fallback.ESCAPE.value
+        rec.info["escape_direction"] = direction.tolist()
+        rec.info["escape_reason"] = "tracks"
         return speed * direction
 
     def _local_goal(self, ctx):

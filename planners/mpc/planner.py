@@ -266,6 +266,7 @@ class RecedingHorizonPlanner:
         self.last_percept = ctx
         # Unknown (NaN/inf) rays, counted for every planner's record (sh_gym.contract).
         rec.info["lidar_n_nonfinite"] = ctx.n_unknown_rays
+        rec.info["perception_ms"] = dict(self.perception.last_part_ms)  # per part, wall clock
         t1, c1 = time.perf_counter(), time.thread_time()
         rec.preprocess_ms, rec.cpu_ms["preprocess"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
         # Constraints: each factory's numbers for this step, from the percept alone.

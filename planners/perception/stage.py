@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from time import perf_counter
 from collections.abc import Sequence
 from typing import Any, Protocol, runtime_checkable
 
@@ -51,7 +52,8 @@ class Perception:
     """The perception stage: runs its parts in order, once per `perceive` call.
 
     parts: `PerceptionPart`s; names must be distinct. `calls` counts `perceive` calls
-    since construction (tests use it to check one pass per step).
+    since construction (tests use it to check one pass per step). `last_part_ms`: the
+    latest pass's wall-clock time per part (ms), by part name.
     """
 
     def __init__(self, parts: Sequence[PerceptionPart] = ()) -> None:
@@ -60,6 +62,7 @@ class Perception:
             raise ValueError(f"perception part names must be distinct, got {names}")
         self.parts = tuple(parts)
         self.calls = 0
+        self.last_part_ms: dict[str, float] = {}
 
     def reset(self) -> None:
         """Clear every part's per-episode state (call at episode start)."""
@@ -85,8 +88,12 @@ class Perception:
             parts={},
             **scan,
         )
+        times = {}
         for part in self.parts:
+            t0 = perf_counter()
             percept.parts[part.name] = part(percept)
+            times[part.name] = 1e3 * (perf_counter() - t0)
+        self.last_part_ms = times
         return percept
 
     def part(self, name: str) -> PerceptionPart:

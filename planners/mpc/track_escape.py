@@ -1,0 +1,50 @@
+"""Escape directions scored by the moving tracks' predictions.
+
+A drone that flies at `speed` (m/s) along unit direction u from p0 is at p0 + speed u t.
+`predicted_scores` gives, per direction, the smallest normalised clearance
+(`planners.mpc.track_constraint.track_clearance`, >= 0 means clear) from every given
+moving track's predicted shape over the escape window `times` (s): the escape prefers
+directions that are still clear when the tracks have moved on. World frame, m, s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ESCAPE_TIMES = np.linspace(0.3, 1.5, 5)  # s, the window an escape direction is scored over
+
+
+def predicted_scores(
+    constraint, tracks, p0: np.ndarray, directions: np.ndarray, speed: float, times=ESCAPE_TIMES
+) -> np.ndarray:
+    """(n,) the worst clearance along each unit direction (n, 3); +inf with no tracks."""
+    u = np.asarray(directions, dtype=float)
+    t = np.asarray(times, dtype=float)
+    if not tracks or u.shape[0] == 0:
+        return np.full(u.shape[0], np.inf)
+    pos = np.asarray(p0, dtype=float)[None, None, :] + speed * t[None, :, None] * u[:, None, :]
+    flat = pos.reshape(-1, 3)
+    tt = np.tile(t, u.shape[0])
+    g = constraint.clearance(tracks, flat, tt)  # (k, n * len(t))
+    return g.min(axis=0).reshape(u.shape[0], t.shape[0]).min(axis=1)
+
+
+def qualified(scores: np.ndarray) -> np.ndarray:
+    """Directions clear of every prediction; if there is none, the least bad (bool (n,))."""
+    best = float(np.max(scores)) if scores.size else 0.0
+    return scores >= min(0.0, best) - 1e-9
+
+
+def best_direction(
+    scores: np.ndarray, directions: np.ndarray, free: np.ndarray, room: np.ndarray | None,
+    min_free: float,
+) -> np.ndarray | None:
+    """The direction with the best score among those with free distance and room (m) of
+    at least `min_free` (ties: more free distance); None if there is none."""
+    ok = np.asarray(free, dtype=float) >= min_free
+    if room is not None:
+        ok &= np.asarray(room, dtype=float) >= min_free
+    if not ok.any():
+        return None
+    key = np.where(ok, np.minimum(scores, 1.0) + 1e-3 * np.minimum(free, 5.0), -np.inf)
+    return np.asarray(directions, dtype=float)[int(np.argmax(key))].copy()

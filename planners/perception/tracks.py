@@ -1,0 +1,354 @@
+"""Tracks of obstacles from the lidar alone: cluster, associate, filter, classify.
+
+`TrackerPart` ("tracks") runs once per step on the world-frame cloud (the drone-centred,
+world-aligned hits plus the drone's position, m):
+
+1. crop to `crop_radius` around the drone and drop the floor (z < floor_height), then
+   cluster by DBSCAN (`eps`, `min_samples`; `cluster_cloud`);
+2. associate clusters with the tracks' predicted positions by the assignment that
+   minimises the total distance (scipy's `linear_sum_assignment`), gated at `gate` m;
+   unmatched clusters start tracks, tracks unmatched for more than `max_missed` scans end;
+3. filter each track's cluster centroid with a constant-velocity Kalman filter
+   (`planners.perception.kalman`), measurement noise growing with range (ray spacing);
+4. decide static or moving by a test on the horizontal velocity estimate and its
+   covariance: v' P_v^-1 v above the chi-square quantile `confidence` (2 dof), *and*
+   |v| above `min_speed` plus the apparent speed a static object's centroid can reach
+   when the drone's view of it turns (half its horizontal extent times the drone's
+   speed across the line of sight over the range: the box-edge artefact, where a new
+   face comes into view and the centroid slides), for `confirm_scans` scans in a row;
+   a moving track turns static after `release_scans` scans in a row that fail. A cluster
+   wider than `max_extent` or touching the crop sphere (structure cut off by the crop:
+   its centroid moves with the drone) never passes.
+
+Only horizontal velocity is tested: the centroid of a floor-standing object moves up and
+down with how much of it is in view, and the scenarios' obstacles move horizontally.
+
+The output, `percept.parts["tracks"]`, is a `TrackSet`: every `Track` (centroid, extent,
+velocity, covariance, age, moving flag) and the step time. `TruthTracksPart` builds the
+same output from the env's obstacle list (true positions and velocities, by finite
+differences of the current poses): the upper bound the lidar tracker is compared with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planners.config import knob
+from planners.mpc.constraints import StepContext
+from planners.perception.kalman import ConstantVelocityKF
+
+SOURCES = ("lidar", "truth")
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Lidar tracks and the moving-obstacle constraint (a section of `SHMPCConfig`)."""
+
+    enabled: bool = knob(False, "-", "track obstacles and constrain plans by their predictions")
+    source: str = knob("lidar", "-", "lidar (clusters, this tracker) or truth (env obstacles)")
+    crop_radius: float = knob(6.0, "m", "cluster hits within this distance of the drone")
+    floor_height: float = knob(0.1, "m", "drop hits below this height (the floor)")
+    eps: float = knob(0.5, "m", "DBSCAN neighbourhood radius")
+    min_samples: int = knob(2, "", "DBSCAN points for a core point")
+    gate: float = knob(1.0, "m", "largest distance from a track's prediction to its cluster")
+    max_missed: int = knob(3, "", "scans a track may go unmatched before it ends")
+    accel_std: float = knob(0.5, "m/s^2", "filter process noise (white acceleration)")
+    meas_std: float = knob(0.05, "m", "centroid noise at zero range")
+    meas_angular: float = knob(0.1, "rad", "centroid noise per metre of range, / sqrt(points)")
+    confidence: float = knob(0.99, "", "chi-square quantile of the moving test (2 dof)")
+    min_speed: float = knob(0.15, "m/s", "slowest speed classified as moving")
+    viewpoint_factor: float = knob(1.0, "", "x the apparent speed from the turning view")
+    confirm_scans: int = knob(3, "", "passes in a row to become moving")
+    release_scans: int = knob(5, "", "failures in a row to become static again")
+    max_extent: float = knob(2.0, "m", "wider clusters are structure (never moving)")
+    slots: int = knob(8, "", "moving tracks the MPC constrains against (nearest first)")
+    kappa: float = knob(2.0, "", "covariance margin in standard deviations")
+    margin: float = knob(0.1, "m", "clearance from a predicted track beyond the agent radius")
+
+    def __post_init__(self) -> None:
+        if self.source not in SOURCES:
+            raise ValueError(f"tracks.source must be one of {SOURCES}, got {self.source!r}")
+        positive = ("crop_radius", "eps", "gate", "accel_std", "meas_std", "max_extent")
+        for name in positive:
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"tracks.{name} must be > 0, got {v!r}")
+        for name in ("meas_angular", "min_speed", "viewpoint_factor", "kappa", "margin"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"tracks.{name} must be >= 0, got {v!r}")
+        if not (np.isfinite(self.floor_height)):
+            raise ValueError(f"tracks.floor_height must be finite, got {self.floor_height!r}")
+        if not 0.5 < self.confidence < 1.0:
+            raise ValueError(f"tracks.confidence must be in (0.5, 1), got {self.confidence!r}")
+        for name in ("min_samples", "max_missed", "confirm_scans", "release_scans", "slots"):
+            v = getattr(self, name)
+            lo = 0 if name == "max_missed" else 1
+            if int(v) != v or v < lo:
+                raise ValueError(f"tracks.{name} must be an integer >= {lo}, got {v!r}")
+
+
+@dataclass(frozen=True)
+class Track:
+    """One tracked obstacle, world frame.
+
+    id: unique within the episode. centroid (3,) m: the filtered position. extent (3,) m:
+    the axis-aligned size of its latest cluster (what the lidar saw; one-sided). velocity
+    (3,) m/s: the filtered velocity. covariance (6, 6): of [position, velocity] (m, m/s).
+    age: scans since it started; missed: scans since its last cluster. moving: the
+    static/moving decision. n_points: points in its latest cluster.
+    """
+
+    id: int
+    centroid: np.ndarray
+    extent: np.ndarray
+    velocity: np.ndarray
+    covariance: np.ndarray
+    age: int
+    missed: int
+    moving: bool
+    n_points: int = 0
+
+    @property
+    def radius_xy(self) -> float:
+        """Half the horizontal diagonal of the extent (m): a circle around the seen part."""
+        return 0.5 * float(np.hypot(self.extent[0], self.extent[1]))
+
+    def predict(self, t: float) -> np.ndarray:
+        """Centroid (3,) m predicted t s ahead at constant velocity."""
+        return self.centroid + t * self.velocity
+
+    def position_std(self, t: float) -> float:
+        """Horizontal position standard deviation (m, the larger axis) t s ahead."""
+        p = self.covariance
+        pp, pv, vv = p[0:2, 0:2], p[0:2, 3:5], p[3:5, 3:5]
+        c = pp + t * (pv + pv.T) + t * t * vv
+        return float(np.sqrt(max(np.linalg.eigvalsh(c)[-1], 0.0)))
+
+
+@dataclass(frozen=True)
+class TrackSet:
+    """A step's tracks (`tracks`, all of them) at time `time` (s), and `moving()`."""
+
+    tracks: tuple[Track, ...] = ()
+    time: float = 0.0
+
+    def moving(self, origin=None, limit: int | None = None) -> list[Track]:
+        """The moving tracks, nearest to `origin` (3,) first if given, at most `limit`."""
+        out = [t for t in self.tracks if t.moving]
+        if origin is not None:
+            o = np.asarray(origin, dtype=float)
+            out.sort(key=lambda t: float(np.linalg.norm(t.centroid - o)))
+        return out if limit is None else out[:limit]
+
+
+@dataclass
+class _TrackState:
+    id: int
+    kf: ConstantVelocityKF
+    extent: np.ndarray
+    n_points: int
+    age: int = 1
+    missed: int = 0
+    moving: bool = False
+    streak: int = 0  # passes in a row (>0) or failures in a row (<0)
+    history: list = field(default_factory=list)
+
+    def snapshot(self) -> Track:
+        return Track(
+            id=self.id,
+            centroid=self.kf.position.copy(),
+            extent=self.extent.copy(),
+            velocity=self.kf.velocity.copy(),
+            covariance=self.kf.P.copy(),
+            age=self.age,
+            missed=self.missed,
+            moving=self.moving,
+            n_points=self.n_points,
+        )
+
+
+def cluster_cloud(points: np.ndarray, eps: float, min_samples: int) -> list[np.ndarray]:
+    """DBSCAN clusters of an (n, 3) cloud (m): a list of (k, 3) arrays, noise dropped.
+
+    With min_samples <= 2 every point with a neighbour within eps is a core point and
+    there are no border points, so DBSCAN's clusters are exactly the connected components
+    of the eps-neighbour graph with more than one point: computed with scipy's KD-tree
+    and csgraph (about 2 ms for 400 points here, where scikit-learn's DBSCAN takes 8-10 ms,
+    mostly input validation and its thread pool); `tests/perception/test_tracks.py`
+    checks the partition equals scikit-learn's. Larger min_samples use scikit-learn.
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 3)
+    n = p.shape[0]
+    if n < max(min_samples, 2):
+        return []
+    if min_samples > 2:
+        from sklearn.cluster import DBSCAN
+
+        labels = DBSCAN(eps=eps, min_samples=min_samples, algorithm="kd_tree").fit_predict(p)
+        return [p[labels == k] for k in range(int(labels.max()) + 1)]
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(p).query_pairs(eps, output_type="ndarray")
+    if pairs.shape[0] == 0:
+        return []
+    graph = coo_matrix((np.ones(pairs.shape[0]), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
+    sizes = np.bincount(labels)
+    return [p[labels == k] for k in np.flatnonzero(sizes >= 2)]
+
+
+class TrackerPart:
+    """Perception part "tracks" (see the module docstring); `reset()` drops every track."""
+
+    def __init__(self, config: TrackerConfig | None = None, name: str = "tracks") -> None:
+        from scipy.stats import chi2
+
+        self.name = name
+        self.config = TrackerConfig() if config is None else config
+        self._threshold = float(chi2.ppf(self.config.confidence, 2))
+        self.reset()
+
+    def reset(self) -> None:
+        self._tracks: list[_TrackState] = []
+        self._next_id = 0
+        self._time: float | None = None
+
+    def _world_cloud(self, percept: StepContext) -> np.ndarray:
+        cfg = self.config
+        rel = np.asarray(percept.points, dtype=float)[np.asarray(percept.hits, dtype=bool)]
+        rel = rel[np.linalg.norm(rel, axis=1) <= cfg.crop_radius]
+        world = rel + np.asarray(percept.x0, dtype=float)[None, 0:3]
+        return world[world[:, 2] >= cfg.floor_height]
+
+    def __call__(self, percept: StepContext) -> TrackSet:
+        cfg = self.config
+        now = float(percept.time)
+        dt = float(percept.interface.decision_dt) if self._time is None else now - self._time
+        if dt <= 0:  # a repeated time (e.g. a planner rebuilt mid-episode): one period
+            dt = float(percept.interface.decision_dt)
+        self._time = now
+        p0 = np.asarray(percept.x0, dtype=float)[0:3]
+        v0 = np.asarray(percept.x0, dtype=float)[3:6]
+        clusters = cluster_cloud(self._world_cloud(percept), cfg.eps, cfg.min_samples)
+        cents = np.array([c.mean(axis=0) for c in clusters]).reshape(-1, 3)
+        for tr in self._tracks:
+            tr.kf.predict(dt)
+        match = self._associate(cents)
+        matched = set()
+        for ti, ci in match:
+            tr, pts = self._tracks[ti], clusters[ci]
+            matched.add(ci)
+            rng = float(np.linalg.norm(cents[ci] - p0))
+            tr.kf.update(cents[ci], self._meas_std(rng, pts.shape[0]))
+            tr.extent = pts.max(axis=0) - pts.min(axis=0)
+            tr.n_points = int(pts.shape[0])
+            tr.age += 1
+            tr.missed = 0
+            self._classify(tr, pts, p0, v0)
+        for ti in set(range(len(self._tracks))) - {t for t, _ in match}:
+            self._tracks[ti].missed += 1
+            self._tracks[ti].age += 1
+        self._tracks = [t for t in self._tracks if t.missed <= cfg.max_missed]
+        for ci in sorted(set(range(len(clusters))) - matched):
+            pts = clusters[ci]
+            rng = float(np.linalg.norm(cents[ci] - p0))
+            kf = ConstantVelocityKF(
+                cents[ci], self._meas_std(rng, pts.shape[0]), 1.5, cfg.accel_std
+            )
+            ext = pts.max(axis=0) - pts.min(axis=0)
+            self._tracks.append(_TrackState(self._next_id, kf, ext, int(pts.shape[0])))
+            self._next_id += 1
+        return TrackSet(tuple(t.snapshot() for t in self._tracks), now)
+
+    def _meas_std(self, rng: float, n: int) -> float:
+        """Centroid noise (m) of an n-point cluster at range rng (m): the ray spacing grows
+        with range, and averaging n points shrinks it."""
+        return self.config.meas_std + self.config.meas_angular * rng / np.sqrt(max(n, 1))
+
+    def _associate(self, cents: np.ndarray) -> list[tuple[int, int]]:
+        if not self._tracks or cents.shape[0] == 0:
+            return []
+        from scipy.optimize import linear_sum_assignment
+
+        pred = np.array([t.kf.position for t in self._tracks])
+        cost = np.linalg.norm(pred[:, None, :] - cents[None, :, :], axis=2)
+        big = 1e6
+        rows, cols = linear_sum_assignment(np.where(cost <= self.config.gate, cost, big))
+        return [
+            (int(r), int(c))
+            for r, c in zip(rows, cols, strict=True)
+            if cost[r, c] <= self.config.gate
+        ]
+
+    def _classify(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> None:
+        """One step of the static/moving decision (see the module docstring)."""
+        cfg = self.config
+        passed = self._passes(tr, pts, p0, v0)
+        if passed:
+            tr.streak = tr.streak + 1 if tr.streak > 0 else 1
+        else:
+            tr.streak = tr.streak - 1 if tr.streak < 0 else -1
+        if not tr.moving and tr.streak >= cfg.confirm_scans:
+            tr.moving = True
+        elif tr.moving and -tr.streak >= cfg.release_scans:
+            tr.moving = False
+
+    def _passes(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> bool:
+        cfg = self.config
+        ext_h = float(np.hypot(tr.extent[0], tr.extent[1]))
+        if ext_h > cfg.max_extent:
+            return False
+        if np.max(np.linalg.norm(pts - p0[None, :], axis=1)) > cfg.crop_radius - cfg.eps:
+            return False  # cut off by the crop: its centroid slides with the drone
+        v = tr.kf.velocity[0:2]
+        pv = tr.kf.P[3:5, 3:5]
+        stat = float(v @ np.linalg.solve(pv, v))
+        if stat <= self._threshold:
+            return False
+        los = tr.kf.position[0:2] - p0[0:2]
+        rng = max(float(np.linalg.norm(los)), 0.5)
+        u = los / rng
+        v_across = float(np.linalg.norm(v0[0:2] - (v0[0:2] @ u) * u))
+        apparent = cfg.viewpoint_factor * 0.5 * ext_h * v_across / rng
+        return float(np.linalg.norm(v)) > cfg.min_speed + apparent
+
+
+class TruthTracksPart:
+    """Perception part "tracks" from the env's obstacles (the upper bound, not the lidar).
+
+    Every obstacle with a motion is a moving track at its current centre, with its
+    velocity by the finite difference of its centre since the previous step (0 on the
+    first), its axis-aligned bounding-box size as extent and zero covariance.
+    """
+
+    def __init__(self, name: str = "tracks") -> None:
+        self.name = name
+        self.reset()
+
+    def reset(self) -> None:
+        self._last: dict[int, np.ndarray] = {}
+        self._time: float | None = None
+
+    def __call__(self, percept: StepContext) -> TrackSet:
+        from sh_gym.scenarios import geometry
+
+        now = float(percept.time)
+        dt = None if self._time is None or now <= self._time else now - self._time
+        self._time = now
+        out = []
+        last, self._last = self._last, {}
+        for i, ob in enumerate(percept.interface.obstacles):
+            if getattr(ob, "motion", None) is None:
+                continue
+            c = np.asarray(ob.center, dtype=float)
+            self._last[i] = c
+            v = (c - last[i]) / dt if (dt is not None and i in last) else np.zeros(3)
+            lo, hi = geometry.aabb(ob)
+            ext = np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float)
+            out.append(Track(i, c, ext, v, np.zeros((6, 6)), 1, 0, True, 0))
+        return TrackSet(tuple(out), now)
