@@ -16,7 +16,8 @@ world-aligned hits plus the drone's position, m):
    when the drone's view of it turns (half its horizontal extent times the drone's
    speed across the line of sight over the range: the box-edge artefact, where a new
    face comes into view and the centroid slides), for `confirm_scans` scans in a row;
-   a moving track turns static after `release_scans` scans in a row that fail. A cluster
+   a moving track turns static after `release_scans` scans in a row with its speed
+   estimate below `min_speed`. A cluster
    wider than `max_extent` or touching the crop sphere (structure cut off by the crop:
    its centroid moves with the drone) never passes.
 
@@ -61,8 +62,8 @@ class TrackerConfig:
     min_speed: float = knob(0.15, "m/s", "slowest speed classified as moving")
     viewpoint_factor: float = knob(1.0, "", "x the apparent speed from the turning view")
     confirm_scans: int = knob(3, "", "passes in a row to become moving")
-    release_scans: int = knob(5, "", "failures in a row to become static again")
-    max_extent: float = knob(2.0, "m", "wider clusters are structure (never moving)")
+    release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
+    max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
     slots: int = knob(8, "", "moving tracks the MPC constrains against (nearest first)")
     kappa: float = knob(2.0, "", "covariance margin in standard deviations")
     margin: float = knob(0.1, "m", "clearance from a predicted track beyond the agent radius")
@@ -153,7 +154,7 @@ class _TrackState:
     age: int = 1
     missed: int = 0
     moving: bool = False
-    streak: int = 0  # passes in a row (>0) or failures in a row (<0)
+    streak: int = 0  # scans in a row towards the other class
     history: list = field(default_factory=list)
 
     def snapshot(self) -> Track:
@@ -286,17 +287,21 @@ class TrackerPart:
         ]
 
     def _classify(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> None:
-        """One step of the static/moving decision (see the module docstring)."""
+        """One step of the static/moving decision (see the module docstring): a static
+        track turns moving after `confirm_scans` passes of the test in a row; a moving
+        track turns static after `release_scans` scans in a row with its speed estimate
+        below `min_speed` (evidence of rest, not a failed test: near the drone the
+        viewpoint term alone would fail it)."""
         cfg = self.config
-        passed = self._passes(tr, pts, p0, v0)
-        if passed:
-            tr.streak = tr.streak + 1 if tr.streak > 0 else 1
-        else:
-            tr.streak = tr.streak - 1 if tr.streak < 0 else -1
-        if not tr.moving and tr.streak >= cfg.confirm_scans:
-            tr.moving = True
-        elif tr.moving and -tr.streak >= cfg.release_scans:
-            tr.moving = False
+        if not tr.moving:
+            tr.streak = tr.streak + 1 if self._passes(tr, pts, p0, v0) else 0
+            if tr.streak >= cfg.confirm_scans:
+                tr.moving, tr.streak = True, 0
+            return
+        slow = float(np.linalg.norm(tr.kf.velocity[0:2])) < cfg.min_speed
+        tr.streak = tr.streak + 1 if slow else 0
+        if tr.streak >= cfg.release_scans:
+            tr.moving, tr.streak = False, 0
 
     def _passes(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> bool:
         cfg = self.config

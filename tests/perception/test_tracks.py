@@ -1,0 +1,129 @@
+"""Lidar tracks without a simulator: the Kalman filter against least squares, the clustering
+against scikit-learn's DBSCAN, the tracker on synthetic moving and static blobs, and the
+time-indexed track constraint (CasADi against numpy, inside/outside the predicted shape)."""
+
+from types import SimpleNamespace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planners.config import build_config
+from planners.mpc.track_constraint import TrackConstraint, track_clearance
+from planners.perception.kalman import ConstantVelocityKF
+from planners.perception.tracks import Track, TrackerConfig, TrackerPart, TrackSet, cluster_cloud
+from planners.sh_mpc import SHMPCConfig
+
+
+def test_filter_with_no_process_noise_is_the_least_squares_line():
+    rng = np.random.default_rng(0)
+    t = np.arange(30) * 0.1
+    p0, v = np.array([1.0, -2.0, 0.5]), np.array([0.7, -0.3, 0.1])
+    z = p0 + t[:, None] * v + rng.normal(0, 0.05, (30, 3))
+    kf = ConstantVelocityKF(z[0], 1e4, 1e4, 1e-9)
+    kf.update(z[0], 0.05)
+    for k in range(1, 30):
+        kf.predict(0.1)
+        kf.update(z[k], 0.05)
+    for axis in range(3):
+        slope, intercept = np.polyfit(t, z[:, axis], 1)
+        assert kf.velocity[axis] == pytest.approx(slope, abs=1e-4)
+        assert kf.position[axis] == pytest.approx(intercept + slope * t[-1], abs=1e-4)
+    assert np.allclose(kf.P, kf.P.T) and np.all(np.linalg.eigvalsh(kf.P) > 0)
+
+
+def test_filter_rejects_bad_input():
+    with pytest.raises(ValueError, match="pos_std"):
+        ConstantVelocityKF([0, 0, 0], 0.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="position"):
+        ConstantVelocityKF([0, np.nan, 0], 1.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="dt"):
+        ConstantVelocityKF([0, 0, 0], 1.0, 1.0, 1.0).predict(-0.1)
+
+
+@pytest.mark.parametrize("min_samples", [2, 3])
+def test_clusters_are_scikit_learns_dbscan(min_samples):
+    from sklearn.cluster import DBSCAN
+
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        pts = np.concatenate([rng.normal(c, 0.2, (30, 3)) for c in rng.uniform(-4, 4, (5, 3))])
+        pts = np.concatenate([pts, rng.uniform(-6, 6, (20, 3))])
+        ours = cluster_cloud(pts, 0.5, min_samples)
+        labels = DBSCAN(eps=0.5, min_samples=min_samples).fit_predict(pts)
+        theirs = [pts[labels == k] for k in range(labels.max() + 1)]
+        key = lambda c: tuple(np.round(np.sort(c[:, 0]), 9))  # noqa: E731
+        assert sorted(map(key, ours)) == sorted(map(key, theirs))
+
+
+def _blob(centre, n=40, size=0.3, seed=0):
+    g = np.random.default_rng(seed)
+    return np.asarray(centre, dtype=float) + g.uniform(-size, size, (n, 3))
+
+
+def _percept(points_world, drone, vel, t):
+    rel = points_world - drone
+    return SimpleNamespace(
+        points=rel,
+        hits=np.ones(len(rel), bool),
+        x0=np.concatenate([drone, vel]),
+        time=t,
+        interface=SimpleNamespace(decision_dt=0.1),
+    )
+
+
+def test_tracker_finds_the_moving_blob_and_keeps_the_static_one_static():
+    part = TrackerPart()
+    drone = np.array([0.0, 0.0, 1.5])
+    v_true = np.array([0.0, -0.6, 0.0])
+    for k in range(30):
+        t = 0.1 * k
+        moving = _blob([3.0, 1.5, 1.5] + v_true * t, seed=k)
+        static = _blob([2.0, -2.0, 1.5], seed=100 + k)
+        out = part(_percept(np.concatenate([moving, static]), drone, np.zeros(3), t))
+    assert isinstance(out, TrackSet) and len(out.tracks) == 2
+    mov = out.moving()
+    assert len(mov) == 1
+    assert np.linalg.norm(mov[0].velocity[:2] - v_true[:2]) < 0.15
+    assert mov[0].age == 30
+    part.reset()
+    assert part(_percept(_blob([2.0, -2.0, 1.5]), drone, np.zeros(3), 0.0)).tracks[0].age == 1
+
+
+def test_bad_tracker_settings_name_the_field():
+    with pytest.raises(ValueError, match="tracks.source"):
+        build_config(SHMPCConfig, {"tracks.source": "radar"})
+    with pytest.raises(ValueError, match="tracks.eps"):
+        TrackerConfig(eps=0.0)
+    with pytest.raises(ValueError, match="tracks.confirm_scans"):
+        TrackerConfig(confirm_scans=0)
+
+
+def _track(c, v, ext=(0.4, 0.4, 0.4), sd=0.0):
+    cov = np.diag([sd**2] * 3 + [sd**2] * 3)
+    return Track(0, np.array(c, float), np.array(ext, float), np.array(v, float), cov, 5, 0, True)
+
+
+def test_track_constraint_matches_numpy_and_separates_inside_from_outside():
+    con = TrackConstraint(2, 0.2, margin=0.1, kappa=2.0)
+    times = np.array([0.0, 0.5, 1.0, 1.5])
+    pos = ca.SX.sym("p", 3, len(times))
+    th = ca.SX.sym("th", con.n_parameters)
+    block = con.build(pos, times, th)
+    f = ca.Function("g", [pos, th], [block.expr])
+    tr = _track([2.0, 0.0, 1.5], [-1.0, 0.0, 0.0], sd=0.05)
+    ctx = SimpleNamespace(parts={"tracks": TrackSet((tr,), 0.0)}, x0=np.zeros(6))
+    theta = con.numeric_parameters(ctx)
+    # samples at the track's predicted centre at each time: inside; 2 m aside: outside
+    inside = np.array([tr.predict(t) for t in times])
+    g_in = np.asarray(f(inside.T, theta)).ravel()
+    assert np.all(g_in[:4] < 0) and np.all(g_in[4:] == 0)  # slot 2 unused: 0 >= 0
+    aside = inside + [0.0, 2.0, 0.0]
+    g_out = np.asarray(f(aside.T, theta)).ravel()
+    assert np.all(g_out[:4] > 0)
+    np.testing.assert_allclose(g_out[:4], con.clearance([tr], aside, times)[0], rtol=1e-9)
+    # on the surface at t = 0: the radius is r_xy + agent radius + margin + kappa * sigma
+    a = tr.radius_xy + 0.3 + 2.0 * 0.05
+    surface = np.array([[2.0, a, 1.5]])
+    assert con.clearance([tr], surface, np.zeros(1))[0, 0] == pytest.approx(0.0, abs=1e-6)
+    assert track_clearance(4.0, 0.0, 1.0, 1.0) == pytest.approx(1.0)
