@@ -27,7 +27,7 @@ from sh_gym.scenarios import (
 )
 from sh_gym.scenarios.geometry import aabb, signed_distance, swept_signed_distance
 
-NAMES = ["NarrowGap", "Corridor", "Window", "Forest", "Clutter", "BugTrap", "Dynamic"]
+NAMES = ["NarrowGap", "Corridor", "Window", "Forest", "Clutter", "BugTrap", "Dynamic", "Crowd"]
 SEEDS = range(6)
 
 
@@ -304,3 +304,29 @@ def test_failed_draws_are_redrawn_deterministically_then_raise():
 
     with pytest.raises(ScenarioError, match=f"{MAX_ATTEMPTS} draws"):
         ScenarioGenerator("Hopeless", NarrowGapParams, hopeless)(np.random.default_rng(0))
+
+
+def test_dynamic_speed_scales_the_speeds_and_keeps_the_layout():
+    base, fast = make("Dynamic", 3), make("Dynamic", 3, speed=1.2)
+    assert [o.center for o in base.obstacles] == [o.center for o in fast.obstacles]
+    for a, b in zip(base.obstacles, fast.obstacles, strict=True):
+        assert b.motion.velocity[1] == pytest.approx(a.motion.velocity[1] * 1.2 / 0.8)
+    assert make("Dynamic", 3, speed=0.8).obstacles == base.obstacles
+    with pytest.raises(ScenarioError, match="speed"):
+        make("Dynamic", 0, speed=-1.0)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_crowd_people_walk_both_ways_at_their_speeds_inside_the_bounds(seed):
+    spec = make("Crowd", seed)
+    p = default_params("Crowd")
+    speeds = np.array([o.motion.velocity[1] for o in spec.obstacles])
+    assert len(spec.obstacles) == round(p.density * 7.0 * 8.0)
+    assert np.all((np.abs(speeds) >= p.speed_min) & (np.abs(speeds) <= p.speed_max))
+    for o in spec.obstacles:
+        assert o.motion.kind is PathKind.BOUNCE
+        lo, hi = o.center[1] - o.motion.extent - o.radius, o.center[1] + o.motion.extent + o.radius
+        assert lo >= spec.bounds_min[1] - 1e-9 and hi <= spec.bounds_max[1] + 1e-9
+        assert o.center[2] == pytest.approx(o.height / 2)
+    denser = make("Crowd", seed, density=0.3)
+    assert len(denser.obstacles) > len(spec.obstacles)

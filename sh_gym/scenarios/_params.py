@@ -283,7 +283,10 @@ class DynamicParams(_Params):
     n_obstacles spheres/boxes/cylinders with centres at x in [region_start, region_end];
     speeds uniform in [speed_min, speed_max] (m/s) along +-y; a fraction `bounce_fraction`
     bounce (PathKind.BOUNCE, extents in [1, 2.5] m, staying in bounds), the rest move on
-    forever (LINEAR) and leave the bounds.
+    forever (LINEAR) and leave the bounds. speed (m/s): None keeps [speed_min, speed_max];
+    a value scales both so that the top speed is `speed` (`Dynamic:speed=1.2`: speeds in
+    [0.45, 1.2] m/s), with the same draws, so a seed keeps its layout and only its speeds
+    change.
     """
 
     n_obstacles: int = 6
@@ -299,8 +302,17 @@ class DynamicParams(_Params):
     altitude: float = 1.5
     ceiling: float = 4.0
     time_limit: float = 40.0
+    speed: float | None = None
+
+    def speed_range(self) -> tuple[float, float]:
+        """(lowest, highest) obstacle speed (m/s), after the `speed` scaling."""
+        if self.speed is None:
+            return self.speed_min, self.speed_max
+        k = self.speed / self.speed_max
+        return self.speed_min * k, self.speed
 
     def _check(self) -> None:
+        self._require(self.speed is None or self.speed > 0, "speed", "must be > 0 m/s or None")
         self._require(self.n_obstacles >= 0, "n_obstacles", "must be >= 0")
         self._require(self.region_start > 2.0, "region_start", "must be > 2 (start clearance)")
         self._require(self.region_end >= self.region_start, "region_end", "must be >= region_start")
@@ -319,3 +331,59 @@ class DynamicParams(_Params):
         self._require(self.half_width > 2 * self.size_max + 1.2, "half_width", "is too small")
         self._require(0 < self.altitude < self.ceiling, "altitude", "must be in (0, ceiling)")
         self._require(self.ceiling > 3.2, "ceiling", "must be > 3.2")
+
+
+@dataclass(frozen=True)
+class CrowdParams(_Params):
+    """Walking people: vertical cylinders on the floor crossing the path in both directions.
+
+    density: people per m^2 of the crossing area (x in [region_start, region_end], |y| <=
+    half_width). Each walks back and forth along +-y (PathKind.BOUNCE, the direction
+    drawn per person) at a speed uniform in [speed_min, speed_max] (m/s), over an extent
+    uniform in [min_extent, the room left] (m), staying inside the bounds; radius uniform
+    in [radius_min, radius_max], height in [height_min, height_max] (m). People may
+    overlap one another (they are kinematic). The drone flies at `altitude`, below the
+    tallest heads, under a `ceiling` that leaves little room above them.
+    """
+
+    density: float = 0.12
+    region_start: float = 3.0
+    region_end: float = 10.0
+    half_width: float = 4.0
+    speed_min: float = 0.5
+    speed_max: float = 1.5
+    radius_min: float = 0.2
+    radius_max: float = 0.3
+    height_min: float = 1.6
+    height_max: float = 1.9
+    min_extent: float = 1.5
+    goal_distance: float = 13.0
+    altitude: float = 1.2
+    ceiling: float = 2.6
+    time_limit: float = 40.0
+
+    def _check(self) -> None:
+        self._require(self.density >= 0, "density", "must be >= 0")
+        self._require(self.region_start > 2.0, "region_start", "must be > 2 (start clearance)")
+        self._require(self.region_end >= self.region_start, "region_end", "must be >= region_start")
+        self._require(
+            self.goal_distance > self.region_end + 2.0, "goal_distance", "must be > region_end + 2"
+        )
+        self._require(
+            0 < self.speed_min <= self.speed_max, "speed_min", "must be in (0, speed_max]"
+        )
+        self._require(
+            0 < self.radius_min <= self.radius_max, "radius_min", "must be in (0, radius_max]"
+        )
+        self._require(
+            0 < self.height_min <= self.height_max < self.ceiling,
+            "height_min",
+            "must satisfy 0 < height_min <= height_max < ceiling",
+        )
+        self._require(
+            self.half_width > self.radius_max + self.min_extent,
+            "half_width",
+            "must exceed radius_max + min_extent",
+        )
+        self._positive("min_extent", "time_limit")
+        self._require(0 < self.altitude < self.ceiling, "altitude", "must be in (0, ceiling)")

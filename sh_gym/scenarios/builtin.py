@@ -39,6 +39,7 @@ from sh_gym.scenarios._params import (
     BugTrapParams,
     ClutterParams,
     CorridorParams,
+    CrowdParams,
     DynamicParams,
     ForestParams,
     NarrowGapParams,
@@ -343,11 +344,12 @@ def bug_trap(rng: np.random.Generator, p: BugTrapParams) -> ScenarioSpec:
 def dynamic(rng: np.random.Generator, p: DynamicParams) -> ScenarioSpec:
     """Spheres, boxes and cylinders crossing the path sideways (bounce or linear)."""
     obs: list[Obstacle] = []
+    v_lo, v_hi = p.speed_range()
     for _ in range(p.n_obstacles):
         kind = int(rng.integers(3))  # 0 sphere, 1 box, 2 cylinder
         size = float(rng.uniform(p.size_min, p.size_max))
         x = float(rng.uniform(p.region_start, p.region_end))
-        speed = float(rng.uniform(p.speed_min, p.speed_max))
+        speed = float(rng.uniform(v_lo, v_hi))
         sign = float(rng.choice([-1.0, 1.0]))
         bounce = bool(rng.random() < p.bounce_fraction)
         lateral = size * math.sqrt(2.0) if kind == 1 else size  # max |y| half-size (any yaw)
@@ -379,6 +381,35 @@ def dynamic(rng: np.random.Generator, p: DynamicParams) -> ScenarioSpec:
         obs,
         (-2.0, -p.half_width, 0.0),
         (p.goal_distance + 2.0, p.half_width, p.ceiling),
+    )
+
+
+def crowd(rng: np.random.Generator, p: CrowdParams) -> ScenarioSpec:
+    """People (floor-standing cylinders) walking back and forth across the path (+-y)."""
+    n = int(round(p.density * (p.region_end - p.region_start) * 2 * p.half_width))
+    people: list[Obstacle] = []
+    for _ in range(n):
+        r = float(rng.uniform(p.radius_min, p.radius_max))
+        h = float(rng.uniform(p.height_min, p.height_max))
+        x = float(rng.uniform(p.region_start, p.region_end))
+        speed = float(rng.uniform(p.speed_min, p.speed_max))
+        sign = float(rng.choice([-1.0, 1.0]))
+        room = p.half_width - r
+        extent = float(rng.uniform(p.min_extent, room))
+        y = float(rng.uniform(-(room - extent), room - extent))
+        motion = Motion(_v(0.0, sign * speed, 0.0), PathKind.BOUNCE, extent)
+        people.append(Cylinder(_v(x, y, h / 2), r, h, motion=motion))
+    start = (0.0, 0.0, p.altitude)
+    goal = (p.goal_distance, 0.0, p.altitude)
+    return _finish(
+        "Crowd",
+        p,
+        start,
+        goal,
+        people,
+        (-2.0, -p.half_width, 0.0),
+        (p.goal_distance + 2.0, p.half_width, p.ceiling),
+        n_requested=n,
     )
 
 
@@ -437,6 +468,7 @@ SCENARIOS: dict[str, ScenarioGenerator] = {
         _gen("Clutter", ClutterParams, clutter),
         _gen("BugTrap", BugTrapParams, bug_trap),
         _gen("Dynamic", DynamicParams, dynamic),
+        _gen("Crowd", CrowdParams, crowd),
     )
 }
 
