@@ -14,8 +14,8 @@ world-aligned hits plus the drone's position, m):
    covariance: v' P_v^-1 v above the chi-square quantile `confidence` (2 dof), *and*
    |v| above `min_speed` plus the apparent speed a static object's centroid can reach
    when the drone's view of it turns (half its horizontal extent times the drone's
-   speed across the line of sight over the range: the box-edge artefact, where a new
-   face comes into view and the centroid slides), for `confirm_scans` scans in a row;
+   horizontal speed over the range: the box-edge artefact, where a new face comes into
+   view and the centroid slides), for `confirm_scans` scans in a row;
    a moving track turns static after `release_scans` scans in a row with its speed
    estimate below `min_speed`. A cluster
    wider than `max_extent` or touching the crop sphere (structure cut off by the crop:
@@ -315,11 +315,10 @@ class TrackerPart:
         stat = float(v @ np.linalg.solve(pv, v))
         if stat <= self._threshold:
             return False
-        los = tr.kf.position[0:2] - p0[0:2]
-        rng = max(float(np.linalg.norm(los)), 0.5)
-        u = los / rng
-        v_across = float(np.linalg.norm(v0[0:2] - (v0[0:2] @ u) * u))
-        apparent = cfg.viewpoint_factor * 0.5 * ext_h * v_across / rng
+        rng = max(float(np.linalg.norm(tr.kf.position[0:2] - p0[0:2])), 0.5)
+        # the drone's whole horizontal speed, not only across the line of sight: moving
+        # towards or away from a box also turns which of its faces are in view
+        apparent = cfg.viewpoint_factor * 0.5 * ext_h * float(np.linalg.norm(v0[0:2])) / rng
         return float(np.linalg.norm(v)) > cfg.min_speed + apparent
 
 
