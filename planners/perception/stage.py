@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from time import perf_counter
 from collections.abc import Sequence
+from time import perf_counter
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
