@@ -76,8 +76,14 @@ def score_episode(
                 out.part_ms.setdefault(k, []).append(float(v))
             if last_centres is not None and len(obstacles):
                 vel = (centres - last_centres) / dt
-                _score_step(planner.last_percept.parts["tracks"], obstacles, vel, geometry,
-                            match_distance, out)
+                _score_step(
+                    planner.last_percept.parts["tracks"],
+                    obstacles,
+                    vel,
+                    geometry,
+                    match_distance,
+                    out,
+                )
             last_centres = centres
             obs, _, terminated, truncated, info = env.step(action)
             done = terminated or truncated

@@ -127,3 +127,18 @@ def test_track_constraint_matches_numpy_and_separates_inside_from_outside():
     surface = np.array([[2.0, a, 1.5]])
     assert con.clearance([tr], surface, np.zeros(1))[0, 0] == pytest.approx(0.0, abs=1e-6)
     assert track_clearance(4.0, 0.0, 1.0, 1.0) == pytest.approx(1.0)
+
+
+def test_escape_scores_prefer_stepping_out_of_a_tracks_path():
+    from planners.mpc.track_escape import best_direction, predicted_scores, qualified
+
+    con = TrackConstraint(1, 0.2, margin=0.1, kappa=2.0)
+    tr = _track([1.5, 0.0, 1.5], [-1.0, 0.0, 0.0], ext=(0.4, 0.4, 3.0))
+    dirs = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
+    p0 = np.array([0.0, 0.0, 1.5])
+    s = predicted_scores(con, [tr], p0, dirs, speed=1.3)
+    assert s[0] < 0 and s[2] > 0 and s[3] > 0  # into it: hit; sideways: clear
+    assert list(qualified(s)) == [False, s[1] >= 0, True, True]
+    free = np.array([5.0, 0.1, 0.1, 5.0])  # -x and +y blocked by static structure
+    assert best_direction(s, dirs, free, None, min_free=0.3).tolist() == [0, -1.0, 0]
+    assert np.all(np.isinf(predicted_scores(con, [], p0, dirs, 1.3)))
