@@ -1,0 +1,92 @@
+"""Combine the issue-17 sweep's runs into one table (docs/bench/tracks/).
+
+    .venv/bin/python benchmarks/tracks_summary.py RUN_DIR [RUN_DIR ...] --out docs/bench/tracks
+
+Each RUN_DIR is an `sh-gym bench` output directory; their `episodes.csv` rows are
+concatenated into OUT/episodes.csv and summarised per planner and scenario in
+OUT/summary.md: episodes, successes, collisions, stuck, timeouts, other (left the flight
+volume), median time to goal (s), median of the per-episode minimum clearance (m) and the
+median of the per-episode median planning time (ms, wall clock). With --reference CSV (an
+earlier sweep's episodes.csv) the same seeds of each scenario are compared row by row.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from collections import defaultdict
+from pathlib import Path
+from statistics import median
+
+
+def read(path: Path) -> list[dict]:
+    with path.open(newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def outcome(row: dict) -> str:
+    for key in ("success", "collision", "stuck", "timeout"):
+        if row[key] == "1":
+            return key
+    return "error" if row.get("error") else "other"
+
+
+def table(rows: list[dict]) -> list[str]:
+    groups = defaultdict(list)
+    for r in rows:
+        groups[(r["planner"], r["scenario"])].append(r)
+    out = [
+        "| planner | scenario | seeds | success | collision | stuck | timeout | other |"
+        " time to goal (s) | min clearance (m) | plan ms p50 |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (planner, scenario), rs in sorted(groups.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        counts = defaultdict(int)
+        for r in rs:
+            counts[outcome(r)] += 1
+        seeds = sorted(int(r["seed"]) for r in rs)
+        ttg = [float(r["time_to_goal_s"]) for r in rs if r["time_to_goal_s"]]
+        clr = [float(r["min_clearance_m"]) for r in rs if r["min_clearance_m"]]
+        ms = [float(r["plan_ms_p50"]) for r in rs if r["plan_ms_p50"]]
+        n = len(rs)
+        nan = float("nan")
+        out.append(
+            f"| {planner} | {scenario} | {seeds[0]}-{seeds[-1]} ({n}) | {counts['success']}/{n} |"
+            f" {counts['collision']} | {counts['stuck']} | {counts['timeout']} |"
+            f" {counts['other'] + counts['error']} | {median(ttg) if ttg else nan:.1f} |"
+            f" {median(clr) if clr else nan:.3f} | {median(ms) if ms else nan:.1f} |"
+        )
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+", type=Path)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--reference", type=Path, action="append", default=[])
+    args = ap.parse_args()
+    rows = [
+        r
+        for run in args.runs
+        if (run / "episodes.csv").exists()
+        for r in read(run / "episodes.csv")
+    ]
+    args.out.mkdir(parents=True, exist_ok=True)
+    with (args.out / "episodes.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    lines = ["# Issue 17 sweep: lidar tracks", "", *table(rows)]
+    for ref_path in args.reference:
+        ref = read(ref_path)
+        mine = {(r["scenario"], r["seed"]) for r in rows}
+        same = [r for r in ref if (r["scenario"], r["seed"]) in mine]
+        if same:
+            lines += ["", f"Same scenarios and seeds in `{ref_path}` (earlier code):", ""]
+            lines += table(same)
+    (args.out / "summary.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
