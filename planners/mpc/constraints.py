@@ -75,7 +75,8 @@ class StepContext:
     n_unknown_rays: rays with a non-finite or negative range (unknown, see
         `sh_gym.contract.ray_known`).
     parts: the perception parts' outputs by part name (e.g. "sh": the `SHRegion`,
-        "ellipsoids": the inflated ellipsoids, "scan_free": (directions, free distances)),
+        "ellipsoids": the inflated ellipsoids, "scan_free": (directions, free distances),
+        "tracks": a `planners.perception.tracks.TrackSet`),
         filled once per step by `planners.perception.Perception.perceive`.
     """
 

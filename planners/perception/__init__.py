@@ -13,8 +13,11 @@ value`) and is the only per-episode perception state: `reset()` clears every par
 step `perceive(obs, ...)` builds the `Percept` (`planners.mpc.constraints.StepContext`)
 once; every part's output lands in `percept.parts[name]`, and everything downstream
 (constraint factories, the local goal, the escape) reads that same object, so nothing
-depends on call order and nothing keeps a hidden copy. Further parts (tracks, a map)
-plug in as more entries of `parts`.
+depends on call order and nothing keeps a hidden copy. Further parts plug in as more
+entries of `parts`: "tracks" (`planners.perception.tracks`: lidar clusters tracked by a
+constant-velocity Kalman filter, each classified static or moving; or the env's truth
+for the upper bound). `Perception.last_part_ms` holds each part's latency (ms), which
+the MPC planners copy into `record.info["perception_ms"]`.
 
 Non-finite lidar ranges are *unknown* rays (`sh_gym.contract.ray_known`): counted in
 `percept.n_unknown_rays`, dropped by the SH fit, free distance 0 along them.
