@@ -37,14 +37,14 @@ def fly(env, velocity, steps):
 
 
 def test_every_builtin_scenario_is_registered():
-    ids = {f"ShGym/{n}-v0" for n in scenario_names()} | {"ShGym/Scenario-v0"}
+    ids = {f"ShGym/{n}-v1" for n in scenario_names()} | {"ShGym/Scenario-v1"}
     assert ids == set(sh_gym.ENV_IDS)
     for env_id in ids:
         assert env_id in gym.registry
 
 
 def test_spaces_and_observation_contents():
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     try:
         obs, info = env.reset(seed=3)
         assert env.observation_space.contains(obs)
@@ -103,14 +103,14 @@ def test_physics_rate_must_be_a_multiple_of_the_decision_rate():
 
 
 def test_scenario_kwargs_reach_the_generator():
-    env = gym.make("ShGym/NarrowGap-v0", gap_width=0.8)
+    env = gym.make("ShGym/NarrowGap-v1", gap_width=0.8)
     try:
         env.reset(seed=0)
         assert env.unwrapped.spec_scenario.metadata["gap_width"] == pytest.approx(0.8)
     finally:
         env.close()
     with pytest.raises((TypeError, ValueError)):
-        gym.make("ShGym/NarrowGap-v0", no_such_parameter=1.0)
+        gym.make("ShGym/NarrowGap-v1", no_such_parameter=1.0)
 
 
 def test_collision_terminates_with_penalty():
@@ -164,6 +164,9 @@ def test_leaving_the_bounds_terminates():
         env.reset(seed=0)
         obs, reward, term, trunc, info = fly(env, [0, 0, 2.0], 40)
         assert term and info["out_of_bounds"] and not info["is_success"]
+        # v1: leaving the flight volume costs the collision penalty
+        assert info["reward_out_of_bounds"] == -10.0 and info["reward_collision"] == 0.0
+        assert reward < -9.0
     finally:
         env.close()
 
@@ -188,7 +191,7 @@ def test_reward_terms_add_up_and_info_is_fresh():
         _, r2, _, _, info2 = env.step(env.action_scaling.to_action([1.0, 0, 0]))
         for r, info in ((r1, info1), (r2, info2)):
             terms = [v for k, v in info.items() if k.startswith("reward_")]
-            assert len(terms) == 4 and r == pytest.approx(sum(terms))
+            assert len(terms) == 5 and r == pytest.approx(sum(terms))
         assert info1 is not info2 and info0 is not info1
         assert info2["reward_progress"] > 0  # flying towards the goal
         assert info2["reward_control"] < 0
@@ -251,7 +254,7 @@ def test_determinism_rollout(env_id):
 
 
 def test_async_vector_env_steps():
-    envs = gym.make_vec("ShGym/NarrowGap-v0", num_envs=2, vectorization_mode="async")
+    envs = gym.make_vec("ShGym/NarrowGap-v1", num_envs=2, vectorization_mode="async")
     try:
         obs, info = envs.reset(seed=[1, 2])
         assert obs["lidar"].shape == (2, 1024) and obs["state"].shape == (2, 13)
@@ -295,7 +298,7 @@ def test_scenario_v0_takes_a_dict_and_rejects_a_malformed_one():
         "time_limit": 2.0,
         "obstacles": [{"type": "box", "center": [4, 2, 1.5], "half_extents": [0.5, 0.5, 1.5]}],
     }
-    env = gym.make("ShGym/Scenario-v0", scenario=scenario)
+    env = gym.make("ShGym/Scenario-v1", scenario=scenario)
     try:
         env.reset(seed=0)
         pi = env.unwrapped.planner_interface()
@@ -307,7 +310,7 @@ def test_scenario_v0_takes_a_dict_and_rejects_a_malformed_one():
         env.close()
     bad = dict(scenario, goal={"tolerance": 0.3})
     with pytest.raises(ScenarioError, match="goal"):
-        gym.make("ShGym/Scenario-v0", scenario=bad)
+        gym.make("ShGym/Scenario-v1", scenario=bad)
 
 
 def test_import_sh_gym_loads_no_simulator():
@@ -316,7 +319,7 @@ def test_import_sh_gym_loads_no_simulator():
 
     code = (
         "import sys, sh_gym, sh_gym.envs, gymnasium as gym; "
-        "assert 'ShGym/NarrowGap-v0' in gym.registry; "
+        "assert 'ShGym/NarrowGap-v1' in gym.registry; "
         "print('pybullet' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

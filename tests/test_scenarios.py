@@ -27,7 +27,18 @@ from sh_gym.scenarios import (
 )
 from sh_gym.scenarios.geometry import aabb, signed_distance, swept_signed_distance
 
-NAMES = ["NarrowGap", "Corridor", "Window", "Forest", "Clutter", "BugTrap", "Dynamic", "Crowd"]
+NAMES = [
+    "NarrowGap",
+    "Corridor",
+    "Window",
+    "Forest",
+    "Clutter",
+    "BugTrap",
+    "Dynamic",
+    "Maze",
+    "Rooms",
+    "Crowd",
+]
 SEEDS = range(6)
 
 

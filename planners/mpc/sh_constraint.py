@@ -103,8 +103,16 @@ class SHConstraint:
         if region is None:
             return {}
         status = getattr(region, "status", None)
-        return {
+        times = getattr(region, "info", None) or {}
+        out = {
             "region_status": getattr(status, "value", status),
             "region_n_infeasible": int(getattr(region, "n_infeasible", 0)),
             "region_n_invalid": int(getattr(region, "n_invalid", 0)),
         }
+        # ms of the fit's two parts, erosion (`free_distances`) and the QP fit: wall clock
+        # and this thread's CPU time
+        for part, name in (("preprocess", "sh_erosion"), ("fit", "sh_fit")):
+            for clock in ("", "_cpu"):
+                if f"{part}{clock}_ms" in times:
+                    out[f"{name}{clock}_ms"] = float(times[f"{part}{clock}_ms"])
+        return out

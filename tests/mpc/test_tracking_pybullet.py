@@ -34,7 +34,7 @@ def scene(obstacles, goal=(11.0, 5.0, 3.0), time_limit=30.0):
 
 def fly(spec, planner_name, steps, hover=True, seed=0):
     """Fly `steps` decisions; returns (min clearance m, collided, planner, per-step tracks)."""
-    env = gym.make("ShGym/Scenario-v0", scenario=spec)
+    env = gym.make("ShGym/Scenario-v1", scenario=spec)
     try:
         planner = planners.make(planner_name, env)
         obs, info = env.reset(seed=seed)
@@ -103,7 +103,7 @@ def test_crossing_obstacle_is_tracked_and_avoided():
 def test_static_box_is_never_moving_over_100_scans_of_a_flyby():
     box = {"type": "box", "center": [5.0, 1.2, 1.5], "half_extents": [0.5, 0.5, 1.5]}
     box2 = {"type": "box", "center": [5.0, -1.9, 1.5], "half_extents": [0.5, 0.5, 1.5]}
-    env = gym.make("ShGym/Scenario-v0", scenario=scene([box, box2]))
+    env = gym.make("ShGym/Scenario-v1", scenario=scene([box, box2]))
     try:
         iface = env.unwrapped.planner_interface()
         perception = Perception([TrackerPart()])
