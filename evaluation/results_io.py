@@ -20,7 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from evaluation.metrics import CSV_COLUMNS, EpisodeResult, format_value, parse_value
+from evaluation.metrics import (
+    ADDED_COLUMNS,
+    CSV_COLUMNS,
+    EpisodeResult,
+    format_value,
+    parse_value,
+)
 
 
 class ResultsFileError(RuntimeError):
@@ -143,7 +149,7 @@ def read_episodes(path: str | os.PathLike) -> list[dict[str, Any]]:
         text = dict(zip(header, values, strict=True))
         if older and not text.get("label"):
             text["label"] = text["planner"]
-        row = {c: parse_value(c, text.get(c, "")) for c in CSV_COLUMNS}
+        row = {c: parse_value(c, text.get(c, ADDED_COLUMNS.get(c, ""))) for c in CSV_COLUMNS}
         rows[(row["label"], row["scenario"], row["seed"])] = row
     return list(rows.values())
 
