@@ -262,7 +262,7 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         direction = best_direction(scores, dirs, region.scan.free, room, min_free=0.3)
         if direction is None:
             return u
-        rec.fallback = Fallback.ESCAPE.value
+        rec.fallback, rec.plan = Fallback.ESCAPE.value, None
         rec.info["escape_direction"] = direction.tolist()
         rec.info["escape_reason"] = "tracks"
         return speed * direction
