@@ -27,6 +27,7 @@ import numpy as np
 
 from planners.clib import libc
 from planners.config import knob
+from planners.mpc.compiled import Compile, solver_library
 from planners.mpc.problem import Formulation, MPCProblem
 
 
@@ -57,6 +58,12 @@ class SolverConfig:
     homotopy as previous QP is not solved"): seen on Forest seed 43, where the primary
     then failed on every step of the following episodes while a freshly built copy
     solved them. A rebuild costs about 0.06 s, once.
+    compiled: the problem's functions (objective, constraints, Jacobian, Hessian) as C,
+    generated and compiled with gcc at first use and cached on disk by content
+    (`planners.mpc.compiled`), for every solver built here: the same algorithms (qpOASES,
+    Ipopt) on the same numbers, about 2.5 times faster per solve. 'background' solves
+    interpreted until the library is built (about a minute, once per problem and
+    machine), 'blocking' builds first, 'off' is the interpreted path.
     """
 
     kind: SolverKind = knob(
@@ -76,9 +83,15 @@ class SolverConfig:
     rebuild_after: int = knob(
         3, "", "rebuild the primary solver after this many consecutive failures (0 = never)"
     )
+    compiled: Compile = knob(
+        Compile.BACKGROUND,
+        "-",
+        "MPC functions as compiled C: 'background' (swap in when built), 'blocking', 'off'",
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "kind", SolverKind(self.kind))
+        object.__setattr__(self, "compiled", _compile_mode(self.compiled))
         if int(self.max_iter) != self.max_iter or self.max_iter < 1:
             raise ValueError(f"max_iter must be a positive integer, got {self.max_iter!r}")
         if int(self.fallback_max_iter) != self.fallback_max_iter or self.fallback_max_iter < 1:
@@ -93,6 +106,17 @@ class SolverConfig:
             raise ValueError(f"rebuild_after must be an integer >= 0, got {self.rebuild_after!r}")
         if not (np.isfinite(self.tol) and self.tol > 0):
             raise ValueError(f"tol must be > 0, got {self.tol!r}")
+
+
+def _compile_mode(value) -> Compile:
+    if isinstance(value, bool):  # True / False read as blocking / off
+        return Compile.BLOCKING if value else Compile.OFF
+    try:
+        return Compile(value)
+    except ValueError:
+        raise ValueError(
+            f"solver.compiled must be one of {[c.value for c in Compile]}, got {value!r}"
+        ) from None
 
 
 def available_kinds() -> list[SolverKind]:
@@ -138,11 +162,22 @@ def _stdout_silenced():
 
 
 def make_nlpsol(
-    problem: MPCProblem, kind: SolverKind, max_iter: int, max_iter_ls: int = 20
+    problem: MPCProblem,
+    kind: SolverKind,
+    max_iter: int,
+    max_iter_ls: int = 20,
+    oracle: ca.Function | None = None,
 ) -> ca.Function:
     """A CasADi nlpsol for `problem`, quiet, with `max_iter` iterations (and, for the SQP
-    kinds, `max_iter_ls` line-search iterations)."""
+    kinds, `max_iter_ls` line-search iterations). oracle: the problem as an external
+    Function whose library holds the solver's derivative functions compiled
+    (`planners.mpc.compiled`); None: CasADi's interpreted SX functions."""
     kind = SolverKind(kind)
+    return _nlpsol(problem, problem.nlp if oracle is None else oracle, kind, max_iter, max_iter_ls)
+
+
+def _nlpsol(problem: MPCProblem, nlp, kind: SolverKind, max_iter: int, max_iter_ls: int):
+    """The nlpsol of `kind` over `nlp` (the SX dict, or an external `nlp` Function)."""
     if kind in (SolverKind.SQP, SolverKind.SQP_QPOASES):
         sqp = {
             "hessian_approximation": "exact",
@@ -164,10 +199,10 @@ def make_nlpsol(
                 },
                 "convexify_strategy": "regularize",
             }
-            return ca.nlpsol("mpc_sqp", "sqpmethod", problem.nlp, {**sqp, **qp})
+            return ca.nlpsol("mpc_sqp", "sqpmethod", nlp, {**sqp, **qp})
         qp = {"qpsol": "qpoases", "qpsol_options": {"printLevel": "none", "error_on_fail": False}}
         with _stdout_silenced():  # qpOASES prints its licence banner on every build
-            return ca.nlpsol("mpc_sqp_qpoases", "sqpmethod", problem.nlp, {**sqp, **qp})
+            return ca.nlpsol("mpc_sqp_qpoases", "sqpmethod", nlp, {**sqp, **qp})
     if kind is SolverKind.IPOPT:
         opts = {
             "ipopt": {
@@ -181,7 +216,7 @@ def make_nlpsol(
             "print_time": False,
             "error_on_fail": False,
         }
-        return ca.nlpsol("mpc_ipopt", "ipopt", problem.nlp, opts)
+        return ca.nlpsol("mpc_ipopt", "ipopt", nlp, opts)
     if kind is SolverKind.FATROP:
         if problem.config.formulation is not Formulation.MULTIPLE_SHOOTING:
             raise ValueError("FATROP needs MPCConfig(formulation='multiple-shooting')")
@@ -192,7 +227,7 @@ def make_nlpsol(
             "print_time": False,
             "error_on_fail": False,
         }
-        return ca.nlpsol("mpc_fatrop", "fatrop", problem.nlp, opts)
+        return ca.nlpsol("mpc_fatrop", "fatrop", nlp, opts)
     raise ValueError(f"unknown solver kind {kind!r}")
 
 
@@ -212,11 +247,17 @@ class SolveResult:
 
 
 class MPCSolver:
-    """The primary solver (and the Ipopt fallback), built once; `solve` re-solves."""
+    """The primary solver (and the Ipopt fallback), built once; `solve` re-solves.
+
+    With `config.compiled` (not 'off') the solvers start on CasADi's interpreted
+    functions and switch to the compiled library (`planners.mpc.compiled`) at the first
+    `solve` after it is ready ('blocking': at once); `compiled_roles` lists what switched.
+    """
 
     def __init__(self, problem: MPCProblem, config: SolverConfig) -> None:
         self.problem = problem
         self.config = config
+        self._oracle: dict[str, ca.Function] = {}
         self._build_primary()
         self.fallback = None
         if config.fallback_ipopt:
@@ -224,14 +265,57 @@ class MPCSolver:
         self._g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
         self.n_builds = 1  # primary builds; more only after `rebuild_after` failures in a row
         self._failures = 0
+        self._bounds = {k: ca.DM(getattr(problem, k)) for k in ("lbx", "ubx", "lbg", "ubg")}
+        self.compiled_roles: list[str] = []
+        self._pending: list[tuple[str, object]] = []
+        mode = config.compiled
+        if mode is not Compile.OFF:
+            kind = config.kind
+            if kind is not SolverKind.FATROP:
+                lib = solver_library(f"mpc_{kind.name.lower()}", problem.nlp, self.primary, mode)
+                self._pending.append(("primary", lib))
+            if self.fallback is not None:
+                lib = solver_library("mpc_ipopt", problem.nlp, self.fallback, mode)
+                self._pending.append(("fallback", lib))
+            from planners.mpc.compiled import request
+
+            g = self._g
+            self._pending.append(("g", request("mpc_g", [g.serialize()], lambda: [g], mode)))
+            self._pending = [(role, lib) for role, lib in self._pending if lib is not None]
+            self._swap_compiled()
+
+    def _swap_compiled(self) -> None:
+        """Switch every solver whose compiled library is ready to it (between solves)."""
+        still = []
+        for role, lib in self._pending:
+            path = lib.path()
+            if path is None:
+                if not lib.failed():
+                    still.append((role, lib))
+                continue
+            if role == "g":
+                self._g = ca.external("g", path)
+            elif role == "fallback":
+                oracle = ca.external("nlp", path)
+                self.fallback = make_nlpsol(
+                    self.problem, SolverKind.IPOPT, self.config.fallback_max_iter, oracle=oracle
+                )
+            else:
+                self._oracle["primary"] = ca.external("nlp", path)
+                self._build_primary()
+            self.compiled_roles.append(role)
+        self._pending = still
 
     def _build_primary(self) -> None:
         config, problem = self.config, self.problem
-        self.primary = make_nlpsol(problem, config.kind, config.max_iter, config.max_iter_ls)
+        oracle = self._oracle.get("primary")
+        self.primary = make_nlpsol(
+            problem, config.kind, config.max_iter, config.max_iter_ls, oracle=oracle
+        )
         self.retry = None
         if config.retry_cold and config.kind in (SolverKind.SQP, SolverKind.SQP_QPOASES):
             self.retry = make_nlpsol(
-                problem, config.kind, config.retry_max_iter, config.max_iter_ls
+                problem, config.kind, config.retry_max_iter, config.max_iter_ls, oracle=oracle
             )
 
     def _violation(self, w: np.ndarray, p: np.ndarray) -> float:
@@ -250,7 +334,7 @@ class MPCSolver:
         pr = self.problem
         t0 = time.perf_counter()
         try:
-            args = {"x0": w0, "p": p, "lbx": pr.lbx, "ubx": pr.ubx, "lbg": pr.lbg, "ubg": pr.ubg}
+            args = {"x0": w0, "p": p, **self._bounds}
             if lam_x0 is not None:
                 args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
             sol = solver(**args)
@@ -271,6 +355,8 @@ class MPCSolver:
     def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
         """Primary solve; if it failed, a cold retry (when it had duals), then the Ipopt
         fallback. Returns the attempts in order (the retry's `solver` ends in "-retry")."""
+        if self._pending:
+            self._swap_compiled()
         kind = self.config.kind.value
         attempts = [self._run(self.primary, kind, p, w0, lam_x0, lam_g0)]
         self._failures = 0 if attempts[0].success else self._failures + 1

@@ -8,13 +8,14 @@ Frame: body-centred (agent centre at the origin), world-aligned axes, metres.
 """
 
 from planners.sh.basis import n_coefficients, real_sh, real_sh_angular, real_sh_casadi, sh_index
-from planners.sh.estimator import Erosion, FreeDistances, SHFreeSpace
+from planners.sh.estimator import Backend, Erosion, FreeDistances, SHFreeSpace
 from planners.sh.fit import FitMethod, QPSolver
 from planners.sh.preprocess import erode_geometric, erode_radial, radius_of_concern
 from planners.sh.region import FitStatus, SHRegion
 from planners.sh.sampling import fibonacci_sphere, gauss_sphere_quadrature
 
 __all__ = [
+    "Backend",
     "Erosion",
     "FitMethod",
     "FitStatus",

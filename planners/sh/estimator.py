@@ -11,6 +11,7 @@ from __future__ import annotations
 import enum
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,7 +38,16 @@ from planners.sh.region import FitStatus, SHRegion
 from planners.sh.sampling import angular_spacing
 from sh_gym.contract import ray_known
 
-__all__ = ["Erosion", "FitTables", "FreeDistances", "SHFreeSpace"]
+__all__ = ["Backend", "Erosion", "FitTables", "FreeDistances", "SHFreeSpace"]
+
+
+class Backend(enum.Enum):
+    """How the tabled geometric erosion runs: ``NUMBA`` (one compiled pass,
+    `planners.sh.erosion_kernels`; the default, numpy where numba is missing) or ``NUMPY``
+    (vectorised numpy: prefix search, repeat, ``minimum.at``)."""
+
+    NUMBA = "numba"
+    NUMPY = "numpy"
 
 
 class Erosion(enum.Enum):
@@ -67,7 +77,23 @@ class FreeDistances:
     ranges: np.ndarray | None = None
 
 
-TABLE_ALPHA_MAX = math.radians(45.0)  # pair tables cover hits beyond r / sin(45 deg)
+TABLE_ALPHA_MAX = math.radians(45.0)
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    if message not in _WARNED:
+        _WARNED.add(message)
+        warnings.warn(message, RuntimeWarning, stacklevel=3)
+
+
+def _table_erode(table: NeighbourTable, rg: np.ndarray, r: float, cap: float) -> np.ndarray:
+    from planners.sh.erosion_kernels import table_erode
+
+    return table_erode(table, rg, r, cap)
+
+
+# pair tables cover hits beyond r / sin(45 deg)
 
 
 @dataclass
@@ -125,7 +151,9 @@ class SHFreeSpace:
             46 % of free volume vs no margin (benchmarks/sh_certificate.py).
         erode_sphere_points: also bound ``A x`` at the sphere points by the geometric free
             distance there (with the median-spacing margin), not only by ``b``.
-        solver, method: QP back end and working-set vs full QP.
+        solver, method: QP back end; `FitMethod` (None: ``HOT`` with DAQP, the working
+            set with PIQP).
+        erosion_backend: `Backend` of the tabled erosion (numba or numpy; same result).
         tol: feasibility tolerance of the working-set check and the solvers (m).
     """
 
@@ -141,8 +169,9 @@ class SHFreeSpace:
     margin_neighbours: int = 4
     erode_sphere_points: bool = True
     solver: QPSolver = QPSolver.DAQP
-    method: FitMethod = FitMethod.WORKING_SET
+    method: FitMethod | None = None
     tol: float = 1e-9
+    erosion_backend: Backend = Backend.NUMBA
     tables: FitTables = field(default_factory=FitTables, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -162,8 +191,18 @@ class SHFreeSpace:
             raise ValueError("margin_scale must be >= 0 and margin_neighbours >= 1")
         if not 0.0 < self.tol < 1e-3:
             raise ValueError(f"tol must be in (0, 1e-3), got {self.tol}")
-        for name, kind in (("erosion", Erosion), ("solver", QPSolver), ("method", FitMethod)):
+        if self.method is None:
+            hot = QPSolver(self.solver) is QPSolver.DAQP
+            object.__setattr__(self, "method", FitMethod.HOT if hot else FitMethod.WORKING_SET)
+        for name, kind in (
+            ("erosion", Erosion),
+            ("solver", QPSolver),
+            ("method", FitMethod),
+            ("erosion_backend", Backend),
+        ):
             object.__setattr__(self, name, kind(getattr(self, name)))
+        if self.method is FitMethod.HOT and self.solver is not QPSolver.DAQP:
+            raise ValueError(f"method 'hot' needs solver 'daqp', got {self.solver.value!r}")
 
     @property
     def cap(self) -> float:
@@ -229,14 +268,26 @@ class SHFreeSpace:
             pat.sphere_table = NeighbourTable(self.tables.sphere_index, u, TABLE_ALPHA_MAX)
         upper = None
         if pat.ray_table is not None:
-            free = pat.ray_table.erode(rg, r, cap)
+            erode = _table_erode if self._compiled_erosion() else NeighbourTable.erode
+            free = erode(pat.ray_table, rg, r, cap)
             if self.erode_sphere_points:
-                upper = pat.sphere_table.erode(rg, r, cap)
+                upper = erode(pat.sphere_table, rg, r, cap)
             return free, upper
         free = erode_geometric(pat.index, u, rg, r, cap)
         if self.erode_sphere_points:
             upper = erode_geometric(self.tables.sphere_index, u, rg, r, cap)
         return free, upper
+
+    def _compiled_erosion(self) -> bool:
+        """Whether the tabled erosion runs compiled (numba asked for and available)."""
+        if self.erosion_backend is not Backend.NUMBA:
+            return False
+        from planners.sh import erosion_kernels
+
+        if erosion_kernels.available():
+            return True
+        _warn_once(f"numba erosion unavailable, using numpy: {erosion_kernels._ERROR}")
+        return False
 
     def free_distances(
         self, directions: np.ndarray, ranges: np.ndarray, rotation: np.ndarray | None = None

@@ -36,8 +36,12 @@ class QPSolver(enum.Enum):
 
 
 class FitMethod(enum.Enum):
-    """``WORKING_SET``: add violated rows until none is left (fast). ``FULL``: one dense QP."""
+    """``HOT``: the full QP in one DAQP workspace per ray pattern, set up once and
+    hot-started from the previous scan's active set (`planners.sh.hot_qp`; needs DAQP; the
+    default). ``WORKING_SET``: add violated rows in Python rounds until none is left.
+    ``FULL``: one dense QP, set up afresh (the naive reference)."""
 
+    HOT = "hot"
     WORKING_SET = "working_set"
     FULL = "full"
 
@@ -139,6 +143,13 @@ class SphereLSQ:
             )
         self.x_prev: np.ndarray | None = None
         self.sphere_buckets = direction_buckets(self.sphere_dirs)
+        self.hot = None
+        if method is FitMethod.HOT:
+            if solver is not QPSolver.DAQP:
+                raise ValueError(f"method 'hot' needs solver 'daqp', got {solver.value!r}")
+            from planners.sh.hot_qp import HotDAQP
+
+            self.hot = HotDAQP(self.P, self.c, self.A, self.h, tol)
 
     def objective(self, x: np.ndarray) -> float:
         """``||A x - b||^2`` (m^2)."""
@@ -162,6 +173,11 @@ class SphereLSQ:
         ``c_buckets`` (optional, ``(m,)`` ints) labels each measured row with its nearest
         coarse direction (see :func:`direction_buckets`); it only speeds up convergence.
         """
+        if self.hot is not None:
+            hi = np.concatenate([d, self.b if sphere_upper is None else sphere_upper])
+            x, _ = self.hot.solve(C, hi)
+            self.x_prev = x
+            return x, 1
         G, lo, hi = self.rows(C, d, sphere_upper)
         buckets = None
         if c_buckets is not None:

@@ -1,0 +1,125 @@
+"""Compiled MPC functions (planners.mpc.compiled): cache, same numbers, no-compiler fallback.
+
+Uses a small MPC (bounds constraint only) so the C compiles in about a second; the SH-MPC
+problem itself is compared in the slow test at the bottom.
+"""
+
+import os
+import warnings
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planners.mpc import compiled
+from planners.mpc.compiled import Compile, request
+from planners.mpc.constraints import BoundsConstraint
+from planners.mpc.model import LinearModel
+from planners.mpc.problem import MPCConfig, build_problem
+from planners.mpc.solvers import MPCSolver, SolverConfig
+
+needs_cc = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler")
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("SH_GYM_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(compiled, "_HANDLES", {})
+    return tmp_path / "cache"
+
+
+def small_problem(horizon: float = 1.0):
+    cfg = MPCConfig(horizon=horizon, steps=3, n_intermediate=1)
+    model = LinearModel.evenly_sampled(1.0, 0.4, cfg.dt, cfg.n_intermediate)
+    return build_problem(model, cfg, [BoundsConstraint(0.05)], 2.0)
+
+
+def solve_args(pr):
+    x0 = np.array([0.0, 0.0, 1.0, 0.5, 0.0, 0.0])
+    p = pr.parameters(x0, np.array([5.0, 1.0, 1.5]), [np.array([-1, -1, 0, 0.6, 3, 3.0])])
+    return p, pr.initial_guess(x0, np.full((pr.config.steps, 3), 0.1))
+
+
+@needs_cc
+def test_compiled_solver_gives_the_interpreted_numbers_and_caches(cache):
+    pr = small_problem()
+    off = MPCSolver(pr, SolverConfig(compiled="off"))
+    on = MPCSolver(pr, SolverConfig(compiled="blocking"))
+    assert off.compiled_roles == [] and set(on.compiled_roles) == {"primary", "fallback", "g"}
+    libs = sorted(p.name for p in cache.glob("*.so"))
+    assert len(libs) == 3, libs
+    p, w0 = solve_args(pr)
+    a, b = off.solve(p, w0)[0], on.solve(p, w0)[0]
+    assert a.success and b.success
+    # Same algorithm, IEEE arithmetic in the same order: bit-identical answers.
+    np.testing.assert_array_equal(a.w, b.w)
+    assert a.violation == b.violation and a.iterations == b.iterations
+    # The bounds are active: the answer is not trivial.
+    assert np.max(np.asarray(pr.positions_of(b.w, p))[0]) == pytest.approx(0.35, abs=1e-6)
+    fb_off = off._run(off.fallback, "ipopt", p, w0, None, None)
+    fb_on = on._run(on.fallback, "ipopt", p, w0, None, None)
+    np.testing.assert_allclose(fb_on.w, fb_off.w, atol=1e-9)
+    # A second solver in a fresh process state loads the cached files, compiling nothing.
+    mtimes = {p.name: os.stat(p).st_mtime_ns for p in cache.glob("*.so")}
+    compiled._HANDLES.clear()
+    again = MPCSolver(pr, SolverConfig(compiled="background"))
+    assert set(again.compiled_roles) == {"primary", "fallback", "g"}  # ready at once
+    assert {p.name: os.stat(p).st_mtime_ns for p in cache.glob("*.so")} == mtimes
+    assert not list(cache.glob(".build-*"))  # no temporary folder left behind
+    # A different problem is a different library.
+    MPCSolver(small_problem(horizon=1.5), SolverConfig(compiled="blocking", fallback_ipopt=False))
+    assert len(list(cache.glob("*.so"))) == 5
+
+
+@needs_cc
+def test_background_compile_swaps_in_between_solves(cache):
+    pr = small_problem(horizon=1.2)
+    s = MPCSolver(pr, SolverConfig(compiled="background", fallback_ipopt=False))
+    p, w0 = solve_args(pr)
+    first = s.solve(p, w0)[0]  # interpreted or compiled, whichever is ready: same numbers
+    for lib in [lib for _, lib in s._pending]:
+        assert lib.wait(120) is not None
+    s.solve(p, w0)
+    assert set(s.compiled_roles) == {"primary", "g"}
+    np.testing.assert_array_equal(s.solve(p, w0)[0].w, first.w)
+
+
+def test_no_compiler_warns_once_and_stays_interpreted(cache, monkeypatch):
+    monkeypatch.setattr(compiled, "compiler", lambda: None)
+    monkeypatch.setattr(compiled, "_WARNED", set())
+    pr = small_problem()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        s1 = MPCSolver(pr, SolverConfig(compiled="blocking"))
+        s2 = MPCSolver(pr, SolverConfig(compiled="background"))
+    messages = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert len(messages) == 1 and "no C compiler" in messages[0]
+    assert s1.compiled_roles == s2.compiled_roles == []
+    p, w0 = solve_args(pr)
+    assert s1.solve(p, w0)[0].success
+    assert not cache.exists() or not list(cache.glob("*.so"))
+
+
+def test_failing_compiler_warns_and_stays_interpreted(cache, monkeypatch, tmp_path):
+    fake = tmp_path / "badcc"
+    fake.write_text("#!/bin/sh\necho broken >&2\nexit 3\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(compiled, "compiler", lambda: str(fake))
+    monkeypatch.setattr(compiled, "_WARNED", set())
+    x = ca.SX.sym("x")
+    with pytest.warns(RuntimeWarning, match="compiling the MPC functions failed"):
+        lib = request("t", ["x2"], lambda: [ca.Function("f", [x], [x * 2])], Compile.BLOCKING)
+    assert lib is None and not list(cache.glob("*.so"))
+
+
+def test_compiled_mode_is_validated():
+    with pytest.raises(ValueError, match="solver.compiled must be one of"):
+        SolverConfig(compiled="fast")
+    assert SolverConfig(compiled=False).compiled is Compile.OFF
+    assert SolverConfig().compiled is Compile.BACKGROUND
+
+
+def test_cache_dir_is_outside_the_repository(monkeypatch):
+    monkeypatch.delenv("SH_GYM_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", "/tmp/xdg-test")
+    assert str(compiled.cache_dir()) == "/tmp/xdg-test/sh-gym/casadi"
