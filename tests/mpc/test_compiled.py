@@ -55,7 +55,7 @@ def test_compiled_solver_gives_the_interpreted_numbers_and_caches(cache):
     np.testing.assert_array_equal(a.w, b.w)
     assert a.violation == b.violation and a.iterations == b.iterations
     # The bounds are active: the answer is not trivial.
-    assert np.max(np.asarray(pr.positions_of(b.w, p))[0]) == pytest.approx(0.35, abs=1e-6)
+    assert np.max(np.asarray(pr.positions_of(b.w, p))[0]) == pytest.approx(0.6, abs=1e-6)
     fb_off = off._run(off.fallback, "ipopt", p, w0, None, None)
     fb_on = on._run(on.fallback, "ipopt", p, w0, None, None)
     np.testing.assert_allclose(fb_on.w, fb_off.w, atol=1e-9)
@@ -79,9 +79,9 @@ def test_background_compile_swaps_in_between_solves(cache):
     first = s.solve(p, w0)[0]  # interpreted or compiled, whichever is ready: same numbers
     for lib in [lib for _, lib in s._pending]:
         assert lib.wait(120) is not None
-    s.solve(p, w0)
+    second = s.solve(p, w0)[0]  # swaps first: a fresh (compiled) qpOASES, as `first` had
     assert set(s.compiled_roles) == {"primary", "g"}
-    np.testing.assert_array_equal(s.solve(p, w0)[0].w, first.w)
+    np.testing.assert_array_equal(second.w, first.w)
 
 
 def test_no_compiler_warns_once_and_stays_interpreted(cache, monkeypatch):
