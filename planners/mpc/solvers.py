@@ -20,6 +20,7 @@ import io
 import os
 import sys
 import time
+import warnings
 from dataclasses import dataclass
 
 import casadi as ca
@@ -293,16 +294,24 @@ class MPCSolver:
                 if not lib.failed():
                     still.append((role, lib))
                 continue
-            if role == "g":
-                self._g = ca.external("g", path)
-            elif role == "fallback":
-                oracle = ca.external("nlp", path)
-                self.fallback = make_nlpsol(
-                    self.problem, SolverKind.IPOPT, self.config.fallback_max_iter, oracle=oracle
+            try:
+                if role == "g":
+                    self._g = ca.external("g", path)
+                elif role == "fallback":
+                    oracle = ca.external("nlp", path)
+                    self.fallback = make_nlpsol(
+                        self.problem, SolverKind.IPOPT, self.config.fallback_max_iter, oracle=oracle
+                    )
+                else:
+                    oracle = ca.external("nlp", path)
+                    self._oracle["primary"] = oracle
+                    self._build_primary()
+            except Exception as exc:  # e.g. the cached file vanished: stay interpreted
+                self._oracle.pop("primary", None)
+                warnings.warn(
+                    f"compiled MPC library {path} unusable ({exc})", RuntimeWarning, stacklevel=2
                 )
-            else:
-                self._oracle["primary"] = ca.external("nlp", path)
-                self._build_primary()
+                continue
             self.compiled_roles.append(role)
         self._pending = still
 

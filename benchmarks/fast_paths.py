@@ -1,0 +1,178 @@
+"""SH-MPC's fast paths against today's path, alternated in one process (issue 21).
+
+    .venv/bin/python benchmarks/fast_paths.py --scenarios NarrowGap Forest Clutter --seeds 20
+    .venv/bin/python benchmarks/fast_paths.py --rates 10 20 50 --scenarios NarrowGap Dynamic
+
+"old" is today's path (`solver.compiled="off"`, fit `method="working_set"`,
+`erosion_backend="numpy"`), "new" the defaults with the compiled MPC built first
+(`solver.compiled="blocking"`). For every seed the two run back to back in this process,
+pinned to one core (one BLAS thread), so machine load hits both alike; per-step times are
+the planner thread's CPU time (`StepRecord.cpu_ms`, `time.thread_time`), robust to other
+processes. Prints per-scenario outcomes (success / collision / stuck-or-timeout, time to
+goal), whether the two paths gave the same outcome on every seed, and the stage table
+(median / p95 ms), with the load average before and after. `--rates` instead runs only
+the new path at each `decision_hz`. JSON with --out.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+OLD = {
+    "solver.compiled": "off",
+    "sh.fit_options": {"method": "working_set", "erosion_backend": "numpy"},
+}
+NEW = {"solver.compiled": "blocking"}
+STAGES = ("preprocess", "fit", "solve", "total")
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def episode(env, planner, seed: int) -> tuple[dict, list]:
+    obs, _ = env.reset(seed=seed)
+    planner.reset()
+    done, info, steps, min_clear = False, {}, 0, np.inf
+    while not done:
+        action, _ = planner.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        min_clear = min(min_clear, float(info.get("min_clearance", np.inf)))
+        done, steps = terminated or truncated, steps + 1
+    out = {
+        "seed": seed,
+        "success": bool(info.get("is_success", False)),
+        "collision": bool(info.get("collision", False)),
+        "sim_time": float(info.get("sim_time", np.nan)),
+        "steps": steps,
+        "min_clearance": min_clear,
+    }
+    return out, [r.cpu_ms for r in planner.records]
+
+
+def outcome_row(outs: list[dict]) -> dict:
+    ok = [o for o in outs if o["success"]]
+    return {
+        "episodes": len(outs),
+        "success": len(ok),
+        "collision": sum(o["collision"] for o in outs),
+        "other": len(outs) - len(ok) - sum(o["collision"] for o in outs),
+        "time_to_goal_median": float(np.median([o["sim_time"] for o in ok])) if ok else None,
+        "min_clearance_median": float(np.median([o["min_clearance"] for o in outs])),
+    }
+
+
+def stage_stats(cpu: list[dict]) -> dict:
+    return {
+        s: [float(np.median([c[s] for c in cpu])), float(np.percentile([c[s] for c in cpu], 95))]
+        for s in STAGES
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--scenarios", nargs="+", default=["NarrowGap", "Forest", "Clutter"])
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--rates", nargs="*", type=int, default=None, help="decision_hz values")
+    ap.add_argument("--core", type=int, default=None)
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    if hasattr(os, "sched_setaffinity"):
+        cores = sorted(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cores[-1] if args.core is None else args.core})
+    import gymnasium as gym
+
+    import planners
+    import sh_gym  # noqa: F401
+    from sh_gym.sim.lidar import LidarConfig
+
+    load0 = os.getloadavg()
+    result = {"cpu": cpu_model(), "load_before": load0, "rows": []}
+    lines = []
+    for scen in args.scenarios:
+        rates = args.rates or [None]
+        for hz in rates:
+            kw = {} if hz is None else {"decision_hz": hz}
+            env = gym.make(f"ShGym/{scen}-v0", lidar=LidarConfig(noise_std=0.02), **kw)
+            env.reset(seed=0)
+            paths = {"new": planners.make("sh-mpc", env, **NEW)}
+            if hz is None:
+                paths["old"] = planners.make("sh-mpc", env, **OLD)
+            outs = {k: [] for k in paths}
+            cpu = {k: [] for k in paths}
+            for seed in range(args.seeds):
+                for name, planner in paths.items():  # alternated, same process and core
+                    o, c = episode(env, planner, seed)
+                    outs[name].append(o)
+                    cpu[name] += c
+                print(
+                    scen,
+                    hz,
+                    seed,
+                    {k: (v[-1]["success"], v[-1]["collision"]) for k, v in outs.items()},
+                    flush=True,
+                )
+            env.close()
+            for name in paths:
+                row = {"scenario": scen, "path": name, "decision_hz": hz or 10}
+                row |= outcome_row(outs[name]) | {"stages_cpu_ms": stage_stats(cpu[name])}
+                row["steps_timed"] = len(cpu[name])
+                result["rows"].append(row)
+            if "old" in outs:
+                same = [
+                    (a["success"], a["collision"]) == (b["success"], b["collision"])
+                    for a, b in zip(outs["old"], outs["new"], strict=True)
+                ]
+                result["rows"][-1]["same_outcome_seeds"] = int(sum(same))
+                ratio = np.median([c["total"] for c in cpu["old"]]) / np.median(
+                    [c["total"] for c in cpu["new"]]
+                )
+                result["rows"][-1]["total_p50_ratio_old_over_new"] = float(ratio)
+    result["load_after"] = os.getloadavg()
+    lines.append(f"CPU: {result['cpu']}; load average before {load0}, after {result['load_after']}")
+    lines.append("")
+    lines.append(
+        "| scenario | Hz | path | success | collision | other | time to goal (s) "
+        "| preprocess | fit | solve | **total** (CPU ms, p50 / p95) |"
+    )
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in result["rows"]:
+        st = r["stages_cpu_ms"]
+        ttg = "–" if r["time_to_goal_median"] is None else f"{r['time_to_goal_median']:.1f}"
+        cells = " | ".join(f"{st[s][0]:.2f} / {st[s][1]:.2f}" for s in STAGES)
+        lines.append(
+            f"| {r['scenario']} | {r['decision_hz']} | {r['path']} | {r['success']}/{r['episodes']}"
+            f" | {r['collision']} | {r['other']} | {ttg} | {cells} |"
+        )
+    for r in result["rows"]:
+        if "same_outcome_seeds" in r:
+            lines.append(
+                f"{r['scenario']}: same outcome on {r['same_outcome_seeds']}/{r['episodes']} seeds;"
+                f" total p50 old / new = {r['total_p50_ratio_old_over_new']:.2f}"
+            )
+    text = "\n".join(lines)
+    print(text)
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(result, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
