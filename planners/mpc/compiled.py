@@ -21,8 +21,10 @@ never load a half-written file; two that miss at once both compile and one file 
 `Compile.BACKGROUND` (the default of `SolverConfig.compiled`) compiles in one daemon
 worker thread (gcc runs as a subprocess, one at a time; killed at interpreter exit) while
 the caller keeps its interpreted solver and swaps when `CompiledLibrary.path()` is ready;
-`BLOCKING` waits (benchmarks); `OFF` never compiles. Without a working compiler,
-`request` returns None after one `RuntimeWarning` and the interpreted solver stays.
+`BLOCKING` waits (benchmarks); `OFF` never compiles. `SH_GYM_BACKGROUND_COMPILE=0` in
+the environment turns BACKGROUND into OFF (the test suite sets it: compiling each test's
+problem would only load CI's cores; the compiled path's own tests ask for it explicitly).
+Without a working compiler, `request` returns None after one `RuntimeWarning` and the interpreted solver stays.
 """
 
 from __future__ import annotations
@@ -174,6 +176,8 @@ def request(
     handle, already ready when the cache has the library.
     """
     mode = Compile(mode)
+    if mode is Compile.BACKGROUND and os.environ.get("SH_GYM_BACKGROUND_COMPILE") == "0":
+        mode = Compile.OFF
     if mode is Compile.OFF:
         return None
     cc = compiler()

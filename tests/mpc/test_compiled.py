@@ -25,6 +25,10 @@ needs_cc = pytest.mark.skipif(compiled.compiler() is None, reason="no C compiler
 def cache(tmp_path, monkeypatch):
     monkeypatch.setenv("SH_GYM_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.setattr(compiled, "_HANDLES", {})
+    monkeypatch.delenv("SH_GYM_BACKGROUND_COMPILE", raising=False)
+    # A private job queue and worker: never wait behind another test's compile.
+    monkeypatch.setattr(compiled, "_JOBS", compiled.queue.Queue())
+    monkeypatch.setattr(compiled, "_WORKER", None)
     return tmp_path / "cache"
 
 
