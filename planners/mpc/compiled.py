@@ -24,7 +24,8 @@ the caller keeps its interpreted solver and swaps when `CompiledLibrary.path()` 
 `BLOCKING` waits (benchmarks); `OFF` never compiles. `SH_GYM_BACKGROUND_COMPILE=0` in
 the environment turns BACKGROUND into OFF (the test suite sets it: compiling each test's
 problem would only load CI's cores; the compiled path's own tests ask for it explicitly).
-Without a working compiler, `request` returns None after one `RuntimeWarning` and the interpreted solver stays.
+Without a working compiler, `request` returns None after one `RuntimeWarning` and the
+interpreted solver stays.
 """
 
 from __future__ import annotations
