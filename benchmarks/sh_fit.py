@@ -3,8 +3,12 @@
 L = 4, 1000 Fibonacci sphere points, spinning-lidar patterns with 500 / 1000 / 2000 rays
 (16 rings in a 90 deg vertical field of view), random clutter seen from a drone drifting
 5 cm per frame (so the working set warm-starts from the previous frame, as in the loop).
-"fit" includes building C = Y(u_i) (the pattern is re-rotated into world axes each frame).
-"cold" clears the warm start. One process, one thread; prints a markdown table to stdout.
+"fit" includes building C = Y(u_i) (the pattern is re-rotated into world axes each frame),
+except "hot DAQP" (the default, `FitMethod.HOT`), which runs as in the planner: on the
+pattern's prepared basis, one DAQP workspace hot-started from the previous frame.
+"cold" clears the warm start. "preprocess" is the planner's erosion path with the numba
+kernel (default) and with numpy (`erosion_backend="numpy"`). Thread CPU time
+(`time.thread_time`), one process, one thread; prints a markdown table to stdout.
 
     .venv/bin/python benchmarks/sh_fit.py [n_frames]
 """
@@ -53,9 +57,10 @@ def main(n_frames: int = 60) -> str:
     lines = [
         f"SH fit timing, L = 4, 1000 sphere points, {n_frames} frames; median / p95 ms, one core",
         "",
-        "| rays | hits | erosion (rays) | erosion (+sphere pts) | fast DAQP | fast DAQP cold"
-        " | fast PIQP | full DAQP | full PIQP | rounds |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| rays | hits | erosion (KD-tree, rays) | preprocess, numpy | preprocess, numba"
+        " | **hot DAQP** | working set DAQP | working set DAQP cold"
+        " | working set PIQP | full DAQP | full PIQP | rounds |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for n_rays in PATTERNS:
         frames = _frames(n_rays, n_frames, seed=n_rays)
@@ -64,25 +69,34 @@ def main(n_frames: int = 60) -> str:
             for s in ("daqp", "piqp")
             for m in ("working_set", "full")
         }
+        est[("daqp", "hot")] = SHFreeSpace(method="hot")
         ref = est[("daqp", "working_set")]
-        ref.prepare(frames[0][0])  # as the planner does: pair tables built once per pattern
+        old = SHFreeSpace(erosion_backend="numpy")
+        for e in (ref, old, est[("daqp", "hot")]):
+            e.prepare(frames[0][0])  # as the planner does: pair tables built once per pattern
         pattern = ref._pattern(frames[0][0])
         index, buckets = pattern.index, pattern.buckets
-        t_er, t_pre = [], []
-        timings: dict[str, list[float]] = {k: [] for k in ("fd", "fdc", "fp", "Fd", "Fp")}
-        rounds, hits, worst = [], [], 0.0
+        hot_basis = est[("daqp", "hot")].tables.main.basis
+        t_er, t_pre, t_old = [], [], []
+        keys = ("hot", "fd", "fdc", "fp", "Fd", "Fp")
+        timings: dict[str, list[float]] = {k: [] for k in keys}
+        rounds, hits, worst, worst_hot = [], [], 0.0, 0.0
         for u, t in frames:
             tt = np.minimum(t, ref.radius)
-            t0 = time.perf_counter()
+            t0 = time.thread_time()
             erode_geometric(index, u, tt, ref.agent_radius, ref.cap)
-            t_er.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
+            t_er.append(time.thread_time() - t0)
+            t0 = time.thread_time()
+            old.free_distances(u, t)
+            t_old.append(time.thread_time() - t0)
+            t0 = time.thread_time()
             pre = ref.free_distances(u, t)
-            t_pre.append(time.perf_counter() - t0)
+            t_pre.append(time.thread_time() - t0)
             hits.append(int((t < ref.radius).sum()))
             d = np.maximum(pre.free, 0.0)
             objs = {}
             for key, (s, m), cold in (
+                ("hot", ("daqp", "hot"), False),
                 ("fd", ("daqp", "working_set"), False),
                 ("fdc", ("daqp", "working_set"), True),
                 ("fp", ("piqp", "working_set"), False),
@@ -92,20 +106,25 @@ def main(n_frames: int = 60) -> str:
                 lsq = est[(s, m)].lsq
                 if cold:
                     lsq.x_prev = None
-                t0 = time.perf_counter()
-                C = real_sh(4, pre.directions)
+                t0 = time.thread_time()
+                C = hot_basis if key == "hot" else real_sh(4, pre.directions)
                 x, r = lsq.solve(C, d, pre.sphere_upper, buckets)
-                timings[key].append(time.perf_counter() - t0)
+                timings[key].append(time.thread_time() - t0)
                 objs[key] = lsq.objective(x)
                 if key == "fd":
                     rounds.append(r)
             worst = max(worst, max(abs(v - objs["Fp"]) / objs["Fp"] for v in objs.values()))
+            worst_hot = max(worst_hot, abs(objs["hot"] - objs["Fd"]) / objs["Fd"])
         lines.append(
-            f"| {n_rays} | {int(np.mean(hits))} | {_stats(t_er)} | {_stats(t_pre)} | "
-            f"{_stats(timings['fd'])} | {_stats(timings['fdc'])} | {_stats(timings['fp'])} | "
+            f"| {n_rays} | {int(np.mean(hits))} | {_stats(t_er)} | {_stats(t_old)} | "
+            f"{_stats(t_pre)} | **{_stats(timings['hot'])}** | {_stats(timings['fd'])} | "
+            f"{_stats(timings['fdc'])} | {_stats(timings['fp'])} | "
             f"{_stats(timings['Fd'])} | {_stats(timings['Fp'])} | {np.mean(rounds):.1f} |"
         )
-        sys.stderr.write(f"{n_rays} rays: max relative objective gap vs full PIQP {worst:.1e}\n")
+        sys.stderr.write(
+            f"{n_rays} rays: max relative objective gap vs full PIQP {worst:.1e}; "
+            f"hot DAQP vs full DAQP {worst_hot:.1e}\n"
+        )
     return "\n".join(lines)
 
 
