@@ -134,6 +134,7 @@ def main(argv=None) -> int:
                 row |= outcome_row(outs[name]) | {"stages_cpu_ms": stage_stats(cpu[name])}
                 row["steps_timed"] = len(cpu[name])
                 result["rows"].append(row)
+                print("ROW", json.dumps(row), flush=True)  # partial results as they come
             if "old" in outs:
                 same = [
                     (a["success"], a["collision"]) == (b["success"], b["collision"])
