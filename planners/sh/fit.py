@@ -176,13 +176,15 @@ class SphereLSQ:
         if self.hot is not None:
             hi = np.concatenate([d, self.b if sphere_upper is None else sphere_upper])
             x, _ = self.hot.solve(C, hi)
-            self.x_prev = x
-            return x, 1
+            if x is not None:
+                self.x_prev = x
+                return x, 1
+            # DAQP's workspace could not take this scan: the exact working set instead.
         G, lo, hi = self.rows(C, d, sphere_upper)
         buckets = None
         if c_buckets is not None:
             buckets = np.concatenate([c_buckets, self.sphere_buckets])
-        if self.method is FitMethod.FULL:
+        if self.method is FitMethod.FULL:  # (FULL only; HOT falls through to the working set)
             x, _ = solve_qp(QPProblem(self.P, self.c, G, lo, hi, self.h), self.solver, self.tol)
             self.x_prev = x
             return x, 1

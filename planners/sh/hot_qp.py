@@ -51,7 +51,6 @@ class HotDAQP:
             return entry, False
         if len(self._models) >= self.max_models:
             self._models.pop(next(iter(self._models)))
-        n = self.h.size
         G = np.ascontiguousarray(np.concatenate([C, self.A], axis=0))
         bu = np.concatenate([self.h, hi])
         bl = np.concatenate([-self.h, np.zeros(hi.size)])
@@ -59,10 +58,12 @@ class HotDAQP:
         model.settings = {"primal_tol": self.tol * 0.1}
         flag, _ = model.setup(self.P, self.c, G, bu, bl, np.zeros(bu.size, dtype=np.int32))
         if flag < 0:
-            raise RuntimeError(f"DAQP setup failed (exit flag {flag})")
+            # E.g. -6: more rows with lo == hi (free distance 0) than coefficients, which
+            # DAQP's setup takes as an overdetermined set of equalities. The caller falls
+            # back to the working set, which solves such scans exactly.
+            return None, True
         entry = (C, model, bu, G)
         self._models[key] = entry
-        del n
         return entry, True
 
     def reset(self) -> None:
@@ -70,9 +71,13 @@ class HotDAQP:
         self._models.clear()
 
     def solve(self, C: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray | None, int]:
-        """Coefficients (None if DAQP failed twice, hot then cold) and DAQP iterations."""
+        """Coefficients (None if DAQP failed, hot and then cold, or could not set up) and
+        DAQP iterations. Never raises on data."""
         hi = np.asarray(hi, dtype=np.float64)
-        (_, model, bu, _), fresh = self._model(C, hi)
+        entry, fresh = self._model(C, hi)
+        if entry is None:
+            return None, 0
+        _, model, bu, _ = entry
         n = self.h.size
         if not fresh:
             bu[n:] = hi
@@ -83,8 +88,10 @@ class HotDAQP:
             return np.array(x, dtype=np.float64), iters
         # A hot start that fails (e.g. cycling from a far-off active set): once more cold.
         self._models.pop(id(C), None)
-        (_, model, _, _), _ = self._model(C, hi)
-        x, _, flag, info = model.solve()
+        entry, _ = self._model(C, hi)
+        if entry is None:
+            return None, iters
+        x, _, flag, info = entry[1].solve()
         iters += int(info.get("iterations", 0))
         if flag == 1 and x is not None:
             return np.array(x, dtype=np.float64), iters

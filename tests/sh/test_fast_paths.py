@@ -88,3 +88,23 @@ def test_numba_erosion_equals_numpy(dist):
     np.testing.assert_allclose(pb.free, pa.free, rtol=0, atol=1e-12)
     np.testing.assert_allclose(pb.sphere_upper, pa.sphere_upper, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(pb.blocked, pa.blocked)
+
+
+def test_hot_fit_falls_back_exactly_when_daqp_cannot_set_up():
+    # Free distance 0 on more rays than coefficients (lo == hi on each): DAQP's workspace
+    # takes them as an overdetermined set of equalities (setup exit -6); the fit must
+    # still return the full QP's answer, through the working set.
+    from planners.sh import real_sh
+    from planners.sh.fit import SphereLSQ
+
+    u = fibonacci_sphere(400)
+    C = real_sh(4, u)
+    d = np.full(400, 2.0)
+    d[np.argsort(u[:, 0])[-60:]] = 0.0  # a cap of 60 rays pinned at 0
+    hot = SphereLSQ(4, 1000, 4.0, 16.8, method=FitMethod.HOT)
+    full = SphereLSQ(4, 1000, 4.0, 16.8, method=FitMethod.FULL)
+    x_hot, _ = hot.solve(C, d)
+    x_full, _ = full.solve(C, d)
+    assert x_hot is not None and x_full is not None
+    assert abs(hot.objective(x_hot) - full.objective(x_full)) <= 1e-9 * full.objective(x_full)
+    assert np.max(np.abs(C @ x_hot)[d == 0.0]) <= 1e-8
