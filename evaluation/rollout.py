@@ -37,7 +37,7 @@ from evaluation.metrics import (
 from planners.protocol import as_step_record
 
 ENV_NAMESPACE = "ShGym"
-FILE_ENV_ID = "ShGym/Scenario-v0"
+FILE_ENV_ID = "ShGym/Scenario-v1"
 
 
 @dataclass(frozen=True)
@@ -74,9 +74,9 @@ def _parse_literal(text: str) -> Any:
 def resolve_scenario(spec: str | dict | ScenarioRef) -> ScenarioRef:
     """Turn a scenario argument into a ScenarioRef, validating scenario files now.
 
-    - "NarrowGap" -> ShGym/NarrowGap-v0; "NarrowGap:gap_width=0.8:box_width=1" adds kwargs.
-    - "ShGym/NarrowGap-v0" (a full id) is used as is.
-    - "path/to/file.json" -> ShGym/Scenario-v0 with the file's contents, labelled by
+    - "NarrowGap" -> ShGym/NarrowGap-v1; "NarrowGap:gap_width=0.8:box_width=1" adds kwargs.
+    - "ShGym/NarrowGap-v1" (a full id) is used as is.
+    - "path/to/file.json" -> ShGym/Scenario-v1 with the file's contents, labelled by
       the file's stem; a missing or malformed file raises
       `sh_gym.scenarios.types.ScenarioError` naming it.
     - a dict is a scenario in the file format.
@@ -96,7 +96,7 @@ def resolve_scenario(spec: str | dict | ScenarioRef) -> ScenarioRef:
         if not sep or not key:
             raise ValueError(f"scenario option {opt!r} in {text!r} must be key=value")
         kwargs[key.strip()] = _parse_literal(value.strip())
-    env_id = name if "/" in name else f"{ENV_NAMESPACE}/{name}-v0"
+    env_id = name if "/" in name else f"{ENV_NAMESPACE}/{name}-v1"
     return ScenarioRef(text, env_id, kwargs)
 
 
@@ -278,7 +278,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         )
         plan_ms.append((time.perf_counter() - t0) * 1e3)
         rec = as_step_record(getattr(planner, "last_record", None))
-        stages.append({k: float(v) for k, v in rec.timings_ms().items() if _num(v)})
+        stages.append(_stage_times(rec))
         failed.append(rec.solver_failed)
         fell_back.append(rec.fell_back)
         status.append(str(rec.status))
@@ -327,7 +327,7 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         solver_failures=int(sum(failed)),
         fallbacks=int(sum(fell_back)),
     )
-    stage_names = sorted({k for s in stages for k in s})
+    stage_names = sorted({k for s in stages for k in s})  # "stage_<name>", "extra_<name>"
     traj: dict[str, Any] = {
         "t": np.arange(step + 1) * dt,
         "pos": states_a[:, POS],
@@ -351,10 +351,19 @@ def _fly(pair, ref: ScenarioRef, planner_name: str, seed: int, cfg: RolloutConfi
         "meta_json": np.array(json.dumps(result.row(), default=_json_default)),
     }
     for name in stage_names:
-        traj[f"stage_{name}"] = np.array([s.get(name, math.nan) for s in stages])
+        traj[name] = np.array([s.get(name, math.nan) for s in stages])
     result.trajectory = traj
     result.frames = frames
     return result
+
+
+def _stage_times(rec: Any) -> dict[str, float]:
+    """One step's times (ms) from a `planners.protocol.StepRecord`, by trajectory name:
+    its stages (`timings_ms()`, wall clock) as `stage_<name>`, and its further timings
+    (`extra_timings_ms()`: e.g. CPU times, the SH erosion and fit) as `extra_<name>`."""
+    out = {f"stage_{k}": float(v) for k, v in rec.timings_ms().items() if _num(v)}
+    out.update({f"extra_{k}": float(v) for k, v in rec.extra_timings_ms().items() if _num(v)})
+    return out
 
 
 def _plain(info: dict[str, Any]) -> dict[str, Any]:

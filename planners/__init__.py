@@ -34,6 +34,13 @@ register(
     config="planners.sh_mpc:SHMPCConfig",
     preset={"moving.speed": 0.8},
 )
+# SH-MPC with the voxel map and guide path picking the local goal (issue 18), a preset too.
+register(
+    "sh-mpc-guided",
+    "planners.sh_mpc:make_sh_mpc",
+    config="planners.sh_mpc:SHMPCConfig",
+    preset={"guide.enabled": True},
+)
 register(
     "goal-seeker", "planners.greedy:make_goal_seeker", config="planners.greedy:GoalSeekerConfig"
 )
@@ -47,6 +54,8 @@ register("ellipsoid-mpc", _ELL + "make_ellipsoid_mpc", config=_ELL + "EllipsoidM
 register("ellipsoid-tangent", _ELL + "make_ellipsoid_tangent", config=_ELL + "EllipsoidMPCConfig")
 # the issue's name for the tangent baseline
 register("halfspace-mpc", _ELL + "make_ellipsoid_tangent", config=_ELL + "EllipsoidMPCConfig")
+# Safe flight corridors (Liu et al. 2017) via pydecomp: needs the `sfc` extra.
+register("sfc-mpc", "planners.sfc_mpc:make_sfc_mpc", config="planners.sfc_mpc:SFCMPCConfig")
 
 register("ppo", "planners.rl.loading:make_ppo")
 register("sac", "planners.rl.loading:make_sac")

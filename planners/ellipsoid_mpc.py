@@ -38,6 +38,7 @@ from planners.ellipsoid.constraints import (
 )
 from planners.ellipsoid.geometry import FACE_SETS
 from planners.ellipsoid.sources import EllipsoidSource
+from planners.guide import guided_local_goal, ray_radius
 from planners.mpc.constraints import BoundsConstraint
 from planners.mpc.local_goal import ScanFreeDistances, local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -126,14 +127,34 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
             parts.append(self.scan_part)
         super().__init__(interface, config, factories, interface_provider, parts)
 
-    def _local_goal(self, ctx) -> np.ndarray:
-        """SH-MPC's lidar local goal (`planners.mpc.local_goal`) on the percept's free
-        distances, or the goal when off or when the step has no raw scan."""
+    def _local_goal(self, ctx, rec=None) -> np.ndarray:
+        """With the guide (guide.enabled): the farthest guide-path point inside the eroded
+        lidar free space (`planners.guide.ray_radius`). Otherwise, or when no path point is
+        inside: SH-MPC's lidar local goal (`planners.mpc.local_goal`) on the percept's free
+        distances; the goal when off or when the step has no raw scan."""
         scan = None if self.scan_part is None else ctx.parts.get(self.scan_part.name)
         if scan is None:
             return ctx.goal
         dirs, free = scan
         scale, margin = self._goal_rule.scale, self.config.margins.constraint
+        step = ctx.parts.get("guide")
+        if step is not None:
+            guide = self.config.guide
+            lg = guided_local_goal(
+                ctx.x0[:3],
+                ctx.goal,
+                step.path,
+                ray_radius(dirs, free),
+                margin,
+                guide.min_reach,
+                guide.carrot,
+            )
+            if rec is not None:
+                rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
+                if lg is not None:
+                    rec.info["guide_point"] = lg.point.tolist()
+            if lg is not None:
+                return lg.goal
         return local_goal(ctx.x0[:3], ctx.goal, dirs, free, scale, margin)
 
     @property

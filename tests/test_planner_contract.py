@@ -20,7 +20,7 @@ SHIPPED = [n for n in planners.registered() if not n.startswith("test-")]
 
 @pytest.fixture(scope="module")
 def fresh_env():
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     yield env
     env.close()
 
@@ -37,7 +37,7 @@ def test_planner_interface_works_before_reset(fresh_env):
 
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_registered_planner_conforms_and_builds_on_a_fresh_env(name):
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     try:
         planner = planners.make(name, env)  # before any reset
         assert isinstance(planner, planners.Planner)

@@ -18,10 +18,10 @@ from shgym_example_plugin.room import ROOM, RoomParams, build_room  # noqa: E402
 
 
 def test_register_scenario_gives_a_gym_id_with_validated_parameters():
-    assert sh_gym.register_scenario(ROOM) == "ShGym/Room-v0"
-    assert sh_gym.register_scenario(ROOM) == "ShGym/Room-v0"  # the same object again: no-op
+    assert sh_gym.register_scenario(ROOM) == "ShGym/Room-v1"
+    assert sh_gym.register_scenario(ROOM) == "ShGym/Room-v1"  # the same object again: no-op
     assert "Room" in scenario_names()
-    env = gym.make("ShGym/Room-v0", n_pillars=2, width=4.0)
+    env = gym.make("ShGym/Room-v1", n_pillars=2, width=4.0)
     try:
         a = env.reset(seed=5)[0]["goal"]
         b = env.reset(seed=5)[0]["goal"]
@@ -30,7 +30,7 @@ def test_register_scenario_gives_a_gym_id_with_validated_parameters():
     finally:
         env.close()
     with pytest.raises(ScenarioError, match="widht"):
-        gym.make("ShGym/Room-v0", widht=4.0)
+        gym.make("ShGym/Room-v1", widht=4.0)
 
 
 def test_names_cannot_be_taken_and_only_generators_register():

@@ -8,8 +8,9 @@ Each decision step, as a block diagram (each arrow plain data):
     the local goal, pure functions of that one percept) -> solve (primary, then Ipopt)
     -> fallback (escape / plan tail / stop) -> action = ActionScaling.to_action(u_0)
 
-Timed stages in the record: "preprocess" (the perception stage), "fit" (the factories'
-numeric parameters and the local goal), "solve".
+Timed stages in the record: "preprocess" (the perception stage, less the guide), "guide"
+(the guide part: map update and guide search, `planners.guide`, when guide.enabled), "fit"
+(the factories' numeric parameters and the local goal), "solve".
 
 The MPC problem and its solvers are built once in `__init__`; each step only
 feeds numbers. `predict` has the stable-baselines3 signature and accepts single
@@ -28,6 +29,8 @@ from typing import Any
 import numpy as np
 
 from planners.config import knob, section
+from planners.guide import GuideConfig
+from planners.guide.part import GuidePart
 from planners.mpc.constraints import ConstraintFactory, StepContext
 from planners.mpc.fallback import Fallback, Plan, replay
 from planners.mpc.local_goal import LocalGoalConfig
@@ -69,8 +72,10 @@ class MPCPlannerConfig:
     fallbacks (`SolverConfig`). local_goal: the lidar local goal (`LocalGoalConfig`).
     margins: the shared clearances (`MarginsConfig`). respect_bounds: keep every sample
     inside the env's bounds shrunk by the agent radius plus margins.bounds. keep_records:
-    keep at most this many step records (oldest dropped). See `planners.describe(name)`
-    for every field with its unit, default and doc.
+    keep at most this many step records (oldest dropped). guide: the voxel map and guide
+    path that pick the local goal when guide.enabled (`planners.guide.GuideConfig`; needs
+    local_goal.enabled). See `planners.describe(name)` for every field with its unit,
+    default and doc.
     """
 
     mpc: MPCConfig = section(MPCConfig, "model-predictive control problem")
@@ -79,10 +84,13 @@ class MPCPlannerConfig:
     margins: MarginsConfig = section(MarginsConfig, "shared clearances")
     respect_bounds: bool = knob(True, "-", "keep every sample inside the env's bounds")
     keep_records: int = knob(100_000, "", "keep at most this many step records")
+    guide: GuideConfig = section(GuideConfig, "voxel map and guide path (local goal)")
 
     def __post_init__(self) -> None:
         if int(self.keep_records) != self.keep_records or self.keep_records < 1:
             raise ValueError(f"keep_records must be a positive integer, got {self.keep_records!r}")
+        if self.guide.enabled and not self.local_goal.enabled:
+            raise ValueError("guide.enabled needs local_goal.enabled (the guide sets it)")
 
     @property
     def horizon(self) -> float:
@@ -110,8 +118,10 @@ class StepRecord(BaseStepRecord):
     fallback solver's, after " | "); success: a solver solution was used;
     fallback: `Fallback` value; violation: constraint violation of the used
     solution (or plan tail); plan: (M, 3) world positions of the plan used
-    (None on stop); info: the factories' `describe()` (e.g. region status).
-    cpu_ms: the same stages ("preprocess", "fit", "solve", "total") in this
+    (None on stop); info: the factories' `describe()` (e.g. region status), and with the
+    guide its reason, timings and the local goal's source. guide_ms: the guide part's map
+    update and search (0 without the guide; not in preprocess_ms).
+    cpu_ms: the same stages ("preprocess", "guide", "fit", "solve", "total") in this
     thread's CPU time (ms; `time.thread_time`), robust to other processes' load
     where the wall-clock `*_ms` fields are not.
     """
@@ -125,6 +135,7 @@ class StepRecord(BaseStepRecord):
     preprocess_ms: float = 0.0
     fit_ms: float = 0.0
     solve_ms: float = 0.0
+    guide_ms: float = 0.0
     total_ms: float = 0.0
     plan: np.ndarray | None = None
     info: dict = field(default_factory=dict)
@@ -133,16 +144,32 @@ class StepRecord(BaseStepRecord):
     def timings_ms(self) -> dict[str, float]:
         return {
             "preprocess_ms": self.preprocess_ms,
+            "guide_ms": self.guide_ms,
             "fit_ms": self.fit_ms,
             "solve_ms": self.solve_ms,
             "total_ms": self.total_ms,
         }
+
+    def extra_timings_ms(self) -> dict[str, float]:
+        """The stages' CPU times as "cpu_<stage>_ms", and the "*_ms" numbers of `info`
+        (the constraint factories' own, e.g. "sh_erosion_ms", "sh_fit_cpu_ms")."""
+        out = {f"cpu_{k}_ms": float(v) for k, v in self.cpu_ms.items()}
+        out.update({k: float(v) for k, v in self.info.items() if _is_ms(k, v)})
+        return out
 
     def as_dict(self) -> dict:
         d = asdict(self)
         d["command"] = self.command.tolist()
         d["plan"] = None if self.plan is None else self.plan.tolist()
         return d
+
+
+def _is_ms(key: str, value: Any) -> bool:
+    return (
+        key.endswith("_ms")
+        and isinstance(value, (int, float, np.integer, np.floating))
+        and not isinstance(value, bool)
+    )
 
 
 @dataclass
@@ -176,7 +203,17 @@ class RecedingHorizonPlanner:
         perception_parts: Sequence[PerceptionPart] = (),
     ) -> None:
         self.interface = interface
-        self.perception = Perception(perception_parts)
+        parts = list(perception_parts)
+        self.guide_part = None
+        if config.guide.enabled:
+            self.guide_part = GuidePart(
+                float(interface.agent_radius),
+                config.guide,
+                config.margins.bounds,
+                config.margins.safety,
+            )
+            parts.append(self.guide_part)
+        self.perception = Perception(parts)
         self.last_percept = None
         self._provider = interface_provider
         self.config = config
@@ -208,6 +245,8 @@ class RecedingHorizonPlanner:
         if not batched:
             if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
                 self._memories.pop(0, None)
+                if self.guide_part is not None:  # the map is per episode
+                    self.guide_part.reset()
             return self._act(0, observation), state
         n = np.asarray(observation["state"]).shape[0]
         starts = np.zeros(n, bool) if episode_start is None else np.asarray(episode_start, bool)
@@ -268,6 +307,18 @@ class RecedingHorizonPlanner:
         rec.info["lidar_n_nonfinite"] = ctx.n_unknown_rays
         t1, c1 = time.perf_counter(), time.thread_time()
         rec.preprocess_ms, rec.cpu_ms["preprocess"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
+        if self.guide_part is not None:
+            g = ctx.parts[self.guide_part.name]
+            rec.guide_ms, rec.cpu_ms["guide"] = g.map_ms + g.search_ms, g.cpu_ms
+            rec.preprocess_ms -= rec.guide_ms
+            rec.cpu_ms["preprocess"] -= g.cpu_ms
+            rec.info.update(
+                guide_map_ms=g.map_ms,
+                guide_search_ms=g.search_ms,
+                guide_replanned=g.replanned,
+                guide_reason=g.reason,
+                guide_path_points=int(g.path.shape[0]),
+            )
         # Constraints: each factory's numbers for this step, from the percept alone.
         thetas = [f.numeric_parameters(ctx) for f in self.factories]
         for f in self.factories:
@@ -284,7 +335,7 @@ class RecedingHorizonPlanner:
             rec.fallback = (Fallback.ESCAPE if np.any(escape) else Fallback.STOP).value
             rec.violation = np.inf
             return escape
-        goal = self._local_goal(ctx)
+        goal = self._local_goal(ctx, rec)
         rec.info["local_goal"] = goal.tolist()
         p = pr.parameters(x0, goal, thetas)
         t2, c2 = time.perf_counter(), time.thread_time()
@@ -341,7 +392,7 @@ class RecedingHorizonPlanner:
         """
         return None
 
-    def _local_goal(self, ctx: StepContext) -> np.ndarray:
+    def _local_goal(self, ctx: StepContext, rec: StepRecord | None = None) -> np.ndarray:
         """The goal the MPC's cost pulls towards this step (world, m); subclasses may
         replace a far or blocked goal by a local one. Default: the env's goal."""
         return ctx.goal
