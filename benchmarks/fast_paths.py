@@ -109,7 +109,7 @@ def main(argv=None) -> int:
         rates = args.rates or [None]
         for hz in rates:
             kw = {} if hz is None else {"decision_hz": hz}
-            env = gym.make(f"ShGym/{scen}-v0", lidar=LidarConfig(noise_std=0.02), **kw)
+            env = gym.make(f"ShGym/{scen}-v1", lidar=LidarConfig(noise_std=0.02), **kw)
             env.reset(seed=0)
             paths = {"new": planners.make("sh-mpc", env, **NEW)}
             if hz is None:

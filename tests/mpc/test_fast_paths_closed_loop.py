@@ -20,7 +20,7 @@ OLD = {
 
 @pytest.mark.slow
 def test_fast_paths_give_todays_actions_and_outcome():
-    env = gym.make("ShGym/NarrowGap-v0")
+    env = gym.make("ShGym/NarrowGap-v1")
     env.reset(seed=1)
     new = planners.make("sh-mpc", env, **{"solver.compiled": "blocking"})
     old = planners.make("sh-mpc", env, **OLD)
