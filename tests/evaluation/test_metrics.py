@@ -30,7 +30,7 @@ from evaluation.results_io import (
 ISSUE_METRICS = (
     "success collision timeout stuck steps time_to_goal_s path_length_m min_clearance_m "
     "mean_speed_mps plan_ms_p50 plan_ms_p95 plan_ms_max solver_failures fallbacks"
-).split()
+).split() + ["region_violations", "min_region_margin_m"]  # issue 15's safety monitor
 
 
 def test_schema_is_the_issues_metric_names_plus_keys_and_error():
@@ -141,7 +141,11 @@ def test_wilson_contains_the_rate_exactly_at_the_ends():
 
 
 def test_an_older_episodes_csv_is_still_read(tmp_path):
-    old = ["planner", "scenario", "seed", *ISSUE_METRICS, "error"]
+    from evaluation.metrics import ADDED_COLUMNS
+
+    # the schema before the label, the field metrics and the safety-monitor columns
+    old = ["planner", "scenario", "seed", *(c for c in ISSUE_METRICS if c not in ADDED_COLUMNS)]
+    old.append("error")
     path = tmp_path / "episodes.csv"
     row = ["sh-mpc", "NarrowGap", "3", "1", "0", "0", "0", "90", "9", "12.5", "0.2", "1.3"]
     path.write_text(",".join(old) + "\n" + ",".join(row + ["1", "2", "3", "0", "0", ""]) + "\n")
@@ -150,3 +154,18 @@ def test_an_older_episodes_csv_is_still_read(tmp_path):
     assert r["path_length_m"] == 12.5 and math.isnan(r["optimality_factor"])
     with pytest.raises(ResultsFileError):
         CsvAppender(path)  # but never appended to
+
+
+def test_files_written_before_the_safety_columns_still_read(tmp_path):
+    from evaluation.metrics import ADDED_COLUMNS
+
+    old = [c for c in CSV_COLUMNS if c not in ADDED_COLUMNS]
+    row = {c: "" for c in old} | {"planner": "p", "scenario": "s", "seed": "3", "steps": "7"}
+    path = tmp_path / "episodes.csv"
+    path.write_text(",".join(old) + "\n" + ",".join(row[c] for c in old) + "\n")
+    (got,) = read_episodes(path)
+    assert got["seed"] == 3 and got["steps"] == 7
+    assert got["region_violations"] == 0 and math.isnan(got["min_region_margin_m"])
+    path.write_text("planner,seed\np,1\n")
+    with pytest.raises(ResultsFileError):
+        read_episodes(path)
