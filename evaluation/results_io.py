@@ -23,6 +23,7 @@ import numpy as np
 from evaluation.metrics import (
     ADDED_COLUMNS,
     CSV_COLUMNS,
+    METRIC_COLUMNS,
     EpisodeResult,
     format_value,
     parse_value,
@@ -139,7 +140,10 @@ def read_episodes(path: str | os.PathLike) -> list[dict[str, Any]]:
     header = tuple(header)
     # An older schema (no label, config hash or field metrics) is read with those
     # columns at their defaults, so old sweep directories can still be reported.
-    older = header != CSV_COLUMNS and set(header) <= set(CSV_COLUMNS) and "planner" in header
+    # (an older file has at least the first schema: planner, scenario, seed and the
+    # metric columns that were there from the start)
+    first = {"planner", "scenario", "seed"} | set(METRIC_COLUMNS) - set(ADDED_COLUMNS)
+    older = header != CSV_COLUMNS and first <= set(header) <= set(CSV_COLUMNS)
     if header != CSV_COLUMNS and not older:
         raise ResultsFileError(f"{path} has columns {list(header)}, expected {list(CSV_COLUMNS)}")
     rows: dict[tuple, dict[str, Any]] = {}
