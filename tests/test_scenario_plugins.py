@@ -17,6 +17,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "examples" / "plugi
 from shgym_example_plugin.room import ROOM, RoomParams, build_room  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def _unregister_plugins():
+    """Leave the scenario registry and Gymnasium's as each test found them: a plug-in
+    registered here must not leak into other modules' tests (test_scenarios lists the
+    built-in names)."""
+    names, ids = set(SCENARIOS), set(gym.registry)
+    yield
+    for name in set(SCENARIOS) - names:
+        del SCENARIOS[name]
+    for env_id in set(gym.registry) - ids:
+        del gym.registry[env_id]
+
+
 def test_register_scenario_gives_a_gym_id_with_validated_parameters():
     assert sh_gym.register_scenario(ROOM) == "ShGym/Room-v1"
     assert sh_gym.register_scenario(ROOM) == "ShGym/Room-v1"  # the same object again: no-op
