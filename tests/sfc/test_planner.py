@@ -70,7 +70,10 @@ def test_one_step_plan_stays_inside_the_polytope_by_the_margin():
     rec, poly = planner.last_record, planner.last_polytope
     env.close()
     assert rec.success and rec.fallback == "none" and rec.info["region_status"] == "ok"
-    assert rec.info["polytope_faces"] == poly.n_faces > 0 and rec.plan.shape == (len(planner.problem.sample_times), 3)
+    assert rec.info["polytope_faces"] == poly.n_faces > 0 and rec.plan.shape == (
+        len(planner.problem.sample_times),
+        3,
+    )
     assert np.all(poly.slack(rec.plan) >= 0.05 - 1e-4)  # A p <= b - constraint_margin
     p0 = np.asarray(obs["state"][0:3], dtype=float)
     assert np.allclose(planner.last_seed[0], p0) and poly.contains(p0[None])[0]
