@@ -4,10 +4,11 @@ repo_url: https://github.com/sh-gym/sh-gym
 docs_dir: docs
 site_dir: site
 strict: true
-# docs/bench holds raw sweep outputs (CSV, generated summaries that link to plots kept only
+# docs/bench and docs/results hold raw sweep outputs (CSV, generated summaries that link to plots kept only
 # locally): data in the repository, not pages of the site. Pages name those folders as paths.
 exclude_docs: |
   bench/
+  results/
 theme:
   name: material
   features:
