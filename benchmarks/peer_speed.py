@@ -143,13 +143,14 @@ def main(argv: list[str] | None = None) -> dict:
         "rows": rows,
     }
     print(f"{result['cpu']}, commit {result['commit']}, {args.repeats} x {args.steps} steps")
-    print(f"| env | steps/s median | p95-slowest | real-time x | vs {ref} |")
-    print("|---|---|---|---|---|")
+    print(f"| env | Hz | steps/s median | p95-slowest | real-time x | vs {ref}: steps/s, sim s/s |")
+    print("|---|---|---|---|---|---|")
     for e, r in rows.items():
-        ratio = r.get("ratio_to_" + ref)
+        ratio, rtf = r.get("ratio_to_" + ref), r.get("rtf_ratio_to_" + ref)
+        rel = "" if ratio is None else f"{ratio:.2f}x, {rtf:.2f}x"
         print(
-            f"| {e} | {r['steps_per_s_median']:.0f} | {r['steps_per_s_p95_slowest']:.0f} | "
-            f"{r['real_time_factor_median']:.0f} | {'' if ratio is None else f'{ratio:.2f}x'} |"
+            f"| {e} | {r['decision_hz']:.0f} | {r['steps_per_s_median']:.0f} | "
+            f"{r['steps_per_s_p95_slowest']:.0f} | {r['real_time_factor_median']:.1f} | {rel} |"
         )
     if args.json:
         with open(args.json, "w") as fh:
