@@ -19,9 +19,10 @@ itself (see `DroneNavEnv`), so the ids carry `max_episode_steps=None`.
 
 from importlib import resources
 
-import gymnasium as gym
-
-from sh_gym.registration import ENTRY_POINT, VECTOR_ENTRY_POINT, env_id
+from sh_gym.registration import ENTRY_POINT as ENTRY_POINT  # re-exported
+from sh_gym.registration import VECTOR_ENTRY_POINT as VECTOR_ENTRY_POINT
+from sh_gym.registration import env_id as env_id
+from sh_gym.registration import register_id
 from sh_gym.scenarios import scenario_names
 
 __version__ = "0.2.0"
@@ -35,25 +36,8 @@ def _load_plugins() -> list[str]:
 
 
 def _register_all() -> list[str]:
-    ids = []
-    for name in scenario_names():
-        eid = env_id(name)
-        if eid not in gym.registry:
-            gym.register(
-                id=eid,
-                entry_point=ENTRY_POINT,
-                vector_entry_point=VECTOR_ENTRY_POINT,
-                kwargs={"scenario": name},
-            )
-        ids.append(eid)
-    if env_id("Scenario") not in gym.registry:
-        gym.register(
-            id=env_id("Scenario"),
-            entry_point=ENTRY_POINT,
-            vector_entry_point=VECTOR_ENTRY_POINT,
-            kwargs={"scenario": EXAMPLE_SCENARIO},
-        )
-    ids.append(env_id("Scenario"))
+    ids = [register_id(name, name) for name in scenario_names()]
+    ids.append(register_id("Scenario", EXAMPLE_SCENARIO))
     return ids
 
 

@@ -59,13 +59,19 @@ def register_scenario(generator: ScenarioGenerator) -> str:
         kind = "a built-in scenario" if name in _BUILTIN else "another plug-in"
         raise ScenarioError(f"scenario name {name!r} is taken by {kind}")
     SCENARIOS[name] = generator
+    return register_id(name, name)
+
+
+def register_id(name: str, scenario: str) -> str:
+    """Register `ShGym/<name>-v<VERSION>` for `scenario` (a scenario name or a file path),
+    both backends, unless it exists; returns the id. The one place ids are registered."""
     eid = env_id(name)
     if eid not in gym.registry:
         gym.register(
             id=eid,
             entry_point=ENTRY_POINT,
             vector_entry_point=VECTOR_ENTRY_POINT,
-            kwargs={"scenario": name},
+            kwargs={"scenario": scenario},
         )
     return eid
 
