@@ -36,6 +36,7 @@ from planners.mpc.local_goal import ScanFreeDistances
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.perception.ellipsoids import ScanFreePart
 from planners.sfc.constraint import PolytopeConstraint
+from planners.sfc.feasibility import LinearFeasibility
 from planners.sfc.perception import SFCPart
 from planners.sfc.polytope import DecompStatus, SafePolytope
 from planners.sh_mpc import EscapeConfig
@@ -52,6 +53,12 @@ class SFCConfig:
     (start in line with a box whose outer face touches the bounds) was stuck at every gap
     width: the goal pointed round the outside of the box, through the bounds, so the
     polytope (or the cost) left out the gap.
+
+    screen: after a failed primary solve, test the step's LP relaxation
+    (`planners.sfc.feasibility`: SFC-MPC's problem is convex, so an infeasible LP proves
+    that no acceptable plan exists) and, when it is infeasible, skip the cold retry and
+    Ipopt (the checked fallback flies, as it would after they failed). Where the MPC was
+    infeasible the chain had taken about 0.3 s of CPU per step (Ipopt's 100 iterations).
     """
 
     region_radius: float | None = knob(
@@ -61,6 +68,9 @@ class SFCConfig:
     min_seed_length: float = knob(0.1, "m", "shortest seed segment towards the local goal")
     goal_in_bounds: bool = knob(
         True, "-", "the local goal's free distances stop at the flight bounds (see the doc)"
+    )
+    screen: bool = knob(
+        True, "-", "skip retry and Ipopt when the step's LP relaxation is infeasible"
     )
 
     def __post_init__(self) -> None:
@@ -133,6 +143,10 @@ class SFCPlanner(RecedingHorizonPlanner):
             factories.append(self.bounds)
         parts = [self.scan_part, self.sfc_part]
         super().__init__(interface, config, factories, interface_provider, parts)
+        self.feasibility = None
+        if config.sfc.screen:
+            self.feasibility = LinearFeasibility(self.problem, config.solver.tol)
+            self.solver.screen = self.feasibility.infeasible
 
     def _local_goal(self, ctx: StepContext, rec=None) -> np.ndarray:
         """The local goal the polytope was seeded towards (the percept's "sfc" part)."""

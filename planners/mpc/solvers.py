@@ -257,6 +257,12 @@ class MPCSolver:
     With `config.compiled` (not 'off') the solvers start on CasADi's interpreted
     functions and switch to the compiled library (`planners.mpc.compiled`) at the first
     `solve` after it is ready ('blocking': at once); `compiled_roles` lists what switched.
+
+    screen: None, or a callable (p, w0) -> bool that is True only when no point within
+    `tol` of the constraints exists for parameters p (e.g. `planners.sfc.feasibility`'s LP
+    relaxation of a convex problem); after a failed primary solve it runs first, and True
+    skips the retry and Ipopt (they cannot succeed) and ends the attempts with one whose
+    solver is "screen".
     """
 
     def __init__(self, problem: MPCProblem, config: SolverConfig) -> None:
@@ -272,6 +278,7 @@ class MPCSolver:
         self._failures = 0
         self._bounds = {k: ca.DM(getattr(problem, k)) for k in ("lbx", "ubx", "lbg", "ubg")}
         self.compiled_roles: list[str] = []
+        self.screen = None
         self._pending: list[tuple[str, object]] = []
         mode = config.compiled
         if mode is not Compile.OFF:
@@ -378,6 +385,15 @@ class MPCSolver:
             self.n_builds += 1
             self._failures = 0
             attempts[0].status += " (primary rebuilt)"
+        if not attempts[-1].success and self.screen is not None:
+            t0 = time.perf_counter()
+            if self.screen(p, w0):
+                ms = 1e3 * (time.perf_counter() - t0)
+                nan = np.full(self.problem.n_w, np.nan)
+                attempts.append(
+                    SolveResult(nan, None, None, "infeasible", False, 0, np.inf, "screen", ms)
+                )
+                return attempts
         if not attempts[-1].success and self.retry is not None and lam_x0 is not None:
             attempts.append(self._run(self.retry, f"{kind}-retry", p, w0, None, None))
         if not attempts[-1].success and self.fallback is not None:
