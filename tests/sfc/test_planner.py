@@ -93,6 +93,25 @@ def test_wide_gap_passes():
     assert all(r.info["region_status"] == "ok" for r in planner.records)
 
 
+def test_infeasible_steps_skip_the_solver_chain_and_the_checked_fallback_flies():
+    """A 0.6 m gap between 0.6 m boxes (no slack for the centre): some steps' MPC is
+    infeasible; the LP screen proves it after the failed SQP (no cold retry, no Ipopt), the
+    re-checked plan tail flies, and the drone passes without a collision."""
+    env = gym.make("ShGym/NarrowGap-v1", gap_width=0.6, box_width=0.6)
+    obs, _ = env.reset(seed=0)
+    planner = planners.make("sfc-mpc", env)
+    info = rollout(env, planner, obs)
+    env.close()
+    assert not info["collision"] and info["is_success"], info
+    screened = [r for r in planner.records if r.status.endswith("| infeasible")]
+    assert len(screened) >= 3
+    for r in screened:
+        assert r.status.count("|") == 1  # the SQP attempt, then the screen: nothing else
+        assert r.fallback in ("plan-tail", "stop") and r.info["fallback_checked"] != "none"
+    failed = [r for r in planner.records if not r.success and r.status != "skipped"]
+    assert len(screened) >= 0.6 * len(failed)
+
+
 def test_seed_respects_the_flight_bounds_the_lidar_cannot_see():
     """Seed 1, 1.2 m boxes, 1.5 m gap: the start is in line with a box whose outer face the
     bounds touch; the local goal points round the outside (open to the lidar, closed by the
