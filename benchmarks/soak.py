@@ -41,6 +41,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import subprocess  # noqa: E402
 import time  # noqa: E402
 import traceback  # noqa: E402
 from collections import Counter  # noqa: E402
@@ -64,7 +65,7 @@ def snapshot(proc: psutil.Process) -> dict:
 def main() -> int:
     from evaluation.metrics import StuckRule
     from evaluation.rollout import _CACHE_SIZE, RolloutConfig, clear_cache, run_episode
-    from sh_gym.scenarios import scenario_names
+    from sh_gym.scenarios import scenario_names, static_scenario_names
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--episodes", type=int, default=2000)
@@ -82,7 +83,7 @@ def main() -> int:
     )
     args = ap.parse_args()
     if args.scenarios == ["static"]:
-        args.scenarios = [s for s in scenario_names() if s != "Dynamic"]
+        args.scenarios = static_scenario_names()
     from evaluation.faults import FaultKind, FaultSpec, register_faulty
 
     faulty = {
@@ -103,6 +104,9 @@ def main() -> int:
     cpu_ms: list[np.ndarray] = []
     start = mid = None
     t0 = time.perf_counter()
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
+    ).stdout.strip()
     block = max(1, args.block)
     for i in range(args.first, args.first + args.episodes):
         scenario = args.scenarios[(i // block) % len(args.scenarios)]
@@ -125,6 +129,7 @@ def main() -> int:
         if args.log:
             line = {
                 "episode": i,
+                "commit": commit,
                 "scenario": scenario,
                 "planner": planner,
                 "fault": fault,

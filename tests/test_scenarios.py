@@ -341,3 +341,14 @@ def test_crowd_people_walk_both_ways_at_their_speeds_inside_the_bounds(seed):
         assert o.center[2] == pytest.approx(o.height / 2)
     denser = make("Crowd", seed, density=0.3)
     assert len(denser.obstacles) > len(spec.obstacles)
+
+
+def test_static_scenario_names_leave_out_every_scene_with_moving_obstacles():
+    from sh_gym.scenarios import static_scenario_names
+
+    static = static_scenario_names()
+    assert "Dynamic" not in static and "Crowd" not in static
+    assert {"NarrowGap", "Forest", "BugTrap", "Maze", "Rooms"} <= set(static)
+    for name in static:  # judged at seed 0: check other seeds agree
+        spec = make_scenario(name, np.random.default_rng(7))
+        assert all(o.motion is None for o in spec.obstacles), name

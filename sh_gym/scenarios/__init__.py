@@ -29,6 +29,7 @@ from sh_gym.scenarios.builtin import (
     get_generator,
     make_scenario,
     scenario_names,
+    static_scenario_names,
 )
 from sh_gym.scenarios.loader import bundled_scenarios, load_scenario, scenario_to_dict
 from sh_gym.scenarios.maze import MazeParams
@@ -74,6 +75,7 @@ __all__ = [
     "Sphere",
     "WindowParams",
     "at_time",
+    "static_scenario_names",
     "bundled_scenarios",
     "default_params",
     "ellipsoid_required_width",

@@ -495,6 +495,15 @@ def scenario_names() -> list[str]:
     return list(SCENARIOS)
 
 
+def static_scenario_names() -> list[str]:
+    """Built-in scenarios whose obstacles never move (judged from the scenario built at seed 0)."""
+    return [
+        name
+        for name in SCENARIOS
+        if all(o.motion is None for o in make_scenario(name, np.random.default_rng(0)).obstacles)
+    ]
+
+
 def get_generator(name: str) -> ScenarioGenerator:
     """The registered generator `name`; unknown names raise ScenarioError listing them."""
     try:
