@@ -3,18 +3,18 @@
     PYTHONPATH=. .venv/bin/python benchmarks/env_certificate.py [--seeds 4] [--every 5] \
         [--out docs/bench/env_certificate/certificate.json]
 
-Clouds: SH-MPC flies each static built-in scenario (NarrowGap, Corridor, Window, Forest,
-Clutter, BugTrap; seeds 0..n-1, default env and lidar: 1024-ray Fibonacci pattern, 8 m,
-no noise) and every `every`-th observation of the first 150 steps is kept (position,
-attitude, ranges). For each the region is fitted exactly as SH-MPC does (`SHFreeSpace`,
-order 4, R = v_max T + r, erosion radius r + safety margin = 0.25 m, in the lidar's body
-pattern rotated to world axes) with the angular-resolution margin at several scales. The
-truth is a dense cloud from the env's exact ray caster (`sh_gym.sim.raycast`, obstacles
-and floor): 50,000 Fibonacci rays from the same position (0.9 deg apart: 6 cm at 4 m,
-where balls of 0.25 m around the points sag 2 mm between them; thinned to 2 cm voxels
-near the drone). `certify` measures, on 10,000 directions (2 deg apart), how far each
-region reaches into the obstacles inflated by 0.25 m (the region's own promise), and for
-the default margin also by 0.20 m (the drone's collision radius); tolerance 0.
+Clouds: SH-MPC flies each static built-in scenario (`static_scenario_names()`; seeds 0..n-1,
+default env and lidar: 1024-ray Fibonacci pattern, 8 m, default noise) and every `every`-th
+observation of the first 150 steps is kept (position, attitude, ranges). For each the region
+is fitted exactly as SH-MPC does (`SHFreeSpace`, order 4, R = v_max T + r, erosion radius r
++ safety margin = 0.25 m, in the lidar's body pattern rotated to world axes) with the
+angular-resolution margin at several scales. The truth is a dense cloud from the env's exact
+ray caster (`sh_gym.sim.raycast`, obstacles and floor): 50,000 Fibonacci rays from the same
+position (0.9 deg apart: 6 cm at 4 m, where balls of 0.25 m around the points sag 2 mm
+between them; thinned to 2 cm voxels near the drone). `certify` measures, on 10,000
+directions (2 deg apart), how far each region reaches into the obstacles inflated by 0.25 m
+(the region's own promise), and for the default margin also by 0.20 m (the drone's collision
+radius); tolerance 0.
 
 Table: per margin scale, the worst violation (m) over all clouds for both radii, the
 share of clouds with any violation, the mean region volume and its cost against no
@@ -25,15 +25,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import platform
+import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
-STATIC = ("NarrowGap", "Corridor", "Window", "Forest", "Clutter", "BugTrap")
-SCALES = (0.0, 1.0, 2.0)
+SCALES = (0.0, 0.5, 1.0, 1.5, 2.0)
 DENSE_RAYS = 50_000
 CERT_DIRECTIONS = 10_000
+
+
+def _commit() -> str:
+    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    return out.stdout.strip()
 
 
 def collect_clouds(seeds: int, every: int) -> list[dict]:
@@ -43,9 +49,10 @@ def collect_clouds(seeds: int, every: int) -> list[dict]:
     import planners
     import sh_gym  # noqa: F401
     from sh_gym.contract import POS, QUAT, quat_to_matrix
+    from sh_gym.scenarios import static_scenario_names
 
     clouds = []
-    for scenario in STATIC:
+    for scenario in static_scenario_names():
         env = gym.make(f"ShGym/{scenario}-v0")
         try:
             for seed in range(seeds):
@@ -128,11 +135,13 @@ def main(argv=None) -> None:
                 }
             )
     base = np.mean([r["volume"] for r in rows[0.0]])
+    names = ", ".join(dict.fromkeys(c["scenario"] for c in clouds))
+    cpu = platform.processor() or platform.machine()
     lines = [
-        f"{len(clouds)} clouds from SH-MPC flights on {', '.join(STATIC)} (seeds 0-"
+        f"{len(clouds)} clouds from SH-MPC flights on {names} (seeds 0-"
         f"{args.seeds - 1}, every {args.every}th step), 1024-ray env pattern, {DENSE_RAYS} "
         f"dense rays, certified on {CERT_DIRECTIONS} directions, tolerance 0; "
-        f"{time.perf_counter() - t0:.0f} s",
+        f"{time.perf_counter() - t0:.0f} s; commit {_commit()}, {cpu}",
         "",
         "| margin scale | worst violation vs r + 0.05 = 0.25 m (m) | clouds violating | "
         "worst vs r = 0.20 m (m) | clouds violating | mean volume (m^3) | vs no margin |",
