@@ -13,57 +13,24 @@ from typing import Any
 
 import numpy as np
 
-# The metric columns, in the order the issue names them.
-METRIC_COLUMNS: tuple[str, ...] = (
-    "success",
-    "collision",
-    "timeout",
-    "stuck",
-    "steps",
-    "time_to_goal_s",
-    "path_length_m",
-    "min_clearance_m",
-    "mean_speed_mps",
-    "plan_ms_p50",
-    "plan_ms_p95",
-    "plan_ms_max",
-    "solver_failures",
-    "fallbacks",
-    "region_violations",
-    "min_region_margin_m",
-)
-# The field's metrics (AvoidBench, Yu et al. 2022; see `evaluation.field_metrics` and
-# docs/metrics.md): per episode, then per scenario and seed.
-FIELD_COLUMNS: tuple[str, ...] = (
-    "plan_ms_mean",
-    "shortest_path_m",
-    "optimality_factor",
-    "mission_progress",
-    "avg_goal_velocity_mps",
-    "relative_gap",
-    "traversability",
-)
 # A row's identity: `label` names the planner variant (the planner's name when no label
 # is given); `planner` is the registered name or import path it was built from, and
 # `config_hash` a digest of everything that configures the episode (see evaluation.variants).
 KEY_COLUMNS: tuple[str, ...] = ("label", "scenario", "seed")
 ID_COLUMNS: tuple[str, ...] = ("planner", "config_hash")
-# `error` is empty for a normal episode; otherwise it says why the episode has no
-# metrics (planner raised, wall-clock timeout, worker died, ...) or, when the planner
-# caught an exception of its own and flew on (its step record's `error`), which one:
-# "planner error at step k (n steps): Type: message at file:line in function".
-# `region_violations` / `min_region_margin_m`: the safety monitor (the planner's step
-# record `monitor_violation` / `monitor_margin`): steps whose flown position lay outside
-# the region its command was planned in, and the smallest margin (m) inside it.
-CSV_COLUMNS: tuple[str, ...] = (
-    KEY_COLUMNS + ID_COLUMNS + METRIC_COLUMNS + FIELD_COLUMNS + ("error",)
-)
-TEXT_COLUMNS = frozenset(KEY_COLUMNS + ID_COLUMNS + ("error",)) - {"seed"}
-
-BOOL_COLUMNS = frozenset({"success", "collision", "timeout", "stuck"})
-INT_COLUMNS = frozenset({"seed", "steps", "solver_failures", "fallbacks", "region_violations"})
 # Columns added after files were written without them, with the value an old row reads as.
 ADDED_COLUMNS: dict[str, str] = {"region_violations": "0", "min_region_margin_m": ""}
+
+
+def _metric(default: Any) -> Any:
+    """A field of our metrics (`METRIC_COLUMNS`, in the order the issue names them)."""
+    return field(default=default, metadata={"column": "metric"})
+
+
+def _field_metric() -> Any:
+    """A field of the field's metrics (AvoidBench, Yu et al. 2022; `evaluation.field_metrics`,
+    docs/metrics.md): per episode, then per scenario and seed (`FIELD_COLUMNS`)."""
+    return field(default=math.nan, metadata={"column": "field"})
 
 
 @dataclass(frozen=True)
@@ -103,29 +70,36 @@ class EpisodeResult:
     seed: int
     label: str = ""
     config_hash: str = ""
-    success: bool = False
-    collision: bool = False
-    timeout: bool = False
-    stuck: bool = False
-    steps: int = 0
-    time_to_goal_s: float = math.nan
-    path_length_m: float = math.nan
-    min_clearance_m: float = math.nan
-    mean_speed_mps: float = math.nan
-    plan_ms_p50: float = math.nan
-    plan_ms_p95: float = math.nan
-    plan_ms_max: float = math.nan
-    solver_failures: int = 0
-    fallbacks: int = 0
-    region_violations: int = 0
-    min_region_margin_m: float = math.nan
-    plan_ms_mean: float = math.nan
-    shortest_path_m: float = math.nan
-    optimality_factor: float = math.nan
-    mission_progress: float = math.nan
-    avg_goal_velocity_mps: float = math.nan
-    relative_gap: float = math.nan
-    traversability: float = math.nan
+    success: bool = _metric(False)
+    collision: bool = _metric(False)
+    timeout: bool = _metric(False)
+    stuck: bool = _metric(False)
+    steps: int = _metric(0)
+    time_to_goal_s: float = _metric(math.nan)
+    path_length_m: float = _metric(math.nan)
+    min_clearance_m: float = _metric(math.nan)
+    mean_speed_mps: float = _metric(math.nan)
+    plan_ms_p50: float = _metric(math.nan)
+    plan_ms_p95: float = _metric(math.nan)
+    plan_ms_max: float = _metric(math.nan)
+    solver_failures: int = _metric(0)
+    fallbacks: int = _metric(0)
+    # the safety monitor (the planner's step record `monitor_violation` / `monitor_margin`):
+    # steps whose flown position lay outside the region its command was planned in, and the
+    # smallest margin (m) inside it
+    region_violations: int = _metric(0)
+    min_region_margin_m: float = _metric(math.nan)
+    plan_ms_mean: float = _field_metric()
+    shortest_path_m: float = _field_metric()
+    optimality_factor: float = _field_metric()
+    mission_progress: float = _field_metric()
+    avg_goal_velocity_mps: float = _field_metric()
+    relative_gap: float = _field_metric()
+    traversability: float = _field_metric()
+    # empty for a normal episode; otherwise why the episode has no metrics (planner raised,
+    # wall-clock timeout, worker died, ...) or, when the planner caught an exception of its
+    # own and flew on (its step record's `error`), which one: "planner error at step k
+    # (n steps): Type: message at file:line in function"
     error: str = ""
     trajectory: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     frames: list = field(default_factory=list, repr=False, compare=False)  # RGB, if rendered
@@ -150,9 +124,25 @@ class EpisodeResult:
 
     def row(self) -> dict[str, Any]:
         """The CSV row (column -> value), without the trajectory."""
-        names = {f.name for f in fields(self)} - {"trajectory", "frames"}
-        assert set(CSV_COLUMNS) == names, "CSV_COLUMNS and EpisodeResult disagree"
         return {c: getattr(self, c) for c in CSV_COLUMNS}
+
+
+# The schema, from EpisodeResult's fields (one place): the column groups in CSV order, and
+# each column's type for parsing.
+_ROW_FIELDS = [f for f in fields(EpisodeResult) if f.name not in ("trajectory", "frames")]
+METRIC_COLUMNS: tuple[str, ...] = tuple(
+    f.name for f in _ROW_FIELDS if f.metadata.get("column") == "metric"
+)
+FIELD_COLUMNS: tuple[str, ...] = tuple(
+    f.name for f in _ROW_FIELDS if f.metadata.get("column") == "field"
+)
+CSV_COLUMNS: tuple[str, ...] = (
+    KEY_COLUMNS + ID_COLUMNS + METRIC_COLUMNS + FIELD_COLUMNS + ("error",)
+)
+assert sorted(CSV_COLUMNS) == sorted(f.name for f in _ROW_FIELDS), "a field has no column group"
+BOOL_COLUMNS = frozenset(f.name for f in _ROW_FIELDS if f.type == "bool")
+INT_COLUMNS = frozenset(f.name for f in _ROW_FIELDS if f.type == "int")
+TEXT_COLUMNS = frozenset(f.name for f in _ROW_FIELDS if f.type == "str")
 
 
 def format_value(value: Any) -> str:
