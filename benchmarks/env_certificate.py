@@ -49,11 +49,12 @@ def collect_clouds(seeds: int, every: int) -> list[dict]:
     import planners
     import sh_gym  # noqa: F401
     from sh_gym.contract import POS, QUAT, quat_to_matrix
+    from sh_gym.registration import env_id
     from sh_gym.scenarios import static_scenario_names
 
     clouds = []
     for scenario in static_scenario_names():
-        env = gym.make(f"ShGym/{scenario}-v0")
+        env = gym.make(env_id(scenario))
         try:
             for seed in range(seeds):
                 obs, _ = env.reset(seed=seed)
