@@ -52,7 +52,11 @@ class SFCConfig:
     ellipsoid baselines use unchanged. Without it, seed 1 of NarrowGap with 1.2 m boxes
     (start in line with a box whose outer face touches the bounds) was stuck at every gap
     width: the goal pointed round the outside of the box, through the bounds, so the
-    polytope (or the cost) left out the gap.
+    polytope (or the cost) left out the gap. Measured against the shared rule
+    (``sfc.goal_in_bounds=false``) on NarrowGap with 1.2 m boxes at 0.8 and 1.2 m gaps,
+    Corridor and Window, seeds 0-3 (docs/bench/sfc_sweep/goal_rule): 16/16 against 14/16
+    (seed 1 of both gaps stuck with the shared rule; identical episodes elsewhere), so it
+    stays on.
 
     screen: after a failed primary solve, test the step's LP relaxation
     (`planners.sfc.feasibility`: SFC-MPC's problem is convex, so an infeasible LP proves
