@@ -55,7 +55,7 @@ class SFCConfig:
     polytope (or the cost) left out the gap. Measured against the shared rule
     (``sfc.goal_in_bounds=false``) on NarrowGap with 1.2 m boxes at 0.8 and 1.2 m gaps,
     Corridor and Window, seeds 0-3 (docs/bench/sfc_sweep/goal_rule): 16/16 against 14/16
-    (seed 1 of both gaps stuck with the shared rule; identical episodes elsewhere), so it
+    (seed 1 of both gaps stuck with the shared rule; the other 14 alike in time to goal), so it
     stays on.
 
     screen: after a failed primary solve, test the step's LP relaxation
