@@ -35,6 +35,10 @@ def _med(values) -> float:
     return float(np.median(v)) if v else float("nan")
 
 
+def _fmt(x: float, digits: int) -> str:
+    return "–" if not np.isfinite(x) else f"{x:.{digits}f}"
+
+
 def gap_table(out: Path, reliable: float = 0.8) -> str:
     cells: dict = defaultdict(list)
     for r in _rows(out):
@@ -97,7 +101,7 @@ def scenario_table(out: Path) -> str:
             lines.append(
                 f"| {s} | {p} | {len(eps)} | {len(ok)} | {sum(int(e['collision']) for e in eps)} "
                 f"| {sum(int(e['stuck']) + int(e['timeout']) for e in eps)} "
-                f"| {_med(e['time_to_goal_s'] for e in ok):.1f} "
+                f"| {_fmt(_med(e['time_to_goal_s'] for e in ok), 1)} "
                 f"| {_med(e['min_clearance_m'] for e in eps):.3f} "
                 f"| {_med(e['plan_ms_p50'] for e in eps):.1f} / "
                 f"{_med(e['plan_ms_p95'] for e in eps):.1f} |"
