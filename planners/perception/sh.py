@@ -27,8 +27,8 @@ class SHRegionPart:
     def __init__(self, free_space: Any, directions: np.ndarray, name: str = "sh") -> None:
         self.name = name
         self.free_space = free_space
-        self.directions = np.asarray(directions, dtype=float)
-        self.free_space.prepare(self.directions)
+        # prepare's read-only copy: scans on it take the estimator's prepared fast path
+        self.directions = self.free_space.prepare(directions)
         self.fits = 0
 
     def reset(self) -> None:

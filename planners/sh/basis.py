@@ -51,6 +51,11 @@ def sh_index(l: int, m: int) -> int:
     return l * l + l + m
 
 
+# `real_sh` evaluates through the numba kernel (`planners.sh.basis_kernels`) where numba
+# imports; set False to force the numpy path (benchmarks of the old path, tests).
+_COMPILED = True
+
+
 def _check_order(order: int) -> int:
     if isinstance(order, bool) or int(order) != order or order < 0:
         raise ValueError(f"order must be a non-negative integer, got {order!r}")
@@ -122,8 +127,18 @@ def real_sh(order: int, directions: np.ndarray) -> np.ndarray:
     u = np.asarray(directions, dtype=np.float64)
     if u.ndim != 2 or u.shape[1] != 3:
         raise ValueError(f"directions must have shape (n, 3), got {u.shape}")
+    from planners.sh import basis_kernels
+
+    if _COMPILED and basis_kernels.available():
+        return basis_kernels.real_sh_kernel(order, u)  # the same values, bit for bit
+    return real_sh_numpy(order, u)
+
+
+def real_sh_numpy(order: int, directions: np.ndarray) -> np.ndarray:
+    """`real_sh` on the vectorised numpy path (the reference the compiled kernel matches)."""
+    u = np.asarray(directions, dtype=np.float64)
     x, y, z = u[:, 0], u[:, 1], u[:, 2]
-    terms = _sh_terms(order, x, y, z, np.ones(u.shape[0]))
+    terms = _sh_terms(_check_order(order), x, y, z, np.ones(u.shape[0]))
     return np.stack(terms, axis=1)
 
 

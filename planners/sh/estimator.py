@@ -122,13 +122,17 @@ class FitTables:
     ranges, so a fit's result never depends on which scan came before.
     """
 
-    __slots__ = ("lsq", "sphere_index", "main", "other")
+    __slots__ = ("lsq", "sphere_index", "main", "other", "raw", "raw_pattern")
 
     def __init__(self) -> None:
         self.lsq: SphereLSQ | None = None
         self.sphere_index: DirectionIndex | None = None
         self.main: _Pattern | None = None
         self.other: _Pattern | None = None
+        # `prepare`'s read-only copy of the pattern as given, and its `_Pattern`: a scan on
+        # that very array with every range known skips validation and the pattern look-up.
+        self.raw: np.ndarray | None = None
+        self.raw_pattern: _Pattern | None = None
 
 
 @dataclass(frozen=True)
@@ -245,12 +249,20 @@ class SHFreeSpace:
         setattr(self.tables, "other" if self.tables.main is not None else "main", pat)
         return pat
 
-    def prepare(self, directions: np.ndarray) -> None:
+    def prepare(self, directions: np.ndarray) -> np.ndarray:
         """Build everything that depends only on a fixed ray pattern (unit directions
         ``(n, 3)`` in the sensor frame) now: KD-tree, spacing, buckets, pair tables and basis
-        (about 0.1 s), so that the first scans of a control loop do not pay for it."""
-        u = np.asarray(directions, dtype=np.float64)
-        u = u / np.linalg.norm(u, axis=1, keepdims=True)
+        (about 0.1 s), so that the first scans of a control loop do not pay for it.
+
+        Returns a read-only copy of ``directions`` (float64): scans passed with that very
+        array (`fit_directions`, `free_distances`) take the prepared fast path (no
+        validation of the directions, no pattern look-up); any other array works as before.
+        """
+        raw = np.array(directions, dtype=np.float64)
+        if raw.ndim != 2 or raw.shape[1] != 3:
+            raise ValueError(f"directions must have shape (n, 3), got {raw.shape}")
+        raw.setflags(write=False)
+        u = raw / np.linalg.norm(raw, axis=1, keepdims=True)
         _ = self.lsq
         pat = self._pattern(u)
         pat.uses = max(pat.uses, 1)
@@ -258,6 +270,9 @@ class SHFreeSpace:
             self._erode(pat, np.full(u.shape[0], self.radius))
         if pat.basis is None:
             pat.basis = real_sh(self.order, pat.index.directions)
+        if np.all(np.isfinite(u)):  # a zero or non-finite direction keeps the checked path
+            self.tables.raw, self.tables.raw_pattern = raw, pat
+        return raw
 
     def _erode(self, pat: _Pattern, rg: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Geometric erosion at the rays and (optionally) at the sphere points, both in the
@@ -308,21 +323,33 @@ class SHFreeSpace:
         self, directions: np.ndarray, ranges: np.ndarray, rotation: np.ndarray | None
     ) -> tuple[FreeDistances, _Pattern]:
         """`free_distances` and the ray pattern (of the valid rays) it ran on."""
-        u = np.asarray(directions, dtype=np.float64)
         rg = np.asarray(ranges, dtype=np.float64).ravel()
-        if u.ndim != 2 or u.shape[1] != 3 or u.shape[0] != rg.size:
-            raise ValueError(f"need directions (n, 3) and ranges (n,), got {u.shape}, {rg.shape}")
         rot = None if rotation is None else np.asarray(rotation, dtype=np.float64)
         if rot is not None and rot.shape != (3, 3):
             raise ValueError(f"rotation must be (3, 3), got {rot.shape}")
-        norm = np.linalg.norm(u, axis=1)
-        valid = np.isfinite(norm) & (norm > 0.0) & ray_known(rg)
-        u = u[valid] / norm[valid, None]
-        rg = np.minimum(rg[valid], self.radius)
-        n_invalid = int((~valid).sum())
-        _ = self.lsq
+        t = self.tables
+        pat = None
+        if directions is t.raw and t.raw is not None and rg.size == t.raw.shape[0]:
+            # The prepared pattern (read-only, unit, finite): only the ranges need checking.
+            known = ray_known(rg)
+            if known.all():
+                pat = t.raw_pattern
+                pat.uses += 1
+                u, rg, n_invalid = pat.index.directions, np.minimum(rg, self.radius), 0
+        if pat is None:
+            u = np.asarray(directions, dtype=np.float64)
+            if u.ndim != 2 or u.shape[1] != 3 or u.shape[0] != rg.size:
+                raise ValueError(
+                    f"need directions (n, 3) and ranges (n,), got {u.shape}, {rg.shape}"
+                )
+            norm = np.linalg.norm(u, axis=1)
+            valid = np.isfinite(norm) & (norm > 0.0) & ray_known(rg)
+            u = u[valid] / norm[valid, None]
+            rg = np.minimum(rg[valid], self.radius)
+            n_invalid = int((~valid).sum())
+            _ = self.lsq
+            pat = self._pattern(u)
         buckets, upper = None, None
-        pat = self._pattern(u)
         if self.erosion is Erosion.RADIAL:
             free = erode_radial(rg, self.agent_radius, self.cap)
         else:
@@ -335,7 +362,7 @@ class SHFreeSpace:
                 upper = angular_margin(upper, pat.median_spacing, self.margin_scale)
         if upper is not None:
             upper = np.clip(upper, 0.0, self.bound)
-        u_fit = u if rot is None else u @ rot.T
+        u_fit = (u.copy() if u is pat.index.directions else u) if rot is None else u @ rot.T
         pre = FreeDistances(
             u_fit, np.maximum(free, 0.0), blocked, upper, n_invalid, buckets=buckets, ranges=rg
         )
@@ -397,7 +424,7 @@ class SHFreeSpace:
         frame; the same region as ``fit_directions(directions @ rotation.T, ranges)`` up to
         rounding, but the pattern-dependent work is cached across scans.
         """
-        return self._fit(np.asarray(directions, dtype=np.float64), np.asarray(ranges), 0, rotation)
+        return self._fit(directions, ranges, 0, rotation)
 
     def _fit(
         self,

@@ -108,3 +108,42 @@ def test_hot_fit_falls_back_exactly_when_daqp_cannot_set_up():
     assert x_hot is not None and x_full is not None
     assert abs(hot.objective(x_hot) - full.objective(x_full)) <= 1e-9 * full.objective(x_full)
     assert np.max(np.abs(C @ x_hot)[d == 0.0]) <= 1e-8
+
+
+def test_numba_sh_basis_is_bit_identical_to_numpy():
+    from planners.sh import basis, basis_kernels
+
+    assert basis_kernels.available()
+    rng = np.random.default_rng(0)
+    for order in (0, 1, 4, 9):
+        for n in (0, 1, 45, 1024):
+            u = rng.normal(size=(n, 3))
+            u[: n // 2] /= np.linalg.norm(u[: n // 2], axis=1, keepdims=True)
+            if n > 3:
+                u[:3] = [[0.0, 0.0, 1.0], [-0.0, 0.0, -1.0], [np.nan, 0.0, 0.0]]
+            fast, ref = basis.real_sh(order, u), basis.real_sh_numpy(order, u)
+            assert fast.shape == ref.shape == (n, (order + 1) ** 2)
+            assert np.array_equal(fast, ref, equal_nan=True), (order, n)
+            assert np.array_equal(np.signbit(fast), np.signbit(ref))
+
+
+def test_prepared_pattern_fast_path_gives_the_checked_paths_answers():
+    u, frames = drifting_frames(n_frames=4)
+    rot = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    fast, ref = SHFreeSpace(), SHFreeSpace()
+    raw = fast.prepare(u)
+    ref.prepare(u)
+    assert not raw.flags.writeable and np.array_equal(raw, u)
+    bad = frames[1].copy()
+    bad[[3, 70]] = np.nan  # unknown rays: the fast path hands over to the checked one
+    for t in [*frames, bad]:
+        a = fast.fit_directions(raw, t, rot)  # the prepared array: fast path
+        b = ref.fit_directions(u.copy(), t, rot)  # another array: the checked path
+        assert a.status is b.status and a.n_invalid == b.n_invalid
+        assert np.array_equal(a.coefficients, b.coefficients)
+        assert np.array_equal(a.scan.directions, b.scan.directions)
+        assert np.array_equal(a.scan.free, b.scan.free)
+        a.scan.directions[:] = 0.0  # the result owns its arrays: the tables are untouched
+    assert np.array_equal(
+        fast.tables.raw_pattern.index.directions, ref.tables.main.index.directions
+    )
