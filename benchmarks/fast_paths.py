@@ -3,15 +3,17 @@
     .venv/bin/python benchmarks/fast_paths.py --scenarios NarrowGap Forest Clutter --seeds 20
     .venv/bin/python benchmarks/fast_paths.py --rates 10 20 50 --scenarios NarrowGap Dynamic
 
-"old" is today's path (`solver.compiled="off"`, fit `method="working_set"`,
-`erosion_backend="numpy"`), "new" the defaults with the compiled MPC built first
-(`solver.compiled="blocking"`). For every seed the two run back to back in this process,
-pinned to one core (one BLAS thread), so machine load hits both alike; per-step times are
-the planner thread's CPU time (`StepRecord.cpu_ms`, `time.thread_time`), robust to other
-processes. Prints per-scenario outcomes (success / collision / stuck-or-timeout, time to
-goal), whether the two paths gave the same outcome on every seed, and the stage table
-(median / p95 ms), with the load average before and after. `--rates` instead runs only
-the new path at each `decision_hz`. JSON with --out.
+"old" is the path before issue 21 (`solver.compiled="off"`, fit `method="working_set"`,
+`erosion_backend="numpy"`, the SH basis on numpy: `planners.sh.basis._COMPILED = False`
+during its episodes), "new" the defaults with the compiled MPC built first
+(`solver.compiled="blocking"`; the default "background" swaps the same libraries in at the
+first episode start after gcc has built them). For every seed the two run back to back in
+this process, pinned to one core (one BLAS thread), so machine load hits both alike; per-
+step times are the planner thread's CPU time (`StepRecord.cpu_ms`, `time.thread_time`),
+robust to other processes. Prints per-scenario outcomes (success / collision / stuck-or-
+timeout, time to goal), whether the two paths gave the same outcome on every seed, and the
+stage table (median / p95 ms), with the load average before and after. `--rates` instead
+runs only the new path at each `decision_hz`. JSON with --out.
 """
 
 from __future__ import annotations
@@ -100,6 +102,7 @@ def main(argv=None) -> int:
 
     import planners
     import sh_gym  # noqa: F401
+    from planners.sh import basis
     from sh_gym.sim.lidar import LidarConfig
 
     load0 = os.getloadavg()
@@ -118,6 +121,7 @@ def main(argv=None) -> int:
             cpu = {k: [] for k in paths}
             for seed in range(args.seeds):
                 for name, planner in paths.items():  # alternated, same process and core
+                    basis._COMPILED = name != "old"  # the numba SH basis (same values)
                     o, c = episode(env, planner, seed)
                     outs[name].append(o)
                     cpu[name] += c

@@ -38,6 +38,7 @@ def targets():
     from planners.perception import stage
     from planners.sh import estimator, fit, hot_qp
     from planners.sh_mpc import SHMPCPlanner
+    from sh_gym.contract import ActionScaling
 
     return [
         ("predict (whole step)", 0, planner.RecedingHorizonPlanner, "predict"),
@@ -56,6 +57,7 @@ def targets():
         ("erosion (`_erode`, rays + sphere points)", 4, estimator.SHFreeSpace, "_erode"),
         ("QP (`SphereLSQ.solve`)", 3, fit.SphereLSQ, "solve"),
         ("DAQP hot solve (`HotDAQP.solve`)", 4, hot_qp.HotDAQP, "solve"),
+        ("rotation to world axes (`sh_rotation`)", 3, estimator, "sh_rotation"),
         ("objective (`SphereLSQ.objective`)", 3, fit.SphereLSQ, "objective"),
         ("factories' parameters (`numeric_parameters`)", 1, None, "numeric_parameters"),
         ("factories' `describe`", 1, None, "describe"),
@@ -64,7 +66,9 @@ def targets():
         ("parameter vector (`MPCProblem.parameters`)", 1, problem.MPCProblem, "parameters"),
         ("initial guess (`initial_guess`)", 1, problem.MPCProblem, "initial_guess"),
         ("solve (`MPCSolver.solve`)", 1, solvers.MPCSolver, "solve"),
-        ("violation check (`_violation`)", 2, solvers.MPCSolver, "_violation"),
+        ("solver call, stats, outputs (`_run`)", 2, solvers.MPCSolver, "_run"),
+        ("violation check (`_violation`)", 3, solvers.MPCSolver, "_violation"),
+        ("command to action (`ActionScaling.to_action`)", 1, ActionScaling, "to_action"),
     ]
 
 

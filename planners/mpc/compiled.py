@@ -31,6 +31,7 @@ interpreted solver stays.
 from __future__ import annotations
 
 import atexit
+import contextlib
 import enum
 import hashlib
 import os
@@ -117,35 +118,59 @@ class CompiledLibrary:
         return self.path()
 
 
+@contextlib.contextmanager
+def _build_lock(lib: Path):
+    """Hold `<lib>.lock` exclusively (POSIX `flock`): one build of a library at a time
+    across processes sharing the cache; without `fcntl` (Windows) no lock is taken."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    with open(lib.with_name(f".{lib.name}.lock"), "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)  # released when the file closes
+        yield
+
+
 def _compile(handle: CompiledLibrary, src: str, cc: str) -> None:
     folder = handle.lib.parent
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
-            c_file = Path(tmp) / f"{handle.key}.c"
-            c_file.write_text(src)
-            out = Path(tmp) / f"{handle.key}.so"
-            if _STOP.is_set():
-                raise OSError("interpreter exiting")
-            proc = subprocess.Popen(
-                [cc, *FLAGS, str(c_file), "-o", str(out), "-lm"],
-                stdout=subprocess.PIPE,
-                stderr=subprocess.PIPE,
-                text=True,
-            )
-            _RUNNING.add(proc)
-            try:
-                _, err = proc.communicate()
-            finally:
-                _RUNNING.discard(proc)
-            if proc.returncode != 0:
-                raise OSError(f"{os.path.basename(cc)} exit {proc.returncode}: {err.strip()[:300]}")
-            os.replace(out, handle.lib)  # atomic: readers see no file or the whole one
+        with _build_lock(handle.lib):
+            if handle.lib.exists():  # another process built it while this one waited
+                handle._finish(True)
+                return
+            _build(handle, src, cc)
         handle._finish(True)
     except OSError as exc:
         if not _STOP.is_set():
             _warn_once(f"compiling the MPC functions failed ({exc}); they stay interpreted")
         handle._finish(False)
+
+
+def _build(handle: CompiledLibrary, src: str, cc: str) -> None:
+    """Compile `src` into `handle.lib` (raises OSError on failure)."""
+    folder = handle.lib.parent
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as tmp:
+        c_file = Path(tmp) / f"{handle.key}.c"
+        c_file.write_text(src)
+        out = Path(tmp) / f"{handle.key}.so"
+        if _STOP.is_set():
+            raise OSError("interpreter exiting")
+        proc = subprocess.Popen(
+            [cc, *FLAGS, str(c_file), "-o", str(out), "-lm"],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        _RUNNING.add(proc)
+        try:
+            _, err = proc.communicate()
+        finally:
+            _RUNNING.discard(proc)
+        if proc.returncode != 0:
+            raise OSError(f"{os.path.basename(cc)} exit {proc.returncode}: {err.strip()[:300]}")
+        os.replace(out, handle.lib)  # atomic: readers see no file or the whole one
 
 
 def _worker() -> None:

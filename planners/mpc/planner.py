@@ -252,7 +252,9 @@ class RecedingHorizonPlanner:
 
     # ---- SB3 policy API -------------------------------------------------------------
     def reset(self) -> None:
-        """Forget plans, warm starts, records and perception state (call at episode start)."""
+        """Forget plans, warm starts, records and perception state (call at episode start);
+        the solver switches to its compiled functions here once they are built."""
+        self.solver.refresh()
         self.perception.reset()
         self.last_percept = None
         self._memories.clear()
@@ -267,6 +269,8 @@ class RecedingHorizonPlanner:
         if not batched:
             if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
                 self._memories.pop(0, None)
+                if not self._memories:  # no other env's episode runs on: a solver switch is safe
+                    self.solver.refresh()
                 if self.guide_part is not None:  # the map is per episode
                     self.guide_part.reset()
             return self._act(0, observation), state

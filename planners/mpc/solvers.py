@@ -62,12 +62,14 @@ class SolverConfig:
     compiled: the problem's functions (objective, constraints, Jacobian, Hessian) as C,
     generated and compiled with gcc at first use and cached on disk by content
     (`planners.mpc.compiled`), for every solver built here: the same algorithms (qpOASES,
-    Ipopt) on the same numbers, about 2.5 times faster per solve. 'background' solves
-    interpreted until the library is built (about a minute, once per problem and
-    machine), 'blocking' builds first, 'off' (the default for now) is the interpreted path:
-    a gcc build running in a background thread while a sweep, the test suite or the wheel
-    smoke test runs is not yet measured on a clean machine, so it is opt-in
-    (`solver.compiled=background`).
+    Ipopt) on the same numbers, about 1.3 times faster per solve. 'background' (the
+    default) solves interpreted until the library is built (gcc, once per problem and
+    machine: about 40 s of one core's CPU time for SH-MPC's three libraries; processes
+    sharing the cache build each library once, the others wait for it) and swaps at the
+    next episode start (`MPCSolver.refresh`, called by the planner's `reset`), never in
+    the middle of an episode; 'blocking' builds first (benchmarks); 'off' is the
+    interpreted path. Without a C compiler: one RuntimeWarning, interpreted.
+    `SH_GYM_BACKGROUND_COMPILE=0` turns 'background' into 'off' (the test suite sets it).
     """
 
     kind: SolverKind = knob(
@@ -88,7 +90,7 @@ class SolverConfig:
         3, "", "rebuild the primary solver after this many consecutive failures (0 = never)"
     )
     compiled: Compile = knob(
-        Compile.OFF,
+        Compile.BACKGROUND,
         "-",
         "MPC functions as compiled C: 'off' (interpreted), 'background' (swap in when "
         "built), 'blocking'",
@@ -255,8 +257,12 @@ class MPCSolver:
     """The primary solver (and the Ipopt fallback), built once; `solve` re-solves.
 
     With `config.compiled` (not 'off') the solvers start on CasADi's interpreted
-    functions and switch to the compiled library (`planners.mpc.compiled`) at the first
-    `solve` after it is ready ('blocking': at once); `compiled_roles` lists what switched.
+    functions and switch to the compiled library (`planners.mpc.compiled`) in the first
+    `refresh()` after it is ready ('blocking', or a library already in the cache: at
+    once, in `__init__`); `compiled_roles` lists what switched. Switching builds fresh
+    solvers (qpOASES keeps hot-start state from solve to solve), so it waits for
+    `refresh()`, which the planners call at episode start: within an episode the solver
+    never changes, whenever gcc finishes.
     """
 
     def __init__(self, problem: MPCProblem, config: SolverConfig) -> None:
@@ -287,6 +293,12 @@ class MPCSolver:
             g = self._g
             self._pending.append(("g", request("mpc_g", [g.serialize()], lambda: [g], mode)))
             self._pending = [(role, lib) for role, lib in self._pending if lib is not None]
+            self._swap_compiled()
+
+    def refresh(self) -> None:
+        """Switch to the compiled libraries that have become ready (call between episodes:
+        the new solvers start without the old ones' hot-start state)."""
+        if self._pending:
             self._swap_compiled()
 
     def _swap_compiled(self) -> None:
@@ -368,8 +380,6 @@ class MPCSolver:
     def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
         """Primary solve; if it failed, a cold retry (when it had duals), then the Ipopt
         fallback. Returns the attempts in order (the retry's `solver` ends in "-retry")."""
-        if self._pending:
-            self._swap_compiled()
         kind = self.config.kind.value
         attempts = [self._run(self.primary, kind, p, w0, lam_x0, lam_g0)]
         self._failures = 0 if attempts[0].success else self._failures + 1

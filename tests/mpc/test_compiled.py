@@ -83,9 +83,50 @@ def test_background_compile_swaps_in_between_solves(cache):
     first = s.solve(p, w0)[0]  # interpreted or compiled, whichever is ready: same numbers
     for lib in [lib for _, lib in s._pending]:
         assert lib.wait(120) is not None
-    second = s.solve(p, w0)[0]  # swaps first: a fresh (compiled) qpOASES, as `first` had
+    roles = list(s.compiled_roles)
+    s.solve(p, w0)  # never switches in the middle of an episode
+    assert s.compiled_roles == roles
+    s.refresh()  # the episode boundary: a fresh (compiled) qpOASES, as `first` had
+    second = s.solve(p, w0)[0]
     assert set(s.compiled_roles) == {"primary", "g"}
     np.testing.assert_array_equal(second.w, first.w)
+
+
+def test_background_is_the_default_and_the_environment_switch_turns_it_off(monkeypatch):
+    assert SolverConfig().compiled is Compile.BACKGROUND
+    monkeypatch.setenv("SH_GYM_BACKGROUND_COMPILE", "0")
+    x = ca.SX.sym("x")
+    called = []
+    fns = lambda: called.append(1) or [ca.Function("f", [x], [x * 3])]  # noqa: E731
+    assert request("t_off", ["x3"], fns, Compile.BACKGROUND) is None and not called
+
+
+@needs_cc
+def test_processes_sharing_a_cache_build_a_library_once(cache, tmp_path):
+    """Two processes asking for the same library at once: gcc runs once, both load it."""
+    import subprocess
+    import sys
+
+    log = tmp_path / "cc.log"
+    cc = tmp_path / "countcc"
+    cc.write_text(f'#!/bin/sh\necho run >> {log}\nsleep 1\nexec {compiled.compiler()} "$@"\n')
+    cc.chmod(0o755)
+    script = (
+        "import casadi as ca\n"
+        "from planners.mpc.compiled import Compile, request\n"
+        "x = ca.SX.sym('x')\n"
+        "lib = request('t', ['x5'], lambda: [ca.Function('f', [x], [x * 5])], Compile.BLOCKING)\n"
+        "print(float(ca.external('f', lib.path())(2.0)))\n"
+    )
+    env = {**os.environ, "SH_GYM_CACHE_DIR": str(cache), "CC": str(cc)}
+    procs = [
+        subprocess.Popen([sys.executable, "-c", script], env=env, stdout=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    outs = [p.communicate(timeout=120)[0].strip() for p in procs]
+    assert [p.returncode for p in procs] == [0, 0] and outs == ["10.0", "10.0"]
+    assert log.read_text().count("run") == 1
+    assert len(list(cache.glob("*.so"))) == 1
 
 
 def test_no_compiler_warns_once_and_stays_interpreted(cache, monkeypatch):
@@ -120,7 +161,7 @@ def test_compiled_mode_is_validated():
     with pytest.raises(ValueError, match="solver.compiled must be one of"):
         SolverConfig(compiled="fast")
     assert SolverConfig(compiled=False).compiled is Compile.OFF
-    assert SolverConfig().compiled is Compile.OFF  # opt-in until measured on a clean machine
+    assert SolverConfig(compiled=True).compiled is Compile.BLOCKING
 
 
 def test_cache_dir_is_outside_the_repository(monkeypatch):
