@@ -405,7 +405,7 @@ class RecedingHorizonPlanner:
         rec.iterations = attempts[0].iterations
         used = next((a for a in attempts if a.success), None)
         if used is not None:
-            U = np.asarray(pr.inputs_of(used.w), dtype=float).T
+            U = pr.inputs_array(used.w)
             mem.plan = Plan(U, cfg.dt, t_now, np.asarray(p, dtype=float))
             mem.certified = mem.plan.params
             if used is attempts[0]:

@@ -209,6 +209,15 @@ class MPCProblem:
         xN = self.model.rollout(x0, inputs)[-1]
         return np.vstack([horizon, brake_positions(xN, self.model.tau, self.config)])
 
+    def inputs_array(self, w: np.ndarray) -> np.ndarray:
+        """Inputs (N, 3) m/s of the decision vector w (n_w,): `inputs_of(w).T` as numpy
+        indexing (the inputs are entries of w), without a CasADi call."""
+        idx = self.__dict__.get("_input_idx")
+        if idx is None:
+            idx = _input_indices(self.config)
+            self._input_idx = idx  # cached: the layout is fixed at build time
+        return np.asarray(w, dtype=float)[idx].reshape(self.config.steps, INPUT_DIM)
+
     def parameters(
         self, x0: np.ndarray, goal: np.ndarray, thetas: Sequence[np.ndarray]
     ) -> np.ndarray:

@@ -277,6 +277,9 @@ class MPCSolver:
         self.n_builds = 1  # primary builds; more only after `rebuild_after` failures in a row
         self._failures = 0
         self._bounds = {k: ca.DM(getattr(problem, k)) for k in ("lbx", "ubx", "lbg", "ubg")}
+        # [lbx, lbg] and [ubx, ubg]: the violation check is two reductions over [w, g]
+        self._lo = np.concatenate([problem.lbx, problem.lbg]).astype(float)
+        self._hi = np.concatenate([problem.ubx, problem.ubg]).astype(float)
         self.compiled_roles: list[str] = []
         self._pending: list[tuple[str, object]] = []
         mode = config.compiled
@@ -344,16 +347,14 @@ class MPCSolver:
             )
 
     def _violation(self, w: np.ndarray, p: np.ndarray) -> float:
-        pr = self.problem
+        """Largest bound or constraint violation (>= 0) of w at parameters p; inf if w or
+        g(w, p) is not finite."""
         if not np.all(np.isfinite(w)):
             return np.inf
-        g = np.asarray(self._g(w, p)).ravel()
-        if not np.all(np.isfinite(g)):
+        z = np.concatenate([w, self._g.call([w, p])[0].full().ravel()])
+        if not np.all(np.isfinite(z)):
             return np.inf
-        v = max(np.max(pr.lbx - w, initial=0.0), np.max(w - pr.ubx, initial=0.0))
-        if g.size:
-            v = max(v, np.max(pr.lbg - g, initial=0.0), np.max(g - pr.ubg, initial=0.0))
-        return float(v)
+        return max(float(np.max(self._lo - z)), float(np.max(z - self._hi)), 0.0)
 
     def _run(self, solver: ca.Function, name: str, p, w0, lam_x0, lam_g0) -> SolveResult:
         pr = self.problem

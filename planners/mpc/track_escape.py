@@ -36,7 +36,10 @@ def qualified(scores: np.ndarray) -> np.ndarray:
 
 
 def best_direction(
-    scores: np.ndarray, directions: np.ndarray, free: np.ndarray, room: np.ndarray | None,
+    scores: np.ndarray,
+    directions: np.ndarray,
+    free: np.ndarray,
+    room: np.ndarray | None,
     min_free: float,
 ) -> np.ndarray | None:
     """The direction with the best score among those with free distance and room (m) of

@@ -113,3 +113,15 @@ def test_config_validation_names_the_field():
         MPCConfig(input_weight=-1.0)
     with pytest.raises(ValueError):
         MPCConfig(input_bound="l1")
+
+
+@pytest.mark.parametrize("formulation", ["condensed", "multiple-shooting"])
+def test_inputs_array_equals_the_casadi_inputs_of(formulation):
+    from planners.mpc.constraints import BoundsConstraint
+
+    cfg = MPCConfig(horizon=1.0, steps=4, n_intermediate=1, formulation=formulation)
+    model = LinearModel.evenly_sampled(1.0, 0.4, cfg.dt, cfg.n_intermediate)
+    pr = build_problem(model, cfg, [BoundsConstraint(0.05)], 2.0)
+    w = np.random.default_rng(1).normal(size=pr.n_w)
+    np.testing.assert_array_equal(pr.inputs_array(w), np.asarray(pr.inputs_of(w)).T)
+    assert pr.inputs_array(w).shape == (4, 3)
