@@ -9,7 +9,8 @@ replays them through a fresh planner of the same configuration (the same inputs 
 same steps) twice: once with thin timers around the functions a step calls (inclusive
 thread CPU time, `time.thread_time`, per call; nested rows are indented and included in
 their parent) and once under `cProfile` (its own overhead inflates small calls; the
-ranking by own time is what it is for). Pinned to the last core, one BLAS thread.
+ranking by own time is what it is for). Pinned to one core (`--core`, default the last),
+one BLAS thread.
 """
 
 from __future__ import annotations
@@ -188,9 +189,11 @@ def main(argv=None) -> int:
     ap.add_argument("--scenarios", nargs="+", default=["NarrowGap", "Clutter"])
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--core", type=int, default=None, help="pin to this core (default: last)")
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
-        os.sched_setaffinity(0, {max(os.sched_getaffinity(0))})
+        core = max(os.sched_getaffinity(0)) if args.core is None else args.core
+        os.sched_setaffinity(0, {core})
     from benchmarks.fast_paths import cpu_model
 
     head = f"CPU: {cpu_model()}; load average {os.getloadavg()}\n"

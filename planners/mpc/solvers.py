@@ -263,6 +263,12 @@ class MPCSolver:
     solvers (qpOASES keeps hot-start state from solve to solve), so it waits for
     `refresh()`, which the planners call at episode start: within an episode the solver
     never changes, whenever gcc finishes.
+
+    screen: None, or a callable (p, w0) -> bool that is True only when no point within
+    `tol` of the constraints exists for parameters p (e.g. `planners.sfc.feasibility`'s LP
+    relaxation of a convex problem); after a failed primary solve it runs first, and True
+    skips the retry and Ipopt (they cannot succeed) and ends the attempts with one whose
+    solver is "screen".
     """
 
     def __init__(self, problem: MPCProblem, config: SolverConfig) -> None:
@@ -281,6 +287,7 @@ class MPCSolver:
         self._lo = np.concatenate([problem.lbx, problem.lbg]).astype(float)
         self._hi = np.concatenate([problem.ubx, problem.ubg]).astype(float)
         self.compiled_roles: list[str] = []
+        self.screen = None
         self._pending: list[tuple[str, object]] = []
         mode = config.compiled
         if mode is not Compile.OFF:
@@ -389,6 +396,15 @@ class MPCSolver:
             self.n_builds += 1
             self._failures = 0
             attempts[0].status += " (primary rebuilt)"
+        if not attempts[-1].success and self.screen is not None:
+            t0 = time.perf_counter()
+            if self.screen(p, w0):
+                ms = 1e3 * (time.perf_counter() - t0)
+                nan = np.full(self.problem.n_w, np.nan)
+                attempts.append(
+                    SolveResult(nan, None, None, "infeasible", False, 0, np.inf, "screen", ms)
+                )
+                return attempts
         if not attempts[-1].success and self.retry is not None and lam_x0 is not None:
             attempts.append(self._run(self.retry, f"{kind}-retry", p, w0, None, None))
         if not attempts[-1].success and self.fallback is not None:
