@@ -91,6 +91,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scenarios", nargs="+", default=["NarrowGap", "Forest", "Clutter"])
     ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds first .. first + seeds - 1")
     ap.add_argument("--rates", nargs="*", type=int, default=None, help="decision_hz values")
     ap.add_argument("--core", type=int, default=None)
     ap.add_argument("--out", type=Path, default=None)
@@ -119,7 +120,7 @@ def main(argv=None) -> int:
                 paths["old"] = planners.make("sh-mpc", env, **OLD)
             outs = {k: [] for k in paths}
             cpu = {k: [] for k in paths}
-            for seed in range(args.seeds):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
                 for name, planner in paths.items():  # alternated, same process and core
                     basis._COMPILED = name != "old"  # the numba SH basis (same values)
                     o, c = episode(env, planner, seed)
