@@ -201,3 +201,21 @@ def test_building_the_solver_prints_no_qpoases_banner(capfd):
     print("still printing")
     out = capfd.readouterr().out
     assert "qpOASES" not in out and "still printing" in out
+
+
+def test_solver_switches_only_at_episode_starts():
+    """A compiled library finishing mid-episode is swapped in at the next episode start
+    (`reset()` or `episode_start`), never between two steps of one episode."""
+    planner = SHMPCPlanner(interface())
+    calls = []
+    refresh = planner.solver.refresh
+    planner.solver.refresh = lambda: calls.append(planner.solver.n_builds) or refresh()
+    pos = np.array([0.0, 0.0, 1.0])
+    obs = observation(pos, np.zeros(3), [6.0, 0.0, 1.0], wall_ranges(pos, 20.0))
+    for _ in range(3):
+        planner.predict(obs)
+    assert calls == []
+    planner.reset()
+    planner.predict(obs, episode_start=np.array([True]))
+    planner.predict(obs, episode_start=np.array([False]))
+    assert len(calls) == 2
