@@ -48,7 +48,19 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def episode(env, planner, seed: int) -> tuple[dict, list]:
+def step_times(record, clock: str) -> dict:
+    """A step's stage times (ms): thread CPU time ("cpu") or wall clock ("wall")."""
+    if clock == "cpu":
+        return record.cpu_ms
+    return {
+        "preprocess": record.preprocess_ms,
+        "fit": record.fit_ms,
+        "solve": record.solve_ms,
+        "total": record.total_ms,
+    }
+
+
+def episode(env, planner, seed: int, clock: str = "cpu") -> tuple[dict, list]:
     obs, _ = env.reset(seed=seed)
     planner.reset()
     done, info, steps, min_clear = False, {}, 0, np.inf
@@ -65,7 +77,7 @@ def episode(env, planner, seed: int) -> tuple[dict, list]:
         "steps": steps,
         "min_clearance": min_clear,
     }
-    return out, [r.cpu_ms for r in planner.records]
+    return out, [step_times(r, clock) for r in planner.records]
 
 
 def outcome_row(outs: list[dict]) -> dict:
@@ -94,6 +106,9 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=0, help="seeds first .. first + seeds - 1")
     ap.add_argument("--rates", nargs="*", type=int, default=None, help="decision_hz values")
     ap.add_argument("--core", type=int, default=None)
+    ap.add_argument(
+        "--clock", choices=("cpu", "wall"), default="cpu", help="stage times: thread CPU or wall"
+    )
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
@@ -107,7 +122,7 @@ def main(argv=None) -> int:
     from sh_gym.sim.lidar import LidarConfig
 
     load0 = os.getloadavg()
-    result = {"cpu": cpu_model(), "load_before": load0, "rows": []}
+    result = {"cpu": cpu_model(), "clock": args.clock, "load_before": load0, "rows": []}
     lines = []
     for scen in args.scenarios:
         rates = args.rates or [None]
@@ -123,7 +138,7 @@ def main(argv=None) -> int:
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 for name, planner in paths.items():  # alternated, same process and core
                     basis._COMPILED = name != "old"  # the numba SH basis (same values)
-                    o, c = episode(env, planner, seed)
+                    o, c = episode(env, planner, seed, args.clock)
                     outs[name].append(o)
                     cpu[name] += c
                 print(
@@ -155,7 +170,7 @@ def main(argv=None) -> int:
     lines.append("")
     lines.append(
         "| scenario | Hz | path | success | collision | other | time to goal (s) "
-        "| preprocess | fit | solve | **total** (CPU ms, p50 / p95) |"
+        f"| preprocess | fit | solve | **total** ({args.clock} ms, p50 / p95) |"
     )
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in result["rows"]:
