@@ -3,15 +3,17 @@
     .venv/bin/python benchmarks/fast_paths.py --scenarios NarrowGap Forest Clutter --seeds 20
     .venv/bin/python benchmarks/fast_paths.py --rates 10 20 50 --scenarios NarrowGap Dynamic
 
-"old" is today's path (`solver.compiled="off"`, fit `method="working_set"`,
-`erosion_backend="numpy"`), "new" the defaults with the compiled MPC built first
-(`solver.compiled="blocking"`). For every seed the two run back to back in this process,
-pinned to one core (one BLAS thread), so machine load hits both alike; per-step times are
-the planner thread's CPU time (`StepRecord.cpu_ms`, `time.thread_time`), robust to other
-processes. Prints per-scenario outcomes (success / collision / stuck-or-timeout, time to
-goal), whether the two paths gave the same outcome on every seed, and the stage table
-(median / p95 ms), with the load average before and after. `--rates` instead runs only
-the new path at each `decision_hz`. JSON with --out.
+"old" is the path before issue 21 (`solver.compiled="off"`, fit `method="working_set"`,
+`erosion_backend="numpy"`, the SH basis on numpy: `planners.sh.basis._COMPILED = False`
+during its episodes), "new" the defaults with the compiled MPC built first
+(`solver.compiled="blocking"`; the default "background" swaps the same libraries in at the
+first episode start after gcc has built them). For every seed the two run back to back in
+this process, pinned to one core (one BLAS thread), so machine load hits both alike; per-
+step times are the planner thread's CPU time (`StepRecord.cpu_ms`, `time.thread_time`),
+robust to other processes. Prints per-scenario outcomes (success / collision / stuck-or-
+timeout, time to goal), whether the two paths gave the same outcome on every seed, and the
+stage table (median / p95 ms), with the load average before and after. `--rates` instead
+runs only the new path at each `decision_hz`. JSON with --out.
 """
 
 from __future__ import annotations
@@ -46,7 +48,19 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
-def episode(env, planner, seed: int) -> tuple[dict, list]:
+def step_times(record, clock: str) -> dict:
+    """A step's stage times (ms): thread CPU time ("cpu") or wall clock ("wall")."""
+    if clock == "cpu":
+        return record.cpu_ms
+    return {
+        "preprocess": record.preprocess_ms,
+        "fit": record.fit_ms,
+        "solve": record.solve_ms,
+        "total": record.total_ms,
+    }
+
+
+def episode(env, planner, seed: int, clock: str = "cpu") -> tuple[dict, list]:
     obs, _ = env.reset(seed=seed)
     planner.reset()
     done, info, steps, min_clear = False, {}, 0, np.inf
@@ -63,7 +77,7 @@ def episode(env, planner, seed: int) -> tuple[dict, list]:
         "steps": steps,
         "min_clearance": min_clear,
     }
-    return out, [r.cpu_ms for r in planner.records]
+    return out, [step_times(r, clock) for r in planner.records]
 
 
 def outcome_row(outs: list[dict]) -> dict:
@@ -89,8 +103,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scenarios", nargs="+", default=["NarrowGap", "Forest", "Clutter"])
     ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--first-seed", type=int, default=0, help="seeds first .. first + seeds - 1")
     ap.add_argument("--rates", nargs="*", type=int, default=None, help="decision_hz values")
     ap.add_argument("--core", type=int, default=None)
+    ap.add_argument(
+        "--clock", choices=("cpu", "wall"), default="cpu", help="stage times: thread CPU or wall"
+    )
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
@@ -100,10 +118,11 @@ def main(argv=None) -> int:
 
     import planners
     import sh_gym  # noqa: F401
+    from planners.sh import basis
     from sh_gym.sim.lidar import LidarConfig
 
     load0 = os.getloadavg()
-    result = {"cpu": cpu_model(), "load_before": load0, "rows": []}
+    result = {"cpu": cpu_model(), "clock": args.clock, "load_before": load0, "rows": []}
     lines = []
     for scen in args.scenarios:
         rates = args.rates or [None]
@@ -116,9 +135,10 @@ def main(argv=None) -> int:
                 paths["old"] = planners.make("sh-mpc", env, **OLD)
             outs = {k: [] for k in paths}
             cpu = {k: [] for k in paths}
-            for seed in range(args.seeds):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
                 for name, planner in paths.items():  # alternated, same process and core
-                    o, c = episode(env, planner, seed)
+                    basis._COMPILED = name != "old"  # the numba SH basis (same values)
+                    o, c = episode(env, planner, seed, args.clock)
                     outs[name].append(o)
                     cpu[name] += c
                 print(
@@ -150,7 +170,7 @@ def main(argv=None) -> int:
     lines.append("")
     lines.append(
         "| scenario | Hz | path | success | collision | other | time to goal (s) "
-        "| preprocess | fit | solve | **total** (CPU ms, p50 / p95) |"
+        f"| preprocess | fit | solve | **total** ({args.clock} ms, p50 / p95) |"
     )
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in result["rows"]:
