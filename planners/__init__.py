@@ -73,3 +73,10 @@ register("sfc-mpc", "planners.sfc_mpc:make_sfc_mpc", config="planners.sfc_mpc:SF
 
 register("ppo", "planners.rl.loading:make_ppo")
 register("sac", "planners.rl.loading:make_sac")
+# The shipped RL policies behind the SH safety shield (issue 20, `planners.shield`).
+register(
+    "ppo+shield", "planners.shield.shield:make_ppo_shield", config="planners.shield:ShieldConfig"
+)
+register(
+    "sac+shield", "planners.shield.shield:make_sac_shield", config="planners.shield:ShieldConfig"
+)
