@@ -63,6 +63,7 @@ class CommandProjection:
         self.problem = problem
         self.max_iterations = int(max_iterations)
         self.backoff = float(backoff)
+        self.bisections = 30
         w, p, g = problem.nlp["x"], problem.nlp["p"], problem.nlp["g"]
         self._g = ca.Function("shield_g", [w, p], [g])
         self._gj = ca.Function("shield_gj", [w, p], [g, ca.jacobian(g, w)])
@@ -87,8 +88,6 @@ class CommandProjection:
 
     def project(self, u_ref: np.ndarray, p: np.ndarray) -> Projection:
         """The accepted command nearest u_ref (3,) m/s (see the module docstring)."""
-        import daqp
-
         u_ref = np.asarray(u_ref, dtype=float).reshape(INPUT_DIM)
         if not np.all(np.isfinite(u_ref)):
             return Projection(None, "nonfinite", 0, np.inf)
@@ -97,7 +96,16 @@ class CommandProjection:
         v = self._violation(u, g)
         if v == 0.0:
             return Projection(u, "pass", 0, 0.0)
+        found, status, it, v, last = self._sqp(u, u_ref, p, g, J, v)
+        if found is not None:
+            return Projection(found, status, it, 0.0)
+        return self._line_search(status, it, v, last, p)
+
+    def _sqp(self, u, u_ref, p, g, J, v):
+        import daqp
+
         H = np.eye(INPUT_DIM)
+        last = u
         for it in range(1, self.max_iterations + 1):
             # rows whose bound is finite and whose value and gradient are: lo <= g + J d <= hi
             ok = np.isfinite(g) & np.all(np.isfinite(J), axis=1)
@@ -110,13 +118,27 @@ class CommandProjection:
             f = u - u_ref  # d/d(step) of 0.5 ||u + step - u_ref||^2
             step, _, flag, _ = daqp.solve(H, f, A, bu, bl, np.zeros(len(bu), dtype=np.intc))
             if flag < 1:
-                return Projection(None, "qp-infeasible", it, v)
+                return None, "qp-infeasible", it, v, last
             u = np.clip(u + np.asarray(step, dtype=float), -self.v_max, self.v_max)
+            last = u
             g, J = self._eval(u, p)
             v = self._violation(u, g)
             if v == 0.0:
-                return Projection(u, "projected", it, 0.0)
-        return Projection(None, "max-iterations", self.max_iterations, v)
+                return u, "projected", it, 0.0, u
+        return None, "max-iterations", self.max_iterations, v, last
+
+    def _line_search(self, status: str, iterations: int, v: float, target, p) -> Projection:
+        """When the SQP found no feasible iterate: the feasible command nearest its last
+        iterate on the segment from the stop command 0 (braking now), by bisection; None if
+        braking now is itself infeasible (then the caller's checked fallback decides)."""
+        zero = np.zeros(INPUT_DIM)
+        if self.violation(zero, p) > 0.0:
+            return Projection(None, status, iterations, v)
+        lo, hi = 0.0, 1.0
+        for _ in range(self.bisections):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.violation(mid * target, p) == 0.0 else (lo, mid)
+        return Projection(lo * target, f"{status}+line-search", iterations, 0.0)
 
     def _eval(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         g, J = self._gj(u, p)
