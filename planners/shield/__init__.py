@@ -11,7 +11,7 @@ Registered as the planners "ppo+shield" and "sac+shield"; also `planners.sh.SHSh
 
 from planners.shield.config import ShieldConfig, ShieldError
 from planners.shield.projection import CommandProjection, Projection
-from planners.shield.shield import SHShield, ShieldRecord, make_shielded
+from planners.shield.shield import ShieldRecord, SHShield, make_shielded
 from planners.shield.wrapper import SHShieldWrapper
 
 __all__ = [

@@ -52,7 +52,9 @@ class ShieldConfig:
         TerminalCondition.BRAKE, "-", "'brake' (checked braking to rest) or 'none' (unsafe)"
     )
     fit_horizon: float = knob(2.0, "s", "radius of concern = v_max x this + agent radius")
-    accel_scale: float | None = knob(None, "-", "share of the tilt-limited acceleration (None: off)")
+    accel_scale: float | None = knob(
+        None, "-", "share of the tilt-limited acceleration (None: off)"
+    )
     respect_bounds: bool = knob(True, "-", "keep every sample inside the env's bounds")
     max_iterations: int = knob(10, "", "SQP iterations of the projection")
     backoff: float = knob(1e-3, "m", "the linearised QP aims this far inside each constraint")

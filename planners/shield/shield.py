@@ -209,7 +209,9 @@ class SHShield:
         for i in range(n):  # one env per row; SB3 evaluation usually has n = 1
             if starts.reshape(-1)[i]:
                 self._memories.pop(i, None)
-            obs_i = {k: np.asarray(v)[i] for k, v in observation.items()} if batched else observation
+            obs_i = observation
+            if batched:
+                obs_i = {k: np.asarray(v)[i] for k, v in observation.items()}
             out.append(self._shield(i, obs_i, actions[i], (t1 - t0, c1 - c0)))
         shielded = np.stack(out)
         return (shielded if batched else shielded[0]), state
@@ -248,6 +250,8 @@ class SHShield:
         else:
             a = a_p.copy()
             a[:3] = np.clip(u / self.v_max, -1.0, 1.0)
+            if not np.isfinite(a[3]):
+                a[3] = 0.0  # a non-finite yaw rate: hold the heading
         rec.action = a
         rec.delta = float(np.linalg.norm(a.astype(float) - a_p.astype(float)))
         rec.changed = rec.delta > 0.0
