@@ -33,7 +33,8 @@ def _projection(terminal=TerminalCondition.BRAKE, brake_samples=4):
     return CommandProjection(build_problem(model, cfg, [sh], V_MAX))
 
 
-def _params(rho, x0=np.zeros(6)):
+def _params(rho, x0=None):
+    x0 = np.zeros(6) if x0 is None else x0
     c = np.zeros(n_coefficients(ORDER))
     c[0] = 2.0 * np.sqrt(np.pi) * rho
     return np.concatenate([x0, np.zeros(3), c, x0[:3]])

@@ -69,8 +69,9 @@ def test_a_policy_flying_at_a_wall_is_stopped_before_it():
     assert recs[0].status == "pass" and not recs[0].changed  # far away: unchanged
     assert sum(r.changed for r in recs) > len(recs) // 2  # near the wall: held back
     assert all(np.all(np.abs(r.action) <= 1.0) for r in recs)
-    assert all(set(r.timings_ms()) == {"policy_ms", "perception_ms", "shield_ms", "total_ms"}
-               for r in recs)
+    assert all(
+        set(r.timings_ms()) == {"policy_ms", "perception_ms", "shield_ms", "total_ms"} for r in recs
+    )
 
 
 def test_without_the_braking_segment_the_policy_hits_the_wall():
