@@ -137,6 +137,12 @@ class SHShield:
             raise ShieldError(
                 f"env must be an sh_gym env (with planner_interface()), got {type(env)}"
             )
+        action_type = getattr(unwrapped, "action_type", "velocity")
+        if str(getattr(action_type, "value", action_type)) != "velocity":
+            raise ShieldError(
+                "the shield needs the velocity action space (action_type='velocity'; valid: "
+                f"'velocity'), got action_type={getattr(action_type, 'value', action_type)!r}"
+            )
         self._provider = provider
         self.interface = iface = provider()
         self.v_max = float(iface.action_scaling.v_max)
