@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import planners
-from planners.shield import SHShield, SHShieldWrapper, ShieldError
+from planners.shield import ShieldError, SHShield, SHShieldWrapper
 
 pytest.importorskip("pybullet")
 pytest.importorskip("stable_baselines3")
