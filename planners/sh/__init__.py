@@ -34,3 +34,13 @@ __all__ = [
     "real_sh_casadi",
     "sh_index",
 ]
+
+
+def __getattr__(name: str):
+    """`planners.sh.SHShield` / `SHShieldWrapper`: the SH safety shield, which lives in
+    `planners.shield` (it needs the MPC model and CasADi), imported on first use only."""
+    if name in ("SHShield", "SHShieldWrapper"):
+        from planners import shield
+
+        return getattr(shield, name)
+    raise AttributeError(f"module 'planners.sh' has no attribute {name!r}")

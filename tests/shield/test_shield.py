@@ -134,3 +134,11 @@ def test_a_nonfinite_policy_action_is_replaced_by_checked_braking():
     rec = shield.last_record
     assert np.all(np.isfinite(action[:3])) and np.all(action[:3] == 0.0)
     assert rec.fell_back and rec.fallback in ("stop", "plan-tail") and "not finite" in rec.error
+
+
+def test_the_shield_is_also_planners_sh_shshield():
+    import planners.sh
+
+    assert planners.sh.SHShield is SHShield
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        planners.sh.nope  # noqa: B018
