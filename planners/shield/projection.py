@@ -16,7 +16,9 @@ g is nonlinear in u (the SH radius of the sample's direction), so the projection
 short SQP: each iteration solves the QP of g linearised at the iterate (DAQP, 3
 variables), aiming `backoff` m inside every row, and the first iterate that satisfies
 the exact constraints is accepted. The policy's own command, when it satisfies them,
-is returned as is (no solve).
+is returned as is (no solve). When braking now already violates a row by at most
+`relax` m (model error has used part of a plan margin), that row only has to be no
+worse than under braking, so the drone may fly back out of the margin.
 """
 
 from __future__ import annotations
@@ -52,17 +54,31 @@ class CommandProjection:
     """The QP of the module docstring on a built one-step problem (`MPCProblem`, steps=1).
 
     max_iterations: SQP iterations; backoff (m): the linearised rows aim this far inside.
+    relax (m): when braking now (u = 0) already violates a row by at most this much (model
+    error has used part of the plan margins), that row only has to be no worse than under
+    braking (its bound moves to braking's value, never more than `relax`): so a drone that
+    drifted a few cm into a margin may still fly back out instead of being held by the
+    fallback; the status then ends in "+relaxed". 0: no relaxation.
     """
 
-    def __init__(self, problem: MPCProblem, max_iterations: int = 10, backoff: float = 1e-3):
+    def __init__(
+        self,
+        problem: MPCProblem,
+        max_iterations: int = 10,
+        backoff: float = 1e-3,
+        relax: float = 0.0,
+    ):
         if problem.config.steps != 1 or problem.n_w != INPUT_DIM:
             raise ValueError(
                 "the shield's problem must have one condensed step (3 variables), "
                 f"got steps={problem.config.steps}, n_w={problem.n_w}"
             )
+        if not (np.isfinite(relax) and relax >= 0):
+            raise ValueError(f"relax must be >= 0 m, got {relax!r}")
         self.problem = problem
         self.max_iterations = int(max_iterations)
         self.backoff = float(backoff)
+        self.relax = float(relax)
         self.bisections = 30
         w, p, g = problem.nlp["x"], problem.nlp["p"], problem.nlp["g"]
         self._g = ca.Function("shield_g", [w, p], [g])
@@ -71,13 +87,15 @@ class CommandProjection:
         self.v_max = float(problem.v_max)
 
     def violation(self, u: np.ndarray, p: np.ndarray) -> float:
-        """Largest violation (m, or the row's unit) of every constraint at command u (3,)
-        under parameters p; inf if a value is not finite where a bound is."""
-        g = np.asarray(self._g(np.asarray(u, float), p), dtype=float).ravel()
-        return self._violation(np.asarray(u, float), g)
+        """Largest violation (m, or the row's unit) of the problem's own constraints (not
+        relaxed) at command u (3,) under parameters p; inf where a value is not finite."""
+        u = np.asarray(u, dtype=float)
+        return self._violation(u, self._values(u, p), self.lbg, self.ubg)
 
-    def _violation(self, u: np.ndarray, g: np.ndarray) -> float:
-        lo, hi = self.lbg, self.ubg
+    def _values(self, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return np.asarray(self._g(u, p), dtype=float).ravel()
+
+    def _violation(self, u, g, lo, hi) -> float:
         with np.errstate(invalid="ignore"):
             below = np.where(np.isfinite(lo), lo - g, 0.0)
             above = np.where(np.isfinite(hi), g - hi, 0.0)
@@ -86,22 +104,39 @@ class CommandProjection:
         box = np.abs(u) - self.v_max
         return float(max(np.max(rows, initial=0.0), np.max(box, initial=0.0), 0.0))
 
+    def _bounds(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """The rows' bounds, relaxed where braking now violates them by at most `relax`."""
+        lo, hi = self.lbg, self.ubg
+        if self.relax == 0.0:
+            return lo, hi, False
+        g0 = self._values(np.zeros(INPUT_DIM), p)
+        with np.errstate(invalid="ignore"):
+            lo_r = np.where(np.isfinite(lo) & np.isfinite(g0), np.minimum(lo, g0), lo)
+            hi_r = np.where(np.isfinite(hi) & np.isfinite(g0), np.maximum(hi, g0), hi)
+            lo_r = np.where(lo_r >= lo - self.relax, lo_r, lo)
+            hi_r = np.where(hi_r <= hi + self.relax, hi_r, hi)
+        relaxed = bool(np.any(lo_r < lo) or np.any(hi_r > hi))
+        return lo_r, hi_r, relaxed
+
     def project(self, u_ref: np.ndarray, p: np.ndarray) -> Projection:
         """The accepted command nearest u_ref (3,) m/s (see the module docstring)."""
         u_ref = np.asarray(u_ref, dtype=float).reshape(INPUT_DIM)
         if not np.all(np.isfinite(u_ref)):
             return Projection(None, "nonfinite", 0, np.inf)
+        lo, hi, relaxed = self._bounds(p)
+        tag = "+relaxed" if relaxed else ""
         u = np.clip(u_ref, -self.v_max, self.v_max)
         g, J = self._eval(u, p)
-        v = self._violation(u, g)
+        v = self._violation(u, g, lo, hi)
         if v == 0.0:
-            return Projection(u, "pass", 0, 0.0)
-        found, status, it, v, last = self._sqp(u, u_ref, p, g, J, v)
+            return Projection(u, "pass" + tag, 0, 0.0)
+        found, status, it, v, last = self._sqp(u, u_ref, p, g, J, v, lo, hi)
         if found is not None:
-            return Projection(found, status, it, 0.0)
-        return self._line_search(status, it, v, last, p)
+            return Projection(found, status + tag, it, 0.0)
+        out = self._line_search(status + tag, it, v, last, p, lo, hi)
+        return out
 
-    def _sqp(self, u, u_ref, p, g, J, v):
+    def _sqp(self, u, u_ref, p, g, J, v, lo_b, hi_b):
         import daqp
 
         H = np.eye(INPUT_DIM)
@@ -109,8 +144,8 @@ class CommandProjection:
         for it in range(1, self.max_iterations + 1):
             # rows whose bound is finite and whose value and gradient are: lo <= g + J d <= hi
             ok = np.isfinite(g) & np.all(np.isfinite(J), axis=1)
-            lo = np.where(np.isfinite(self.lbg), self.lbg + self.backoff, -1e30)[ok] - g[ok]
-            hi = np.where(np.isfinite(self.ubg), self.ubg - self.backoff, 1e30)[ok] - g[ok]
+            lo = np.where(np.isfinite(lo_b), lo_b + self.backoff, -1e30)[ok] - g[ok]
+            hi = np.where(np.isfinite(hi_b), hi_b - self.backoff, 1e30)[ok] - g[ok]
             keep = (lo > -1e29) | (hi < 1e29)
             A = np.ascontiguousarray(J[ok][keep], dtype=float)
             bu = np.concatenate([self.v_max - u, hi[keep]])
@@ -122,23 +157,26 @@ class CommandProjection:
             u = np.clip(u + np.asarray(step, dtype=float), -self.v_max, self.v_max)
             last = u
             g, J = self._eval(u, p)
-            v = self._violation(u, g)
+            v = self._violation(u, g, lo_b, hi_b)
             if v == 0.0:
                 return u, "projected", it, 0.0, u
         return None, "max-iterations", self.max_iterations, v, last
 
-    def _line_search(self, status: str, iterations: int, v: float, target, p) -> Projection:
+    def _line_search(self, status, iterations, v, target, p, lo, hi) -> Projection:
         """When the SQP found no feasible iterate: the feasible command nearest its last
         iterate on the segment from the stop command 0 (braking now), by bisection; None if
         braking now is itself infeasible (then the caller's checked fallback decides)."""
-        zero = np.zeros(INPUT_DIM)
-        if self.violation(zero, p) > 0.0:
+
+        def feasible(u):
+            return self._violation(u, self._values(u, p), lo, hi) == 0.0
+
+        if not feasible(np.zeros(INPUT_DIM)):
             return Projection(None, status, iterations, v)
-        lo, hi = 0.0, 1.0
+        a, b = 0.0, 1.0
         for _ in range(self.bisections):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if self.violation(mid * target, p) == 0.0 else (lo, mid)
-        return Projection(lo * target, f"{status}+line-search", iterations, 0.0)
+            mid = 0.5 * (a + b)
+            a, b = (mid, b) if feasible(mid * target) else (a, mid)
+        return Projection(a * target, f"{status}+line-search", iterations, 0.0)
 
     def _eval(self, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         g, J = self._gj(u, p)

@@ -53,8 +53,10 @@ class ShieldRecord(StepRecord):
     """One shielded step. The base record's success (the policy's command, or its
     projection, was sent), fallback (`planners.mpc.fallback.Fallback` value: "none",
     "plan-tail" / "stop" (braking, re-checked), "escape"), status (the projection's:
-    "pass", "projected", "qp-infeasible", "max-iterations", "nonfinite", or "skipped" when
-    the fit had no region), error, monitor_margin / monitor_violation (how far inside the
+    "pass", "projected", "qp-infeasible", "max-iterations", "nonfinite", with "+relaxed" when
+    rows braking already violated by at most margins.fallback were relaxed to braking's
+    value and "+line-search" when the SQP's last iterate was pulled back towards braking;
+    "skipped" when the fit had no region), error, monitor_margin / monitor_violation (how far inside the
     previous step's region the drone flew, m), plus:
 
     step: decision step in the episode. policy_action, action: (4,) in [-1, 1] before and
@@ -179,7 +181,9 @@ class SHShield:
         model = LinearModel.evenly_sampled(cl.k, cl.tau, hold, cfg.n_intermediate)
         limits = cl.limits if cfg.accel_scale is not None else None
         self.problem = build_problem(model, mpc, self.factories, self.v_max, limits)
-        self.projection = CommandProjection(self.problem, cfg.max_iterations, cfg.backoff)
+        self.projection = CommandProjection(
+            self.problem, cfg.max_iterations, cfg.backoff, relax=cfg.margins.fallback
+        )
         self.records: list[ShieldRecord] = []
         self.last_record: ShieldRecord | None = None
         self._memories: dict[int, _Memory] = {}
@@ -251,7 +255,7 @@ class SHShield:
         t1, c1 = time.perf_counter(), time.thread_time()
         rec.perception_ms, rec.cpu_ms["perception"] = 1e3 * (t1 - t0), 1e3 * (c1 - c0)
         u = self._command(mem, ctx, region, x0, p, a_p, t_now, rec)
-        if rec.fallback == Fallback.NONE.value and rec.status == "pass":
+        if rec.fallback == Fallback.NONE.value and rec.status in ("pass", "pass+relaxed"):
             a = a_p.copy()  # unchanged, bit for bit (the env clips |a| > 1 itself)
         else:
             a = a_p.copy()

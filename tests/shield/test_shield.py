@@ -45,26 +45,27 @@ def full_speed_ahead(obs):
 def fly(env, planner, seed=0):
     obs, _ = env.reset(seed=seed)
     planner.reset()
-    done, info, clearance = False, {}, np.inf
+    done, info, clearance, x_max = False, {}, np.inf, -np.inf
     while not done:
         action, _ = planner.predict(obs)
         obs, _, terminated, truncated, info = env.step(action)
         clearance = min(clearance, info["min_clearance"])
+        x_max = max(x_max, float(obs["state"][POS][0]))
         done = terminated or truncated
-    return obs, info, clearance
+    return obs, info, clearance, x_max
 
 
 def test_a_policy_flying_at_a_wall_is_stopped_before_it():
     env = gym.make("ShGym/Scenario-v1", scenario=WALL_AHEAD)
     shield = SHShield(full_speed_ahead, env)
-    obs, info, clearance = fly(env, shield)
+    obs, info, clearance, x_max = fly(env, shield)
     env.close()
     assert not info["collision"] and clearance > 0.0, (info, clearance)
     assert not info["is_success"]
-    x, speed = float(obs["state"][POS][0]), float(np.linalg.norm(obs["state"][VEL]))
     r = shield.interface.agent_radius
-    assert 1.5 < x < WALL_X - r  # it went towards the wall and stopped in front of it
-    assert speed < 0.3
+    # it went towards the wall and stopped in front of it, short of the erosion radius
+    assert 2.5 < float(obs["state"][POS][0]) and x_max < WALL_X - r
+    assert float(obs["state"][VEL][0]) < 0.35  # not flying at the wall (at most: escaping)
     recs = shield.records
     assert recs[0].status == "pass" and not recs[0].changed  # far away: unchanged
     assert sum(r.changed for r in recs) > len(recs) // 2  # near the wall: held back
@@ -78,7 +79,7 @@ def test_without_the_braking_segment_the_policy_hits_the_wall():
     # the mutation the wall test must catch: only the 0.1 s hold is checked
     env = gym.make("ShGym/Scenario-v1", scenario=WALL_AHEAD)
     shield = SHShield(full_speed_ahead, env, terminal="none")
-    _, info, _ = fly(env, shield)
+    _, info, _, _ = fly(env, shield)
     env.close()
     assert info["collision"]
 
