@@ -56,8 +56,8 @@ class ShieldRecord(StepRecord):
     "pass", "projected", "qp-infeasible", "max-iterations", "nonfinite", with "+relaxed" when
     rows braking already violated by at most margins.fallback were relaxed to braking's
     value and "+line-search" when the SQP's last iterate was pulled back towards braking;
-    "skipped" when the fit had no region), error, monitor_margin / monitor_violation (how far inside the
-    previous step's region the drone flew, m), plus:
+    "skipped" when the fit had no region), error, monitor_margin / monitor_violation (how
+    far inside the previous step's region the drone flew, m), plus:
 
     step: decision step in the episode. policy_action, action: (4,) in [-1, 1] before and
     after the shield. delta: |action - policy_action| (Euclidean, action units; x v_max
