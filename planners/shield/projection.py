@@ -144,8 +144,12 @@ class CommandProjection:
         for it in range(1, self.max_iterations + 1):
             # rows whose bound is finite and whose value and gradient are: lo <= g + J d <= hi
             ok = np.isfinite(g) & np.all(np.isfinite(J), axis=1)
-            lo = np.where(np.isfinite(lo_b), lo_b + self.backoff, -1e30)[ok] - g[ok]
-            hi = np.where(np.isfinite(hi_b), hi_b - self.backoff, 1e30)[ok] - g[ok]
+            # no backoff on relaxed rows: braking's own value is their bound, and pushing an
+            # early sample (which the command barely moves) 1 mm in would take a big command
+            lo_in = np.where(lo_b < self.lbg, lo_b, lo_b + self.backoff)
+            hi_in = np.where(hi_b > self.ubg, hi_b, hi_b - self.backoff)
+            lo = np.where(np.isfinite(lo_b), lo_in, -1e30)[ok] - g[ok]
+            hi = np.where(np.isfinite(hi_b), hi_in, 1e30)[ok] - g[ok]
             keep = (lo > -1e29) | (hi < 1e29)
             A = np.ascontiguousarray(J[ok][keep], dtype=float)
             bu = np.concatenate([self.v_max - u, hi[keep]])

@@ -9,6 +9,7 @@ closed form, and the projection of a too-fast command must land on it.
 import numpy as np
 import pytest
 
+from planners.mpc.constraints import BoundsConstraint
 from planners.mpc.model import LinearModel
 from planners.mpc.problem import MPCConfig, TerminalCondition, build_problem
 from planners.mpc.sh_constraint import SHConstraint
@@ -97,3 +98,30 @@ def test_the_problem_must_have_one_step():
     problem = build_problem(model, cfg, [SHConstraint(ORDER)], V_MAX)
     with pytest.raises(ValueError, match="one condensed step"):
         CommandProjection(problem)
+
+
+def _bounds_projection(relax):
+    cfg = MPCConfig(horizon=HOLD, steps=1, n_intermediate=3, accel_scale=None)
+    model = LinearModel.evenly_sampled(K, TAU, HOLD, 3)
+    problem = build_problem(model, cfg, [BoundsConstraint()], V_MAX)
+    return CommandProjection(problem, relax=relax)
+
+
+def test_a_drone_that_drifted_into_the_margin_may_fly_back_but_not_further_out():
+    # at rest 2 cm beyond the (already shrunk) box's y >= 0 side: braking violates by 2 cm
+    x0 = np.array([0.0, -0.02, 1.0, 0, 0, 0])
+    box = np.array([-10.0, 0.0, 0.0, 10.0, 10.0, 10.0])
+    p = np.concatenate([x0, np.zeros(3), box])
+    strict, relaxed = _bounds_projection(0.0), _bounds_projection(0.04)
+    back, out = np.array([1.0, 0.5, 0]), np.array([1.0, -0.5, 0])
+    assert not strict.project(back, p).success  # every command violates: fallback
+    ok = relaxed.project(back, p)
+    assert ok.status == "pass+relaxed"
+    np.testing.assert_array_equal(ok.u, back)
+    cut = relaxed.project(out, p)  # further out than braking: cut to no worse
+    assert cut.success and cut.status.endswith("+relaxed")
+    assert -1e-3 <= cut.u[1] <= 1e-9 and abs(cut.u[0] - 1.0) < 1e-6
+    # 5 cm in (beyond relax = 4 cm): no relaxation, the fallback decides
+    p_far = p.copy()
+    p_far[1] = -0.05
+    assert not relaxed.project(back, p_far).success
