@@ -123,15 +123,20 @@ def _pct(x: np.ndarray) -> str:
     return f"{100 * np.mean(x):.0f}%" if len(x) else "-"
 
 
-def summary(out: Path) -> str:
-    """summary.md (and summary.json) from episodes.csv and shield_steps.jsonl."""
+def summary(out: Path, seeds: list[int] | None = None) -> str:
+    """summary.md (and summary.json) from episodes.csv and shield_steps.jsonl, over `seeds`
+    (None: every row)."""
     with (out / "episodes.csv").open() as fh:
         rows = list(csv.DictReader(fh))
+    if seeds is not None:
+        rows = [r for r in rows if int(r["seed"]) in set(seeds)]
     lat: dict[tuple[str, str], list[float]] = {}
     steps_path = out / "shield_steps.jsonl"
     if steps_path.exists():
         for line in steps_path.read_text().splitlines():
             d = json.loads(line)
+            if seeds is not None and d["seed"] not in set(seeds):
+                continue
             lat.setdefault((d["label"], d["scenario"]), []).extend(d["shield_cpu_ms"])
     meta = json.loads((out / "meta.json").read_text()) if (out / "meta.json").exists() else {}
     lines = [
@@ -140,7 +145,7 @@ def summary(out: Path) -> str:
         f"`{meta.get('command', 'benchmarks/shield_sweep.py')}` at commit "
         f"`{meta.get('commit', '?')}`, {meta.get('cpu', '?')}, one process, `nice -n 10`, "
         "machine shared (load 5-10). Seeds "
-        f"{meta.get('seeds', '?')}. Changed: share of steps whose action the shield changed; "
+        f"{meta.get('summary_seeds', meta.get('seeds', '?'))}. Changed: share of steps whose action the shield changed; "
         "|delta a|: Euclidean norm of the change in action units ([-1, 1]; x 2 m/s for the "
         "velocity), mean over all steps and max over episodes; shield CPU ms: perception "
         "(SH fit) + projection + fallback per step, this thread's CPU time, pooled over "
@@ -217,6 +222,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--planners", default=",".join(PLANNERS))
     ap.add_argument("--scenarios", default=",".join(SCENARIOS))
     ap.add_argument("--summary-only", action="store_true")
+    ap.add_argument("--summary-seeds", default=None, help="summarise only these seeds")
     args = ap.parse_args(argv)
     if not args.summary_only:
         seeds = _seeds(args.seeds)
@@ -229,7 +235,13 @@ def main(argv: list[str] | None = None) -> None:
         }
         (args.out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
         run(seeds, args.out, tuple(args.planners.split(",")), tuple(args.scenarios.split(",")))
-    print(summary(args.out))
+    seeds = None if args.summary_seeds is None else _seeds(args.summary_seeds)
+    if seeds is not None:
+        meta_path = args.out / "meta.json"
+        meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+        meta["summary_seeds"] = args.summary_seeds
+        meta_path.write_text(json.dumps(meta, indent=1) + "\n")
+    print(summary(args.out, seeds))
 
 
 if __name__ == "__main__":
