@@ -152,7 +152,7 @@ def summary(out: Path, seeds: list[int] | None = None) -> str:
         "(SH fit) + projection + fallback per step, this thread's CPU time, pooled over "
         "every step.",
         "",
-        "| scenario | planner | episodes | success | collision | stuck / timeout | changed "
+        "| scenario | planner | episodes | success | collision | stuck / other | changed "
         "| mean abs(delta a) | max abs(delta a) | fallback steps | shield CPU ms p50 / p95 |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
