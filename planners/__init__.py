@@ -74,9 +74,16 @@ register("sfc-mpc", "planners.sfc_mpc:make_sfc_mpc", config="planners.sfc_mpc:SF
 register("ppo", "planners.rl.loading:make_ppo")
 register("sac", "planners.rl.loading:make_sac")
 # The shipped RL policies behind the SH safety shield (issue 20, `planners.shield`).
+_SHIELD = "planners.shield.shield:"
 register(
-    "ppo+shield", "planners.shield.shield:make_ppo_shield", config="planners.shield:ShieldConfig"
+    "ppo+shield",
+    _SHIELD + "make_ppo_shield",
+    config="planners.shield:ShieldConfig",
+    doc="the shipped PPO policy behind the SH safety shield (planners.shield)",
 )
 register(
-    "sac+shield", "planners.shield.shield:make_sac_shield", config="planners.shield:ShieldConfig"
+    "sac+shield",
+    _SHIELD + "make_sac_shield",
+    config="planners.shield:ShieldConfig",
+    doc="the shipped SAC policy behind the SH safety shield (planners.shield)",
 )
