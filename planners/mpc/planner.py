@@ -252,7 +252,9 @@ class RecedingHorizonPlanner:
 
     # ---- SB3 policy API -------------------------------------------------------------
     def reset(self) -> None:
-        """Forget plans, warm starts, records and perception state (call at episode start)."""
+        """Forget plans, warm starts, records and perception state (call at episode start);
+        the solver switches to its compiled functions here once they are built."""
+        self.solver.refresh()
         self.perception.reset()
         self.last_percept = None
         self._memories.clear()
@@ -267,6 +269,8 @@ class RecedingHorizonPlanner:
         if not batched:
             if episode_start is not None and bool(np.asarray(episode_start).reshape(-1)[0]):
                 self._memories.pop(0, None)
+                if not self._memories:  # no other env's episode runs on: a solver switch is safe
+                    self.solver.refresh()
                 if self.guide_part is not None:  # the map is per episode
                     self.guide_part.reset()
             return self._act(0, observation), state
@@ -401,7 +405,7 @@ class RecedingHorizonPlanner:
         rec.iterations = attempts[0].iterations
         used = next((a for a in attempts if a.success), None)
         if used is not None:
-            U = np.asarray(pr.inputs_of(used.w), dtype=float).T
+            U = pr.inputs_array(used.w)
             mem.plan = Plan(U, cfg.dt, t_now, np.asarray(p, dtype=float))
             mem.certified = mem.plan.params
             if used is attempts[0]:
