@@ -18,7 +18,7 @@ import dataclasses
 import sys
 import time
 
-from evaluation.scaling.grid import TINY_GRID, ScalingGrid, parse_axes
+from evaluation.scaling.grid import TINY_GRID, ScalingGrid, parse_axes, parse_env_backends
 from evaluation.scaling.report import write_report
 from evaluation.scaling.run import run_grid
 from evaluation.sweep import parse_seeds
@@ -59,6 +59,7 @@ OVERRIDES = {
     "gap_widths": ("--gap-widths", _floats),
     "gap_seeds": ("--gap-seeds", lambda t: tuple(parse_seeds(t))),
     "time_limit_s": ("--time-limit", float),
+    "env_backends": ("--env-backends", parse_env_backends),
 }
 
 
@@ -73,6 +74,12 @@ def main(argv=None) -> int:
     ap.add_argument("--report-only", action="store_true", help="only redraw tables and plots")
     ap.add_argument("--dest", default=None, help="write the report here (default: --out)")
     ap.add_argument("--workers", type=int, default=0, help="0: in this process (default)")
+    ap.add_argument(
+        "--episode-timeout",
+        type=float,
+        default=600.0,
+        help="wall-clock s per episode with --workers >= 1 (a timed-out episode is an error)",
+    )
     for field, (flag, _conv) in OVERRIDES.items():
         ap.add_argument(flag, dest=field, default=None, help=f"ScalingGrid.{field}")
     args = ap.parse_args(argv)
@@ -91,6 +98,7 @@ def main(argv=None) -> int:
             parse_axes(args.axes),
             env_step=not args.no_env_step,
             workers=args.workers,
+            episode_timeout_s=args.episode_timeout,
         )
         print(f"{res} in {time.monotonic() - t0:.0f} s", flush=True)
     path = write_report(args.out, args.dest)

@@ -179,31 +179,41 @@ def fit_rows(levels: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def env_fit_rows(env: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Power laws of env step time (process CPU, and wall p50) against obstacle count (per
-    scenario, 1024 rays) and against rays (the ray-count levels)."""
+    """Power laws of env step time per world (process CPU p50 / p95, and wall p50) against
+    obstacle count (per scenario, 1024 rays) and against rays (the ray-count levels), one
+    set per (backend, worlds per call)."""
     out = []
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    groups: dict[tuple[str, int, str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in env:
-        if r["density"] is not None:
-            groups[(r["scenario"], "n_obstacles")].append(r)
-        else:
-            groups[(r["scenario"], "n_rays")].append(r)
-    for (scen, xcol), rows in sorted(groups.items()):
+        xcol = "n_obstacles" if r["density"] is not None else "n_rays"
+        groups[(r.get("backend", "pybullet"), int(r.get("worlds", 1)), r["scenario"], xcol)].append(
+            r
+        )
+    for (backend, worlds, scen, xcol), rows in sorted(groups.items()):
         if xcol == "n_obstacles":
             rows = [r for r in rows if r["n_rays"] == 1024]
         x = [r[xcol] for r in rows]
         for clock, s in (("cpu", "p50"), ("cpu", "p95"), ("wall", "p50")):
-            f = power_law(x, [r[f"step_{clock}_ms"][s] for r in rows])
+            key = (
+                f"world_step_{clock}_ms"
+                if f"world_step_{clock}_ms" in rows[0]
+                else f"step_{clock}_ms"
+            )
+            f = power_law(x, [r[key][s] for r in rows])
             out.append(
                 {
+                    "backend": backend,
+                    "worlds": worlds,
                     "scenario": scen,
                     "x": xcol,
-                    "metric": f"step_{clock}_{s}",
+                    "metric": f"world_step_{clock}_{s}",
                     "exponent": f.exponent,
                     "stderr": f.stderr,
                     "ci95_low": f.ci95[0],
                     "ci95_high": f.ci95[1],
                     "points": f.n,
+                    "y_at_x_min": float(rows[int(np.argmin(x))][key][s]),
+                    "y_at_x_max": float(rows[int(np.argmax(x))][key][s]),
                 }
             )
     return out

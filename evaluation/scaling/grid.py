@@ -104,6 +104,8 @@ class ScalingGrid:
     gap_widths (m), gap_seeds: the GAP axis (NarrowGap, default box width).
     time_limit_s: cap on simulated time per episode (None: the scenario's own limit).
     env_steps, env_repeats: env-step timing (`evaluation.scaling.envstep`).
+    env_backends: (backend, worlds per call) pairs timed on the env-step levels: the
+        PyBullet env and the batched env (`sh_gym.batched`) at 1 and 64 worlds.
     """
 
     seeds: tuple[int, ...] = (0, 1, 2)
@@ -133,6 +135,7 @@ class ScalingGrid:
     time_limit_s: float | None = None
     env_steps: int = 200
     env_repeats: int = 3
+    env_backends: tuple[tuple[str, int], ...] = (("pybullet", 1), ("batched", 1), ("batched", 64))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "seeds", _levels("seeds", self.seeds, int, 0))
@@ -154,6 +157,39 @@ class ScalingGrid:
             raise ScalingError(f"ScalingGrid.time_limit_s must be > 0 s, got {self.time_limit_s}")
         if self.env_steps < 1 or self.env_repeats < 1:
             raise ScalingError("ScalingGrid.env_steps and env_repeats must be >= 1")
+        object.__setattr__(self, "env_backends", _env_backends(self.env_backends))
+
+
+def _env_backends(pairs) -> tuple[tuple[str, int], ...]:
+    from evaluation.scaling.envstep import EnvLevel
+
+    out = []
+    for pair in pairs:
+        try:
+            backend, worlds = pair
+            EnvLevel("Forest", None, 1, str(backend), int(worlds))
+        except (TypeError, ValueError) as exc:
+            raise ScalingError(f"ScalingGrid.env_backends entry {pair!r}: {exc}") from None
+        out.append((str(backend), int(worlds)))
+    if len(set(out)) != len(out):
+        raise ScalingError(f"ScalingGrid.env_backends has duplicates: {out}")
+    return tuple(out)
+
+
+def parse_env_backends(text: str) -> tuple[tuple[str, int], ...]:
+    """ "pybullet,batched:1,batched:64" -> (("pybullet", 1), ("batched", 1), ("batched", 64))."""
+    out = []
+    for part in (p.strip() for p in str(text).split(",")):
+        if not part:
+            continue
+        name, sep, worlds = part.partition(":")
+        try:
+            out.append((name, int(worlds) if sep else 1))
+        except ValueError:
+            raise ScalingError(
+                f"--env-backends part {part!r} must be backend or backend:worlds"
+            ) from None
+    return _env_backends(out)
 
 
 @dataclass(frozen=True)
@@ -264,4 +300,5 @@ TINY_GRID = ScalingGrid(
     time_limit_s=2.0,
     env_steps=5,
     env_repeats=1,
+    env_backends=(("pybullet", 1), ("batched", 4)),
 )

@@ -5,7 +5,8 @@
 - `rays.png`, `sh_order.png`, `horizon.png`: the SH erosion / fit, solve and planning
   times against rays, SH degree L and horizon knots, and closed-loop success; `sh_order.png`
   also has the smallest passable NarrowGap gap against L.
-- `env_step.png`: env step time against obstacle count and rays.
+- `env_step.png`: env step time per world against obstacle count and rays, PyBullet and
+  batched env.
 """
 
 from __future__ import annotations
@@ -187,31 +188,41 @@ def plot_axes(curves: dict, out: Path) -> list[Path]:
 
 
 def plot_env(env: list[dict[str, Any]], out: Path) -> Path | None:
+    """Per-world env step CPU p50 against obstacles and rays, a line per backend, worlds
+    per call and scenario (scenarios by line style)."""
     if not env:
         return None
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.4))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
+    backends = sorted({(r.get("backend", "pybullet"), int(r.get("worlds", 1))) for r in env})
+    names = [f"{b} x{w}" if b != "pybullet" else b for b, w in backends]
+    colors = _color_map(names)
     scen = sorted({r["scenario"] for r in env})
-    colors = _color_map(scen)
-    for s in scen:
-        dens = sorted(
-            (r for r in env if r["scenario"] == s and r["density"] is not None),
-            key=lambda r: r["n_obstacles"],
-        )
-        rays = sorted(
-            (r for r in env if r["scenario"] == s and r["density"] is None),
-            key=lambda r: r["n_rays"],
-        )
-        for rows, ax, xcol in ((dens, axes[0], "n_obstacles"), (rays, axes[1], "n_rays")):
-            for stat, ls in (("p50", "-"), ("p95", ":")):
+    styles = dict(zip(scen, ("-", "--", ":", "-."), strict=False))
+    for (b, w), name in zip(backends, names, strict=True):
+        mine = [r for r in env if (r.get("backend", "pybullet"), int(r.get("worlds", 1))) == (b, w)]
+        for s in scen:
+            dens = sorted(
+                (r for r in mine if r["scenario"] == s and r["density"] is not None),
+                key=lambda r: r["n_obstacles"],
+            )
+            rays = sorted(
+                (r for r in mine if r["scenario"] == s and r["density"] is None),
+                key=lambda r: r["n_rays"],
+            )
+            for rows, ax, xcol in ((dens, axes[0], "n_obstacles"), (rays, axes[1], "n_rays")):
                 x = [r[xcol] for r in rows]
-                y = [r["step_cpu_ms"][stat] for r in rows]
-                _loglog(ax, x, y, f"{s} {stat}", colors[s], ls)
-    _finish(axes[0], "obstacles in the scenario", "env step (ms, process CPU)", "1024 rays")
-    _finish(axes[1], "lidar rays", "env step (ms, process CPU)", "default density")
+                y = [r["world_step_cpu_ms"]["p50"] for r in rows]
+                _loglog(ax, x, y, f"{name} {s}", colors[name], styles.get(s, "-"))
+    ylabel = "env step per world (ms, process CPU, p50)"
+    _finish(axes[0], "obstacles in the scenario", ylabel, "1024 rays")
+    _finish(axes[1], "lidar rays", ylabel, "default density")
     rays = sorted({r["n_rays"] for r in env if r["density"] is None})
     if rays:  # the ray counts themselves as ticks
         axes[1].set_xticks(rays)
         axes[1].xaxis.set_major_formatter(_PLAIN)
         axes[1].xaxis.set_minor_locator(NullLocator())
-    fig.suptitle("PyBullet env step (24 physics steps + 1 lidar scan)")
+    fig.suptitle(
+        "Env step per world (24 physics steps + 1 lidar scan): PyBullet env, batched env "
+        "(x worlds per call)"
+    )
     return _save(fig, out / "env_step.png")

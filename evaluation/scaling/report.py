@@ -140,18 +140,25 @@ def _threshold(r: dict[str, Any]) -> str:
 def _env_section(env, env_fits) -> list[str]:
     if not env:
         return []
-    md = ["## Env step time (PyBullet env)", ""]
+    md = ["## Env step time (PyBullet env and batched env)", ""]
+    md += ["Per call (`step` of all worlds) and per world (call / worlds), ms; CPU = process"]
+    md += ["CPU time (one numba thread for the batched env), wall = its clock.", ""]
     rows = [
-        [r["backend"], r["scenario"], _density(r), r["n_obstacles"], r["n_rays"]]
-        + [r["step_cpu_ms"]["p50"], r["step_cpu_ms"]["p95"], r["step_wall_ms"]["p50"]]
-        for r in sorted(env, key=lambda r: (r["scenario"], r["n_rays"], r["n_obstacles"]))
+        [r["backend"], r["worlds"], r["scenario"], _density(r), r["n_obstacles"], r["n_rays"]]
+        + [r["step_cpu_ms"]["p50"], r["world_step_cpu_ms"]["p50"]]
+        + [r["world_step_cpu_ms"]["p95"], r["world_step_wall_ms"]["p50"]]
+        for r in sorted(
+            env,
+            key=lambda r: (r["backend"], r["worlds"], r["scenario"], r["n_rays"], r["n_obstacles"]),
+        )
     ]
-    md += _md_table(
-        ["backend", "scenario", "density", "obstacles", "rays", "CPU p50", "CPU p95", "wall p50"],
-        rows,
-    )
+    head = ["backend", "worlds", "scenario", "density", "obstacles", "rays", "CPU p50 / call"]
+    head += ["CPU p50 / world", "CPU p95 / world", "wall p50 / world"]
+    md += _md_table(head, rows)
     frows = [
         [
+            f["backend"],
+            f["worlds"],
             f["scenario"],
             f["x"],
             f["metric"],
@@ -159,7 +166,7 @@ def _env_section(env, env_fits) -> list[str]:
         ]
         for f in env_fits
     ]
-    return md + _md_table(["scenario", "against", "metric", "exponent"], frows)
+    return md + _md_table(["backend", "worlds", "scenario", "against", "metric", "exponent"], frows)
 
 
 def write_report(out_dir: str | os.PathLike, dest: str | os.PathLike | None = None) -> Path:

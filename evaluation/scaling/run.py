@@ -47,11 +47,14 @@ def _write_manifest(out: Path, todo: list[Cell]) -> None:
 
 
 def env_levels(grid: ScalingGrid) -> list[EnvLevel]:
-    """Env-step levels: every density of every scenario (1024 rays), and every ray count in
-    the first closed-loop scenario at its default density."""
-    out = [EnvLevel(s, d, 1024) for s, levels in grid.densities for d in levels]
+    """Env-step levels, for each of `grid.env_backends`: every density of every scenario
+    (1024 rays), and every ray count in the first closed-loop scenario at its default
+    density."""
     scen = grid.closed_loop_scenarios[0] if grid.closed_loop_scenarios else "Forest"
-    out += [EnvLevel(scen, None, n) for n in grid.rays]
+    out = []
+    for backend, worlds in grid.env_backends:
+        out += [EnvLevel(s, d, 1024, backend, worlds) for s, lv in grid.densities for d in lv]
+        out += [EnvLevel(scen, None, n, backend, worlds) for n in grid.rays]
     return out
 
 

@@ -23,6 +23,7 @@ from evaluation.scaling.grid import (
     ScalingGrid,
     cells,
     parse_axes,
+    parse_env_backends,
     parse_variant,
 )
 
@@ -72,6 +73,13 @@ def test_variants_and_axes_are_validated_with_the_valid_names():
         ScalingGrid(rays=(256, 256))
     with pytest.raises(ScalingError, match="not registered"):
         ScalingGrid(obstacle_variants=("sh-mpc", "nope"))
+    assert parse_env_backends("pybullet,batched:64") == (("pybullet", 1), ("batched", 64))
+    with pytest.raises(ScalingError, match="one of pybullet, batched"):
+        parse_env_backends("pybullet,isaac:8")
+    with pytest.raises(ScalingError, match="worlds must be 1 for the pybullet"):
+        ScalingGrid(env_backends=(("pybullet", 4),))
+    with pytest.raises(ScalingError, match="backend or backend:worlds"):
+        parse_env_backends("batched:many")
 
 
 def test_default_grid_covers_the_issue_ranges():
@@ -87,6 +95,7 @@ def test_default_grid_covers_the_issue_ranges():
     cs = cells(g, (Axis.OBSTACLES,))
     assert len(cs) == len(g.obstacle_variants) * sum(len(v) for _, v in g.densities)
     assert len({c.directory for c in cells(g)}) == len(cells(g))  # one directory per cell
+    assert {b for b, _ in g.env_backends} == {"pybullet", "batched"}  # both env families
     horizon = cells(g, (Axis.HORIZON,))
     assert {c.episodes[0].config.planner_config["mpc.horizon"] for c in horizon} == {g.horizon_s}
 
@@ -150,8 +159,18 @@ def test_tiny_grid_runs_end_to_end_resumes_and_reports(tmp_path, capsys):
     p50 = [f for f in fits if f["metric"] == "plan_p50" and f["axis"] == "obstacles"]
     assert len(p50) == 2 and all(math.isfinite(float(f["exponent"])) for f in p50)
     env = _read_csv(out / "env_step.csv")
-    assert sorted(int(r["n_obstacles"]) for r in env if r["density"] != "") == [5, 20]
-    assert sorted(int(r["n_rays"]) for r in env if r["density"] == "") == [256, 512]
+    for backend, worlds in (("pybullet", "1"), ("batched", "4")):  # both env families
+        mine = [r for r in env if (r["backend"], r["worlds"]) == (backend, worlds)]
+        assert sorted(float(r["n_obstacles"]) for r in mine if r["density"] != "") == [5, 20]
+        assert sorted(int(r["n_rays"]) for r in mine if r["density"] == "") == [256, 512]
+        for r in mine:
+            assert int(r["steps"]) == 5 and float(r["step_cpu_ms_p50"]) > 0
+            per_world = float(r["step_wall_ms_max"]) / int(worlds)
+            assert float(r["world_step_wall_ms_max"]) == pytest.approx(per_world, rel=1e-3)
+    env_fits = _read_csv(out / "env_fits.csv")
+    assert {(f["backend"], f["x"]) for f in env_fits} == {
+        (b, x) for b in ("pybullet", "batched") for x in ("n_obstacles", "n_rays")
+    }
     summary = (out / "summary.md").read_text()
     for name in ("obstacles_forest", "rays", "sh_order", "horizon", "env_step"):
         png = out / "plots" / f"{name}.png"
