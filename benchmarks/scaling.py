@@ -73,6 +73,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-env-step", action="store_true", help="skip the env-step timings")
     ap.add_argument("--report-only", action="store_true", help="only redraw tables and plots")
     ap.add_argument("--dest", default=None, help="write the report here (default: --out)")
+    ap.add_argument(
+        "--archive", default=None, help="an earlier run's levels.csv: its curves this run lacks"
+    )
+    ap.add_argument("--archive-label", default="archive", help="source label of those rows")
     ap.add_argument("--workers", type=int, default=0, help="0: in this process (default)")
     ap.add_argument(
         "--episode-timeout",
@@ -101,7 +105,7 @@ def main(argv=None) -> int:
             episode_timeout_s=args.episode_timeout,
         )
         print(f"{res} in {time.monotonic() - t0:.0f} s", flush=True)
-    path = write_report(args.out, args.dest)
+    path = write_report(args.out, args.dest, args.archive, args.archive_label)
     print(f"report: {path}")
     return 0
 

@@ -152,7 +152,7 @@ def fit_rows(levels: list[dict[str, Any]]) -> list[dict[str, Any]]:
         x = np.array([r[xcol] for r in rows], dtype=float)
         for m in metrics:
             for s in STATS:
-                y = np.array([r[f"{m}_{s}"] for r in rows], dtype=float)
+                y = np.array([r.get(f"{m}_{s}", math.nan) for r in rows], dtype=float)
                 if not np.isfinite(y).any():
                     continue
                 f = power_law(x, y)
@@ -173,6 +173,7 @@ def fit_rows(levels: list[dict[str, Any]]) -> list[dict[str, Any]]:
                         "x_max": f.x_range[1],
                         "y_at_x_min": float(y[np.argmin(x)]),
                         "y_at_x_max": float(y[np.argmax(x)]),
+                        "source": rows[0].get("source", ""),
                     }
                 )
     return out

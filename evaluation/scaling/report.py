@@ -2,7 +2,9 @@
 
 Writes into `<out>` (or `dest`): `levels.csv` (one row per cell, `analysis.level_rows`),
 `fits.csv` (one power law per curve), `env_step.csv` and `env_fits.csv`, `summary.md`
-(the tables in markdown), and `plots/*.png` (`evaluation.scaling.plots`).
+(the tables in markdown), and `plots/*.png` (`evaluation.scaling.plots`). Curves of an
+earlier run can be carried along (`archive`; `evaluation.scaling.archive`): their rows
+say where they came from (`source`; "[label]" after the success count in the tables).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import Any
 
 from evaluation.results_io import atomic_write_text
 from evaluation.scaling.analysis import curves, env_fit_rows, fit_rows, level_rows
+from evaluation.scaling.archive import THIS_RUN, archived_levels, merge
 from evaluation.scaling.envstep import load_levels
 
 
@@ -66,7 +69,9 @@ def _fit_text(fits, axis, variant, scen, metric) -> str:
 
 
 def _success(r) -> str:
-    return f"{r['success']}/{r['episodes']}" + (f" ({r['errors']} err)" if r["errors"] else "")
+    text = f"{r['success']}/{r['episodes']}" + (f" ({r['errors']} err)" if r["errors"] else "")
+    src = r.get("source", THIS_RUN)
+    return text if src == THIS_RUN else f"{text} [{src}]"
 
 
 def _obstacle_section(groups, fits) -> list[str]:
@@ -169,13 +174,24 @@ def _env_section(env, env_fits) -> list[str]:
     return md + _md_table(["backend", "worlds", "scenario", "against", "metric", "exponent"], frows)
 
 
-def write_report(out_dir: str | os.PathLike, dest: str | os.PathLike | None = None) -> Path:
-    """Write the tables and plots of the run in `out_dir` into `dest` (default out_dir)."""
+def write_report(
+    out_dir: str | os.PathLike,
+    dest: str | os.PathLike | None = None,
+    archive: str | os.PathLike | None = None,
+    archive_label: str = "archive",
+) -> Path:
+    """Write the tables and plots of the run in `out_dir` into `dest` (default out_dir).
+
+    archive: an earlier run's `levels.csv`; its curves that this run lacks are added
+    (`evaluation.scaling.archive.merge`), with `source` = `archive_label`.
+    """
     from evaluation.scaling import plots
 
     out = Path(out_dir)
     dest = Path(dest) if dest is not None else out
     levels = level_rows(out)
+    if archive is not None:
+        levels = merge(levels, archived_levels(archive, archive_label))
     fits = fit_rows(levels)
     env = load_levels(out / "env_step")
     env_fits = env_fit_rows(env)

@@ -188,3 +188,36 @@ def _strip_times_text(text: str) -> list[tuple[str, ...]]:
 
 def _strip_times(path: Path) -> list[tuple[str, ...]]:
     return _strip_times_text(path.read_text())
+
+
+def test_archived_curves_are_kept_whole_and_only_where_the_run_has_none(tmp_path):
+    from evaluation.scaling.analysis import fit_rows
+    from evaluation.scaling.archive import THIS_RUN, archived_levels, merge
+
+    path = tmp_path / "levels.csv"
+    path.write_text(
+        "axis,variant,scenario,x,episodes,success,n_obstacles,plan_cpu_p50,gap_threshold_m\n"
+        "obstacles,sh-mpc,Forest,0.05,3,3,5,4.0,\n"
+        "obstacles,sh-mpc,Forest,0.6,3,2,60,8.0,\n"
+        "obstacles,ellipsoid-mpc,Forest,0.05,3,3,5,4.0,\n"
+        "gap,sh-mpc,NarrowGap,4,12,10,,,0.6\n"
+    )
+    old = archived_levels(path, "abc1234")
+    assert old[1]["success"] == 2 and old[1]["plan_cpu_p50"] == 8.0
+    assert math.isnan(old[0]["gap_threshold_m"]) and old[3]["gap_threshold_m"] == 0.6
+    now = [dict(old[2], plan_cpu_p50=5.0, source="")]  # this run re-measured ellipsoid-mpc
+    rows = merge(now, old)
+    assert [(r["variant"], r["x"], r["source"]) for r in rows] == [
+        ("ellipsoid-mpc", 0.05, THIS_RUN),
+        ("sh-mpc", 0.05, "abc1234"),
+        ("sh-mpc", 0.6, "abc1234"),
+        ("sh-mpc", 4.0, "abc1234"),
+    ]
+    fit = next(
+        f for f in fit_rows(rows) if f["variant"] == "sh-mpc" and f["metric"] == "plan_cpu_p50"
+    )
+    assert (
+        fit["exponent"] == pytest.approx(math.log(2) / math.log(12)) and fit["source"] == "abc1234"
+    )
+    with pytest.raises(FileNotFoundError, match="not found"):
+        archived_levels(tmp_path / "missing.csv", "x")
