@@ -97,8 +97,10 @@ class ScalingGrid:
     """The levels of every axis (units: densities per m^2 (Forest) or m^3 (Clutter), rays,
     SH degree, knots, m for gaps, s for the horizon length), the seeds, the planners.
 
-    obstacle_variants: variant texts (`parse_variant`) for the OBSTACLES axis; a new planner
-        (e.g. `sfc-mpc`) is added here once registered. densities: scenario -> levels.
+    obstacle_variants: variant texts (`parse_variant`) for the OBSTACLES axis: every
+        registered MPC planner (`halfspace-mpc` is another name of `ellipsoid-tangent`;
+        `sh-mpc-tracking-truth` reads the env's true obstacles, like the oracle source),
+        each ellipsoid one with both obstacle sources. densities: scenario -> levels.
     sh_planner: the planner of the RAYS, SH_ORDER and GAP axes. horizon_variants: planners of
         the HORIZON axis. closed_loop_scenarios: where RAYS, SH_ORDER and HORIZON fly.
     gap_widths (m), gap_seeds: the GAP axis (NarrowGap, default box width).
@@ -118,6 +120,9 @@ class ScalingGrid:
         "ellipsoid-disjunctive@lidar",
         "ellipsoid-tangent",
         "ellipsoid-tangent@lidar",
+        "sfc-mpc",
+        "sh-mpc-guided",
+        "sh-mpc-tracking",
     )
     densities: tuple[tuple[str, tuple[float, ...]], ...] = (
         ("Forest", (0.05, 0.1, 0.2, 0.3, 0.45, 0.6)),
