@@ -179,6 +179,29 @@ def fit_rows(levels: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def ratio_rows(levels: list[dict[str, Any]], reference: str = "sh-mpc") -> list[dict[str, Any]]:
+    """Obstacle axis: each planner's planning-step CPU p50 / p95 over `reference`'s at the
+    same scenario and level, only where both rows come from the same run (`source`), so
+    the ratio does not carry a change of code or of machine load between runs."""
+    ref = {
+        (r["scenario"], r["x"], r.get("source", "")): r
+        for r in levels
+        if r["axis"] == "obstacles" and r["variant"] == reference
+    }
+    out = []
+    for r in levels:
+        base = ref.get((r["scenario"], r["x"], r.get("source", "")))
+        if r["axis"] != "obstacles" or r["variant"] == reference or base is None:
+            continue
+        row = {"variant": r["variant"], "reference": reference, "scenario": r["scenario"]}
+        row.update({"x": r["x"], "n_obstacles": r["n_obstacles"]})
+        for s in ("p50", "p95"):
+            num, den = r[f"plan_cpu_{s}"], base[f"plan_cpu_{s}"]
+            row[f"plan_cpu_{s}_ratio"] = num / den if den > 0 else math.nan
+        out.append(row)
+    return sorted(out, key=lambda r: (r["scenario"], r["variant"], r["x"]))
+
+
 def env_fit_rows(env: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Power laws of env step time per world (process CPU p50 / p95, and wall p50) against
     obstacle count (per scenario, 1024 rays) and against rays (the ray-count levels), one

@@ -1,7 +1,8 @@
 """Tables and figures of a scaling run: `write_report(out)`.
 
 Writes into `<out>` (or `dest`): `levels.csv` (one row per cell, `analysis.level_rows`),
-`fits.csv` (one power law per curve), `env_step.csv` and `env_fits.csv`, `summary.md`
+`fits.csv` (one power law per curve), `ratios.csv` (each planner's planning step over
+sh-mpc's, same run), `env_step.csv` and `env_fits.csv`, `summary.md`
 (the tables in markdown), and `plots/*.png` (`evaluation.scaling.plots`). Curves of an
 earlier run can be carried along (`archive`; `evaluation.scaling.archive`): their rows
 say where they came from (`source`; "[label]" after the success count in the tables).
@@ -18,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from evaluation.results_io import atomic_write_text
-from evaluation.scaling.analysis import curves, env_fit_rows, fit_rows, level_rows
+from evaluation.scaling.analysis import curves, env_fit_rows, fit_rows, level_rows, ratio_rows
 from evaluation.scaling.archive import THIS_RUN, archived_levels, merge
 from evaluation.scaling.envstep import load_levels
 
@@ -101,6 +102,33 @@ def _obstacle_section(groups, fits) -> list[str]:
     fh = ["scenario", "planner", "b (CPU p50)", "b (CPU p95)", "b (CPU max)", "b (wall p50)"]
     md += _md_table(fh + ["b (wall p95)"], frows)
     return md
+
+
+def _ratio_section(levels) -> list[str]:
+    rows = ratio_rows(levels)
+    if not rows:
+        return []
+    md = ["## Planning step over sh-mpc's, same run", ""]
+    md += ["CPU p50 and p95 of each planner over sh-mpc's at the same level (rows of one run"]
+    md += ["only); one column per obstacle level: p50 ratio / p95 ratio.", ""]
+    out = []
+    for scen in sorted({r["scenario"] for r in rows}):
+        mine = [r for r in rows if r["scenario"] == scen]
+        xs = sorted({r["x"] for r in mine})
+        counts = {r["x"]: r["n_obstacles"] for r in mine}
+        head = ["planner"] + [f"{_fmt(counts[x])} obst." for x in xs]
+        table = []
+        for v in dict.fromkeys(r["variant"] for r in mine):
+            by_x = {r["x"]: r for r in mine if r["variant"] == v}
+            cells = [
+                f"{by_x[x]['plan_cpu_p50_ratio']:.2f} / {by_x[x]['plan_cpu_p95_ratio']:.2f}"
+                if x in by_x
+                else ""
+                for x in xs
+            ]
+            table.append([v] + cells)
+        out += [f"{scen}:", ""] + _md_table(head, table)
+    return md + out
 
 
 def _axis_section(groups, fits, axis, title, metrics) -> list[str]:
@@ -200,11 +228,13 @@ def write_report(
     atomic_write_text(dest / "fits.csv", _csv(fits))
     atomic_write_text(dest / "env_step.csv", _csv([_flat(r) for r in env]))
     atomic_write_text(dest / "env_fits.csv", _csv(env_fits))
+    atomic_write_text(dest / "ratios.csv", _csv(ratio_rows(levels)))
     figs = plots.plot_obstacles(groups, dest / "plots") + plots.plot_axes(groups, dest / "plots")
     env_png = plots.plot_env(env, dest / "plots")
     figs += [env_png] if env_png else []
     md = ["# Scaling benchmark", "", f"Machine: {_cpu_model()}, {os.cpu_count()} CPUs.", ""]
     md += _obstacle_section(groups, fits)
+    md += _ratio_section(levels)
     md += _axis_section(
         groups,
         fits,

@@ -224,3 +224,22 @@ def test_archived_curves_are_kept_whole_and_only_where_the_run_has_none(tmp_path
     )
     with pytest.raises(FileNotFoundError, match="not found"):
         archived_levels(tmp_path / "missing.csv", "x")
+
+
+def test_ratios_to_sh_mpc_pair_rows_of_the_same_run_and_level_only():
+    from evaluation.scaling.analysis import ratio_rows
+
+    def row(variant, x, p50, source="this run"):
+        return {"axis": "obstacles", "variant": variant, "scenario": "Forest", "x": x,
+                "n_obstacles": 100 * x, "plan_cpu_p50": p50, "plan_cpu_p95": 2 * p50,
+                "source": source}  # fmt: skip
+
+    levels = [row("sh-mpc", 0.1, 4.0), row("sh-mpc", 0.6, 5.0), row("ellipsoid-mpc", 0.1, 6.0)]
+    levels += [row("ellipsoid-mpc", 0.6, 15.0), row("sfc-mpc", 0.6, 9.0, source="older run")]
+    rows = ratio_rows(levels)
+    assert [(r["variant"], r["x"]) for r in rows] == [
+        ("ellipsoid-mpc", 0.1),
+        ("ellipsoid-mpc", 0.6),
+    ]
+    assert [r["plan_cpu_p50_ratio"] for r in rows] == pytest.approx([1.5, 3.0])
+    assert [r["plan_cpu_p95_ratio"] for r in rows] == pytest.approx([1.5, 3.0])
