@@ -30,6 +30,12 @@ def _color_map(names: list[str]) -> dict[str, Any]:
     return {n: cmap(base.index(n.split("@")[0]) % 10) for n in names}
 
 
+def _tag(rows: list[dict[str, Any]]) -> str:
+    """ " [label]" for a curve carried from an earlier run (`evaluation.scaling.archive`)."""
+    src = rows[0].get("source", "this run") if rows else "this run"
+    return "" if src in ("this run", "") else f" [{src}]"
+
+
 def _style(name: str) -> str:
     return "--" if name.endswith("@lidar") else "-"
 
@@ -102,7 +108,7 @@ def plot_obstacles(curves: dict, out: Path) -> list[Path]:
                 for v, rows in groups.items():
                     x = [r["n_obstacles"] for r in rows]
                     y = [r[f"{metric}_{stat}"] for r in rows]
-                    _loglog(ax, x, y, v, colors[v], _style(v))
+                    _loglog(ax, x, y, v + _tag(rows), colors[v], _style(v))
                 ylabel = f"planning step (ms, {clock})"
                 _finish(ax, "obstacles in the scenario", ylabel, f"{scen}: {clock} {stat}")
         _success(axes[0, 3], groups, colors.get, "n_obstacles", "obstacles in the scenario")
@@ -133,7 +139,7 @@ def _axis_figure(curves, axis: str, metrics, xlabel: str, out: Path, gap_rows=No
             x = [r["x"] for r in rows]
             for stat, ls, mk in (("p50", "-", "o"), ("p95", ":", "^")):
                 y = [r[f"{metric}_{stat}"] for r in rows]
-                _loglog(ax, x, y, f"{name} {stat}", colors[name], ls, mk)
+                _loglog(ax, x, y, f"{name}{_tag(rows)} {stat}", colors[name], ls, mk)
         _finish(ax, xlabel, "ms", title)
     ax_s = axes[len(metrics)]
     _success(ax_s, {f"{v} / {s}": r for (v, s), r in groups.items()}, colors.get, "x", xlabel)
