@@ -104,6 +104,57 @@ def _obstacle_section(groups, fits) -> list[str]:
     return md
 
 
+def _fit(fits, axis, variant, scen, metric):
+    return next(
+        (
+            f
+            for f in fits
+            if (f["axis"], f["variant"], f["scenario"], f["metric"])
+            == (axis, variant, scen, metric)
+        ),
+        None,
+    )
+
+
+def _pm(f) -> str:
+    if f is None or not math.isfinite(f["exponent"]):
+        return "n/a"
+    if not math.isfinite(f["stderr"]):
+        return f"{f['exponent']:.2f}"
+    return f"{f['exponent']:.2f} ± {f['stderr']:.2f}"
+
+
+def _claim_section(groups, fits) -> list[str]:
+    """One line per obstacle curve: the sparsest and densest level and the exponents."""
+    rows = []
+    for (axis, v, s), lv in sorted(groups.items(), key=lambda kv: (kv[0][2], kv[0][1])):
+        if axis != "obstacles" or not lv:
+            continue
+        a, b = lv[0], lv[-1]
+        f50 = _fit(fits, axis, v, s, "plan_cpu_p50")
+        f95 = _fit(fits, axis, v, s, "plan_cpu_p95")
+        span = b["n_obstacles"] / a["n_obstacles"] if a["n_obstacles"] > 0 else math.nan
+        grow = span ** f50["exponent"] if f50 is not None else math.nan
+        ok = sum(r["success"] for r in lv)
+        n = sum(r["episodes"] for r in lv)
+        src = lv[0].get("source", THIS_RUN)
+        rows.append(
+            [s, v + ("" if src == THIS_RUN else f" [{src}]"), f"{_fmt(a['n_obstacles'])} → "
+             f"{_fmt(b['n_obstacles'])} ({len(lv)} levels)",
+             f"{a['plan_cpu_p50']:.1f} → {b['plan_cpu_p50']:.1f}",
+             f"{a['plan_cpu_p95']:.1f} → {b['plan_cpu_p95']:.1f}",
+             f"{a['plan_cpu_max']:.0f} → {b['plan_cpu_max']:.0f}",
+             _pm(f50), _pm(f95), f"×{grow:.2f}" if math.isfinite(grow) else "n/a", f"{ok}/{n}"]
+        )  # fmt: skip
+    if not rows:
+        return []
+    md = ["## The paper's claim: obstacle count against planning step (CPU)", ""]
+    md += ["Sparsest → densest level; b: exponent of ms ∝ count^b (± s.e.); growth: the fitted"]
+    md += ["p50 factor over the range of counts, (max / min count)^b.", ""]
+    head = ["scenario", "planner", "obstacles", "p50 ms", "p95 ms", "max ms", "b (p50)"]
+    return md + _md_table(head + ["b (p95)", "growth (p50)", "success"], rows)
+
+
 def _ratio_section(levels) -> list[str]:
     rows = ratio_rows(levels)
     if not rows:
@@ -233,8 +284,9 @@ def write_report(
     env_png = plots.plot_env(env, dest / "plots")
     figs += [env_png] if env_png else []
     md = ["# Scaling benchmark", "", f"Machine: {_cpu_model()}, {os.cpu_count()} CPUs.", ""]
-    md += _obstacle_section(groups, fits)
+    md += _claim_section(groups, fits)
     md += _ratio_section(levels)
+    md += _obstacle_section(groups, fits)
     md += _axis_section(
         groups,
         fits,

@@ -175,6 +175,13 @@ def test_tiny_grid_runs_end_to_end_resumes_and_reports(tmp_path, capsys):
         (b, x) for b in ("pybullet", "batched") for x in ("n_obstacles", "n_rays")
     }
     summary = (out / "summary.md").read_text()
+    assert "## The paper's claim" in summary and "over sh-mpc's, same run" in summary
+    ratios = _read_csv(out / "ratios.csv")
+    assert [(r["variant"], float(r["x"])) for r in ratios] == [
+        ("ellipsoid-mpc@lidar", 0.05),
+        ("ellipsoid-mpc@lidar", 0.2),
+    ]
+    assert all(float(r["plan_cpu_p50_ratio"]) > 0 for r in ratios)
     for name in ("obstacles_forest", "rays", "sh_order", "horizon", "env_step"):
         png = out / "plots" / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
