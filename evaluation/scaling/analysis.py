@@ -9,7 +9,8 @@ per-step time series pooled over the cell's episodes:
 | plan | plan_ms | wall clock of `predict` (the harness's planning time) |
 | plan_cpu | extra_cpu_total_ms | the planner thread's CPU time for the step |
 | solve, solve_cpu | stage_solve_ms, extra_cpu_solve_ms | the MPC solve, wall and CPU |
-| fit_cpu | extra_cpu_fit_ms | the constraint parameters (SH: erosion + fit), CPU |
+| fit_cpu | extra_cpu_fit_ms | the constraint parameters stage, CPU |
+| preprocess_cpu | extra_cpu_preprocess_ms | perception (scan, erosion, SH fit, ellipsoids), CPU |
 | erosion, erosion_cpu | extra_sh_erosion_ms, extra_sh_erosion_cpu_ms | SH: erosion |
 | sh_fit, sh_fit_cpu | extra_sh_fit_ms, extra_sh_fit_cpu_ms | SH: constrained LSQ fit |
 
@@ -45,6 +46,7 @@ SERIES = {
     "solve": ("stage_solve_ms",),
     "solve_cpu": ("extra_cpu_solve_ms", "cpu_stage_solve_ms"),
     "fit_cpu": ("extra_cpu_fit_ms", "cpu_stage_fit_ms"),
+    "preprocess_cpu": ("extra_cpu_preprocess_ms",),
     "erosion": ("extra_sh_erosion_ms", "info_sh_erosion_ms"),
     "erosion_cpu": ("extra_sh_erosion_cpu_ms", "info_sh_erosion_cpu_ms"),
     "sh_fit": ("extra_sh_fit_ms", "info_sh_fit_ms"),
@@ -53,7 +55,7 @@ SERIES = {
 STATS = ("p50", "p95", "max")
 # axis -> (x column, metrics to fit); one curve per (axis, variant, scenario, metric, stat)
 CURVES = {
-    "obstacles": ("n_obstacles", ("plan_cpu", "plan")),
+    "obstacles": ("n_obstacles", ("plan_cpu", "plan", "preprocess_cpu", "solve_cpu")),
     "rays": ("x", ("erosion_cpu", "sh_fit_cpu", "plan_cpu", "erosion", "sh_fit", "plan")),
     "sh_order": ("x", ("erosion_cpu", "sh_fit_cpu", "solve_cpu", "plan_cpu", "plan")),
     "horizon": ("x", ("solve_cpu", "plan_cpu", "solve", "plan")),
