@@ -9,7 +9,8 @@ per-step time series pooled over the cell's episodes:
 | plan | plan_ms | wall clock of `predict` (the harness's planning time) |
 | plan_cpu | extra_cpu_total_ms | the planner thread's CPU time for the step |
 | solve, solve_cpu | stage_solve_ms, extra_cpu_solve_ms | the MPC solve, wall and CPU |
-| fit_cpu | extra_cpu_fit_ms | the constraint parameters (SH: erosion + fit), CPU |
+| fit_cpu | extra_cpu_fit_ms | the constraint parameters stage, CPU |
+| preprocess_cpu | extra_cpu_preprocess_ms | perception (scan, erosion, SH fit, ellipsoids), CPU |
 | erosion, erosion_cpu | extra_sh_erosion_ms, extra_sh_erosion_cpu_ms | SH: erosion |
 | sh_fit, sh_fit_cpu | extra_sh_fit_ms, extra_sh_fit_cpu_ms | SH: constrained LSQ fit |
 
@@ -45,6 +46,7 @@ SERIES = {
     "solve": ("stage_solve_ms",),
     "solve_cpu": ("extra_cpu_solve_ms", "cpu_stage_solve_ms"),
     "fit_cpu": ("extra_cpu_fit_ms", "cpu_stage_fit_ms"),
+    "preprocess_cpu": ("extra_cpu_preprocess_ms",),
     "erosion": ("extra_sh_erosion_ms", "info_sh_erosion_ms"),
     "erosion_cpu": ("extra_sh_erosion_cpu_ms", "info_sh_erosion_cpu_ms"),
     "sh_fit": ("extra_sh_fit_ms", "info_sh_fit_ms"),
@@ -53,7 +55,7 @@ SERIES = {
 STATS = ("p50", "p95", "max")
 # axis -> (x column, metrics to fit); one curve per (axis, variant, scenario, metric, stat)
 CURVES = {
-    "obstacles": ("n_obstacles", ("plan_cpu", "plan")),
+    "obstacles": ("n_obstacles", ("plan_cpu", "plan", "preprocess_cpu", "solve_cpu")),
     "rays": ("x", ("erosion_cpu", "sh_fit_cpu", "plan_cpu", "erosion", "sh_fit", "plan")),
     "sh_order": ("x", ("erosion_cpu", "sh_fit_cpu", "solve_cpu", "plan_cpu", "plan")),
     "horizon": ("x", ("solve_cpu", "plan_cpu", "solve", "plan")),
@@ -152,7 +154,7 @@ def fit_rows(levels: list[dict[str, Any]]) -> list[dict[str, Any]]:
         x = np.array([r[xcol] for r in rows], dtype=float)
         for m in metrics:
             for s in STATS:
-                y = np.array([r[f"{m}_{s}"] for r in rows], dtype=float)
+                y = np.array([r.get(f"{m}_{s}", math.nan) for r in rows], dtype=float)
                 if not np.isfinite(y).any():
                     continue
                 f = power_law(x, y)
@@ -173,37 +175,71 @@ def fit_rows(levels: list[dict[str, Any]]) -> list[dict[str, Any]]:
                         "x_max": f.x_range[1],
                         "y_at_x_min": float(y[np.argmin(x)]),
                         "y_at_x_max": float(y[np.argmax(x)]),
+                        "source": rows[0].get("source", ""),
                     }
                 )
     return out
 
 
-def env_fit_rows(env: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Power laws of env step time (process CPU, and wall p50) against obstacle count (per
-    scenario, 1024 rays) and against rays (the ray-count levels)."""
+def ratio_rows(levels: list[dict[str, Any]], reference: str = "sh-mpc") -> list[dict[str, Any]]:
+    """Obstacle axis: each planner's planning-step CPU p50 / p95 over `reference`'s at the
+    same scenario and level, only where both rows come from the same run (`source`), so
+    the ratio does not carry a change of code or of machine load between runs."""
+    ref = {
+        (r["scenario"], r["x"], r.get("source", "")): r
+        for r in levels
+        if r["axis"] == "obstacles" and r["variant"] == reference
+    }
     out = []
-    groups: dict[tuple[str, str], list[dict[str, Any]]] = defaultdict(list)
+    for r in levels:
+        base = ref.get((r["scenario"], r["x"], r.get("source", "")))
+        if r["axis"] != "obstacles" or r["variant"] == reference or base is None:
+            continue
+        row = {"variant": r["variant"], "reference": reference, "scenario": r["scenario"]}
+        row.update({"x": r["x"], "n_obstacles": r["n_obstacles"]})
+        for s in ("p50", "p95"):
+            num, den = r[f"plan_cpu_{s}"], base[f"plan_cpu_{s}"]
+            row[f"plan_cpu_{s}_ratio"] = num / den if den > 0 else math.nan
+        out.append(row)
+    return sorted(out, key=lambda r: (r["scenario"], r["variant"], r["x"]))
+
+
+def env_fit_rows(env: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Power laws of env step time per world (process CPU p50 / p95, and wall p50) against
+    obstacle count (per scenario, 1024 rays) and against rays (the ray-count levels), one
+    set per (backend, worlds per call)."""
+    out = []
+    groups: dict[tuple[str, int, str, str], list[dict[str, Any]]] = defaultdict(list)
     for r in env:
-        if r["density"] is not None:
-            groups[(r["scenario"], "n_obstacles")].append(r)
-        else:
-            groups[(r["scenario"], "n_rays")].append(r)
-    for (scen, xcol), rows in sorted(groups.items()):
+        xcol = "n_obstacles" if r["density"] is not None else "n_rays"
+        groups[(r.get("backend", "pybullet"), int(r.get("worlds", 1)), r["scenario"], xcol)].append(
+            r
+        )
+    for (backend, worlds, scen, xcol), rows in sorted(groups.items()):
         if xcol == "n_obstacles":
             rows = [r for r in rows if r["n_rays"] == 1024]
         x = [r[xcol] for r in rows]
         for clock, s in (("cpu", "p50"), ("cpu", "p95"), ("wall", "p50")):
-            f = power_law(x, [r[f"step_{clock}_ms"][s] for r in rows])
+            key = (
+                f"world_step_{clock}_ms"
+                if f"world_step_{clock}_ms" in rows[0]
+                else f"step_{clock}_ms"
+            )
+            f = power_law(x, [r[key][s] for r in rows])
             out.append(
                 {
+                    "backend": backend,
+                    "worlds": worlds,
                     "scenario": scen,
                     "x": xcol,
-                    "metric": f"step_{clock}_{s}",
+                    "metric": f"world_step_{clock}_{s}",
                     "exponent": f.exponent,
                     "stderr": f.stderr,
                     "ci95_low": f.ci95[0],
                     "ci95_high": f.ci95[1],
                     "points": f.n,
+                    "y_at_x_min": float(rows[int(np.argmin(x))][key][s]),
+                    "y_at_x_max": float(rows[int(np.argmax(x))][key][s]),
                 }
             )
     return out

@@ -5,7 +5,8 @@
 - `rays.png`, `sh_order.png`, `horizon.png`: the SH erosion / fit, solve and planning
   times against rays, SH degree L and horizon knots, and closed-loop success; `sh_order.png`
   also has the smallest passable NarrowGap gap against L.
-- `env_step.png`: env step time against obstacle count and rays.
+- `env_step.png`: env step time per world against obstacle count and rays, PyBullet and
+  batched env.
 """
 
 from __future__ import annotations
@@ -27,6 +28,12 @@ def _color_map(names: list[str]) -> dict[str, Any]:
     base = list(dict.fromkeys(n.split("@")[0] for n in names))
     cmap = plt.get_cmap("tab10")
     return {n: cmap(base.index(n.split("@")[0]) % 10) for n in names}
+
+
+def _tag(rows: list[dict[str, Any]]) -> str:
+    """ " [label]" for a curve carried from an earlier run (`evaluation.scaling.archive`)."""
+    src = rows[0].get("source", "this run") if rows else "this run"
+    return "" if src in ("this run", "") else f" [{src}]"
 
 
 def _style(name: str) -> str:
@@ -101,7 +108,7 @@ def plot_obstacles(curves: dict, out: Path) -> list[Path]:
                 for v, rows in groups.items():
                     x = [r["n_obstacles"] for r in rows]
                     y = [r[f"{metric}_{stat}"] for r in rows]
-                    _loglog(ax, x, y, v, colors[v], _style(v))
+                    _loglog(ax, x, y, v + _tag(rows), colors[v], _style(v))
                 ylabel = f"planning step (ms, {clock})"
                 _finish(ax, "obstacles in the scenario", ylabel, f"{scen}: {clock} {stat}")
         _success(axes[0, 3], groups, colors.get, "n_obstacles", "obstacles in the scenario")
@@ -132,7 +139,7 @@ def _axis_figure(curves, axis: str, metrics, xlabel: str, out: Path, gap_rows=No
             x = [r["x"] for r in rows]
             for stat, ls, mk in (("p50", "-", "o"), ("p95", ":", "^")):
                 y = [r[f"{metric}_{stat}"] for r in rows]
-                _loglog(ax, x, y, f"{name} {stat}", colors[name], ls, mk)
+                _loglog(ax, x, y, f"{name}{_tag(rows)} {stat}", colors[name], ls, mk)
         _finish(ax, xlabel, "ms", title)
     ax_s = axes[len(metrics)]
     _success(ax_s, {f"{v} / {s}": r for (v, s), r in groups.items()}, colors.get, "x", xlabel)
@@ -187,31 +194,41 @@ def plot_axes(curves: dict, out: Path) -> list[Path]:
 
 
 def plot_env(env: list[dict[str, Any]], out: Path) -> Path | None:
+    """Per-world env step CPU p50 against obstacles and rays, a line per backend, worlds
+    per call and scenario (scenarios by line style)."""
     if not env:
         return None
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.4))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
+    backends = sorted({(r.get("backend", "pybullet"), int(r.get("worlds", 1))) for r in env})
+    names = [f"{b} x{w}" if b != "pybullet" else b for b, w in backends]
+    colors = _color_map(names)
     scen = sorted({r["scenario"] for r in env})
-    colors = _color_map(scen)
-    for s in scen:
-        dens = sorted(
-            (r for r in env if r["scenario"] == s and r["density"] is not None),
-            key=lambda r: r["n_obstacles"],
-        )
-        rays = sorted(
-            (r for r in env if r["scenario"] == s and r["density"] is None),
-            key=lambda r: r["n_rays"],
-        )
-        for rows, ax, xcol in ((dens, axes[0], "n_obstacles"), (rays, axes[1], "n_rays")):
-            for stat, ls in (("p50", "-"), ("p95", ":")):
+    styles = dict(zip(scen, ("-", "--", ":", "-."), strict=False))
+    for (b, w), name in zip(backends, names, strict=True):
+        mine = [r for r in env if (r.get("backend", "pybullet"), int(r.get("worlds", 1))) == (b, w)]
+        for s in scen:
+            dens = sorted(
+                (r for r in mine if r["scenario"] == s and r["density"] is not None),
+                key=lambda r: r["n_obstacles"],
+            )
+            rays = sorted(
+                (r for r in mine if r["scenario"] == s and r["density"] is None),
+                key=lambda r: r["n_rays"],
+            )
+            for rows, ax, xcol in ((dens, axes[0], "n_obstacles"), (rays, axes[1], "n_rays")):
                 x = [r[xcol] for r in rows]
-                y = [r["step_cpu_ms"][stat] for r in rows]
-                _loglog(ax, x, y, f"{s} {stat}", colors[s], ls)
-    _finish(axes[0], "obstacles in the scenario", "env step (ms, process CPU)", "1024 rays")
-    _finish(axes[1], "lidar rays", "env step (ms, process CPU)", "default density")
+                y = [r["world_step_cpu_ms"]["p50"] for r in rows]
+                _loglog(ax, x, y, f"{name} {s}", colors[name], styles.get(s, "-"))
+    ylabel = "env step per world (ms, process CPU, p50)"
+    _finish(axes[0], "obstacles in the scenario", ylabel, "1024 rays")
+    _finish(axes[1], "lidar rays", ylabel, "default density")
     rays = sorted({r["n_rays"] for r in env if r["density"] is None})
     if rays:  # the ray counts themselves as ticks
         axes[1].set_xticks(rays)
         axes[1].xaxis.set_major_formatter(_PLAIN)
         axes[1].xaxis.set_minor_locator(NullLocator())
-    fig.suptitle("PyBullet env step (24 physics steps + 1 lidar scan)")
+    fig.suptitle(
+        "Env step per world (24 physics steps + 1 lidar scan): PyBullet env, batched env "
+        "(x worlds per call)"
+    )
     return _save(fig, out / "env_step.png")

@@ -23,6 +23,7 @@ from evaluation.scaling.grid import (
     ScalingGrid,
     cells,
     parse_axes,
+    parse_env_backends,
     parse_variant,
 )
 
@@ -72,6 +73,13 @@ def test_variants_and_axes_are_validated_with_the_valid_names():
         ScalingGrid(rays=(256, 256))
     with pytest.raises(ScalingError, match="not registered"):
         ScalingGrid(obstacle_variants=("sh-mpc", "nope"))
+    assert parse_env_backends("pybullet,batched:64") == (("pybullet", 1), ("batched", 64))
+    with pytest.raises(ScalingError, match="one of pybullet, batched"):
+        parse_env_backends("pybullet,isaac:8")
+    with pytest.raises(ScalingError, match="worlds must be 1 for the pybullet"):
+        ScalingGrid(env_backends=(("pybullet", 4),))
+    with pytest.raises(ScalingError, match="backend or backend:worlds"):
+        parse_env_backends("batched:many")
 
 
 def test_default_grid_covers_the_issue_ranges():
@@ -84,9 +92,13 @@ def test_default_grid_covers_the_issue_ranges():
     # every MPC planner, each ellipsoid one with both obstacle sources
     for name in ("ellipsoid-mpc", "ellipsoid-disjunctive", "ellipsoid-tangent"):
         assert {name, f"{name}@lidar"} <= set(g.obstacle_variants)
+    assert {"sh-mpc", "sh-mpc-moving", "sh-mpc-guided", "sh-mpc-tracking", "sfc-mpc"} <= set(
+        g.obstacle_variants
+    )
     cs = cells(g, (Axis.OBSTACLES,))
     assert len(cs) == len(g.obstacle_variants) * sum(len(v) for _, v in g.densities)
     assert len({c.directory for c in cells(g)}) == len(cells(g))  # one directory per cell
+    assert {b for b, _ in g.env_backends} == {"pybullet", "batched"}  # both env families
     horizon = cells(g, (Axis.HORIZON,))
     assert {c.episodes[0].config.planner_config["mpc.horizon"] for c in horizon} == {g.horizon_s}
 
@@ -150,9 +162,26 @@ def test_tiny_grid_runs_end_to_end_resumes_and_reports(tmp_path, capsys):
     p50 = [f for f in fits if f["metric"] == "plan_p50" and f["axis"] == "obstacles"]
     assert len(p50) == 2 and all(math.isfinite(float(f["exponent"])) for f in p50)
     env = _read_csv(out / "env_step.csv")
-    assert sorted(int(r["n_obstacles"]) for r in env if r["density"] != "") == [5, 20]
-    assert sorted(int(r["n_rays"]) for r in env if r["density"] == "") == [256, 512]
+    for backend, worlds in (("pybullet", "1"), ("batched", "4")):  # both env families
+        mine = [r for r in env if (r["backend"], r["worlds"]) == (backend, worlds)]
+        assert sorted(float(r["n_obstacles"]) for r in mine if r["density"] != "") == [5, 20]
+        assert sorted(int(r["n_rays"]) for r in mine if r["density"] == "") == [256, 512]
+        for r in mine:
+            assert int(r["steps"]) == 5 and float(r["step_cpu_ms_p50"]) > 0
+            per_world = float(r["step_wall_ms_max"]) / int(worlds)
+            assert float(r["world_step_wall_ms_max"]) == pytest.approx(per_world, rel=1e-3)
+    env_fits = _read_csv(out / "env_fits.csv")
+    assert {(f["backend"], f["x"]) for f in env_fits} == {
+        (b, x) for b in ("pybullet", "batched") for x in ("n_obstacles", "n_rays")
+    }
     summary = (out / "summary.md").read_text()
+    assert "## The paper's claim" in summary and "over sh-mpc's, same run" in summary
+    ratios = _read_csv(out / "ratios.csv")
+    assert [(r["variant"], float(r["x"])) for r in ratios] == [
+        ("ellipsoid-mpc@lidar", 0.05),
+        ("ellipsoid-mpc@lidar", 0.2),
+    ]
+    assert all(float(r["plan_cpu_p50_ratio"]) > 0 for r in ratios)
     for name in ("obstacles_forest", "rays", "sh_order", "horizon", "env_step"):
         png = out / "plots" / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
@@ -169,3 +198,55 @@ def _strip_times_text(text: str) -> list[tuple[str, ...]]:
 
 def _strip_times(path: Path) -> list[tuple[str, ...]]:
     return _strip_times_text(path.read_text())
+
+
+def test_archived_curves_are_kept_whole_and_only_where_the_run_has_none(tmp_path):
+    from evaluation.scaling.analysis import fit_rows
+    from evaluation.scaling.archive import THIS_RUN, archived_levels, merge
+
+    path = tmp_path / "levels.csv"
+    path.write_text(
+        "axis,variant,scenario,x,episodes,success,n_obstacles,plan_cpu_p50,gap_threshold_m\n"
+        "obstacles,sh-mpc,Forest,0.05,3,3,5,4.0,\n"
+        "obstacles,sh-mpc,Forest,0.6,3,2,60,8.0,\n"
+        "obstacles,ellipsoid-mpc,Forest,0.05,3,3,5,4.0,\n"
+        "gap,sh-mpc,NarrowGap,4,12,10,,,0.6\n"
+    )
+    old = archived_levels(path, "abc1234")
+    assert old[1]["success"] == 2 and old[1]["plan_cpu_p50"] == 8.0
+    assert math.isnan(old[0]["gap_threshold_m"]) and old[3]["gap_threshold_m"] == 0.6
+    now = [dict(old[2], plan_cpu_p50=5.0, source="")]  # this run re-measured ellipsoid-mpc
+    rows = merge(now, old)
+    assert [(r["variant"], r["x"], r["source"]) for r in rows] == [
+        ("ellipsoid-mpc", 0.05, THIS_RUN),
+        ("sh-mpc", 0.05, "abc1234"),
+        ("sh-mpc", 0.6, "abc1234"),
+        ("sh-mpc", 4.0, "abc1234"),
+    ]
+    fit = next(
+        f for f in fit_rows(rows) if f["variant"] == "sh-mpc" and f["metric"] == "plan_cpu_p50"
+    )
+    assert (
+        fit["exponent"] == pytest.approx(math.log(2) / math.log(12)) and fit["source"] == "abc1234"
+    )
+    with pytest.raises(FileNotFoundError, match="not found"):
+        archived_levels(tmp_path / "missing.csv", "x")
+
+
+def test_ratios_to_sh_mpc_pair_rows_of_the_same_run_and_level_only():
+    from evaluation.scaling.analysis import ratio_rows
+
+    def row(variant, x, p50, source="this run"):
+        return {"axis": "obstacles", "variant": variant, "scenario": "Forest", "x": x,
+                "n_obstacles": 100 * x, "plan_cpu_p50": p50, "plan_cpu_p95": 2 * p50,
+                "source": source}  # fmt: skip
+
+    levels = [row("sh-mpc", 0.1, 4.0), row("sh-mpc", 0.6, 5.0), row("ellipsoid-mpc", 0.1, 6.0)]
+    levels += [row("ellipsoid-mpc", 0.6, 15.0), row("sfc-mpc", 0.6, 9.0, source="older run")]
+    rows = ratio_rows(levels)
+    assert [(r["variant"], r["x"]) for r in rows] == [
+        ("ellipsoid-mpc", 0.1),
+        ("ellipsoid-mpc", 0.6),
+    ]
+    assert [r["plan_cpu_p50_ratio"] for r in rows] == pytest.approx([1.5, 3.0])
+    assert [r["plan_cpu_p95_ratio"] for r in rows] == pytest.approx([1.5, 3.0])
