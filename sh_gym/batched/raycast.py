@@ -126,7 +126,8 @@ def ray_bins(dirs: np.ndarray, bands: int = 16, sectors: int = 32):
     return start, rays
 
 
-_SECTORS = 64  # world-azimuth sectors for vertical cylinders and capsules
+_SECTORS = 128  # world-azimuth sectors for vertical cylinders and capsules
+_MARGIN = 1e-9  # m: slack on the lower bounds, so the early exit never drops a nearer hit
 
 
 @njit(cache=True, inline="always")
@@ -139,12 +140,15 @@ def _diamond(x, y):
 
 @njit(cache=True)
 def _sort_by_azimuth(wd, sec, sec_start, sec_rays):
-    """Counting sort of the non-vertical world rays into `_SECTORS` azimuth sectors."""
-    nr = wd.shape[1]
+    """Counting sort of the non-vertical world rays into `_SECTORS` azimuth sectors.
+
+    `sec` (n_rays + _SECTORS,) is scratch; rays of sector k: sec_rays[sec_start[k]:sec_start[k+1]].
+    """
+    nr = wd.shape[0]
     sec_start[:] = 0
     for j in range(nr):
-        if wd[3, j] > 0.0:
-            k = min(int(_diamond(wd[0, j], wd[1, j]) * (_SECTORS / 4.0)), _SECTORS - 1)
+        if wd[j, 3] > 0.0:
+            k = min(int(_diamond(wd[j, 0], wd[j, 1]) * (_SECTORS / 4.0)), _SECTORS - 1)
         else:
             k = -1  # vertical: no heading (never meets a vertical cylinder from outside)
         sec[j] = k
@@ -152,12 +156,12 @@ def _sort_by_azimuth(wd, sec, sec_start, sec_rays):
             sec_start[k + 1] += 1
     for k in range(_SECTORS):
         sec_start[k + 1] += sec_start[k]
-    fill = sec_start[:-1].copy()
+        sec[nr + k] = sec_start[k]  # fill pointers
     for j in range(nr):
         k = sec[j]
         if k >= 0:
-            sec_rays[fill[k]] = j
-            fill[k] += 1
+            sec_rays[sec[nr + k]] = j
+            sec[nr + k] += 1
 
 
 @njit(cache=True, inline="always")
@@ -166,12 +170,17 @@ def _sector_of(angle):
     return min(int(_diamond(math.cos(a), math.sin(a)) * (_SECTORS / 4.0)), _SECTORS - 1)
 
 
-@njit(cache=True)
-def _test_ray(j, wd, inside, ux, uy, uz, cos_half, wcos, hx, hy, kind, rot, size, lx, ly, lz, out):
-    dx, dy, dz = wd[0, j], wd[1, j], wd[2, j]
+@njit(cache=True, inline="always")
+def _test_ray(j, wd, t_lo, inside, ux, uy, uz, cos_half, wcos, hx, hy, kind, rot, size,
+              lx, ly, lz, out):  # fmt: skip
+    """Lower out[j] to ray j's entry into one obstacle, after the cheap rejections: a hit
+    nearer than the obstacle can be (t_lo), outside its bounding cone, outside its wedge."""
+    if out[j] < t_lo:
+        return
+    dx, dy, dz = wd[j, 0], wd[j, 1], wd[j, 2]
     if not inside and ux * dx + uy * dy + uz * dz < cos_half:
         return
-    if wcos > -2.0 and wd[3, j] > 0.0 and (hx * dx + hy * dy) * wd[3, j] < wcos:
+    if wcos > -2.0 and wd[j, 3] > 0.0 and (hx * dx + hy * dy) * wd[j, 3] < wcos:
         return
     ldx = rot[0] * dx + rot[3] * dy + rot[6] * dz
     ldy = rot[1] * dx + rot[4] * dy + rot[7] * dz
@@ -181,35 +190,66 @@ def _test_ray(j, wd, inside, ux, uy, uz, cos_half, wcos, hx, hy, kind, rot, size
         out[j] = t
 
 
+@njit(cache=True, inline="always")
+def scratch(n_rays, capacity):
+    """(wd (n_rays, 4), sec, sec_start, sec_rays, lo, order): work arrays of `cast_world`."""
+    return (
+        np.empty((n_rays, 4)),
+        np.empty(n_rays + _SECTORS, np.int64),
+        np.empty(_SECTORS + 1, np.int64),
+        np.empty(n_rays, np.int64),
+        np.empty(capacity),
+        np.empty(capacity, np.int64),
+    )
+
+
 @njit(cache=True)
-def _cast_one(o, R, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot, osz, obr,
-              out, wd):  # fmt: skip
+def cast_world(o, R, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot, osz, obr,
+               out, work):  # fmt: skip
+    """One world's ray distances (m) into out (n_rays,); see the module doc.
+
+    `R` (9,) row-major body->world rotation; `work` = `scratch(n_rays, capacity)`.
+    """
+    wd, sec, sec_start, sec_rays, lo, order = work
     nr = dirs.shape[0]
-    sec = np.empty(nr, np.int64)
-    sec_start = np.empty(_SECTORS + 1, np.int64)
-    sec_rays = np.empty(nr, np.int64)
     n_bins = bin_start.shape[0] - 1
     bands = 16
     sectors = n_bins // bands
     for j in range(nr):  # world-frame ray directions, and 1 / their horizontal length
         bx, by, bz = dirs[j, 0], dirs[j, 1], dirs[j, 2]
-        wd[0, j] = R[0] * bx + R[1] * by + R[2] * bz
-        wd[1, j] = R[3] * bx + R[4] * by + R[5] * bz
-        wd[2, j] = R[6] * bx + R[7] * by + R[8] * bz
-        hn = math.sqrt(wd[0, j] * wd[0, j] + wd[1, j] * wd[1, j])
-        wd[3, j] = 1.0 / hn if hn > 0.0 else 0.0
+        wx = R[0] * bx + R[1] * by + R[2] * bz
+        wy = R[3] * bx + R[4] * by + R[5] * bz
+        wz = R[6] * bx + R[7] * by + R[8] * bz
+        wd[j, 0], wd[j, 1], wd[j, 2] = wx, wy, wz
+        hn = math.sqrt(wx * wx + wy * wy)
+        wd[j, 3] = 1.0 / hn if hn > 0.0 else 0.0
+        out[j] = o[2] / -wz if wz < 0.0 else np.inf
     if o[2] <= 0.0:
         out[:] = 0.0
         return
-    for j in range(nr):
-        out[j] = o[2] / -wd[2, j] if wd[2, j] < 0.0 else np.inf
-    sorted_az = False
+    # obstacles in range, nearest possible hit first, so later ones are mostly skipped
+    nc = 0
     for m in range(n_obs):
+        rx, ry, rz = oc[m, 0] - o[0], oc[m, 1] - o[1], oc[m, 2] - o[2]
+        t_lo = math.sqrt(rx * rx + ry * ry + rz * rz) - obr[m]
+        if t_lo > max_range:
+            continue
+        kind = okind[m]
+        if (kind == CYLINDER or kind == CAPSULE) and _vertical(orot[m]):
+            t_lo = max(t_lo, math.sqrt(rx * rx + ry * ry) - osz[m, 0])
+        t_lo -= _MARGIN
+        q = nc
+        while q > 0 and lo[q - 1] > t_lo:
+            lo[q], order[q] = lo[q - 1], order[q - 1]
+            q -= 1
+        lo[q], order[q] = t_lo, m
+        nc += 1
+    sorted_az = False
+    for c in range(nc):
+        m, t_lo = order[c], lo[c]
         rx, ry, rz = oc[m, 0] - o[0], oc[m, 1] - o[1], oc[m, 2] - o[2]
         dist = math.sqrt(rx * rx + ry * ry + rz * rz)
         r = obr[m]
-        if dist - r > max_range:
-            continue
         inside = dist <= r
         if inside:
             cos_half, ux, uy, uz = -2.0, 0.0, 0.0, 0.0
@@ -242,13 +282,13 @@ def _cast_one(o, R, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot
             for ss in range(s0, s0 + n_sec):
                 k = ss % _SECTORS
                 for q in range(sec_start[k], sec_start[k + 1]):
-                    _test_ray(sec_rays[q], wd, inside, ux, uy, uz, cos_half, wcos, hx, hy,
+                    _test_ray(sec_rays[q], wd, t_lo, inside, ux, uy, uz, cos_half, wcos, hx, hy,
                               kind, rot, size, lx, ly, lz, out)  # fmt: skip
             continue
         if inside or cos_half <= 0.0:
             for j in range(nr):
-                _test_ray(j, wd, inside, ux, uy, uz, cos_half, wcos, hx, hy, kind, rot, size,
-                          lx, ly, lz, out)  # fmt: skip
+                _test_ray(j, wd, t_lo, inside, ux, uy, uz, cos_half, wcos, hx, hy, kind, rot,
+                          size, lx, ly, lz, out)  # fmt: skip
             continue
         # the cone's axis in the body frame, and the bins it can reach (with a margin)
         bxu = R[0] * ux + R[3] * uy + R[6] * uz
@@ -272,14 +312,28 @@ def _cast_one(o, R, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot
                 b0, b1 = 0, sectors - 1
         for k in range(k0, k1 + 1):
             for bb in range(b0, b1 + 1):
-                b = bb % sectors
-                kb = k * sectors + b
+                kb = k * sectors + bb % sectors
                 for q in range(bin_start[kb], bin_start[kb + 1]):
-                    _test_ray(bin_rays[q], wd, inside, ux, uy, uz, cos_half, wcos, hx, hy,
+                    _test_ray(bin_rays[q], wd, t_lo, inside, ux, uy, uz, cos_half, wcos, hx, hy,
                               kind, rot, size, lx, ly, lz, out)  # fmt: skip
     for j in range(nr):
         if out[j] > max_range:
             out[j] = np.inf
+
+
+@njit(cache=True, inline="always")
+def chunk_bounds(c, n_chunks, n):
+    """Worlds [start, stop) of chunk c of n_chunks over n worlds."""
+    return c * n // n_chunks, (c + 1) * n // n_chunks
+
+
+_CHUNK = 4  # worlds per prange iteration, which allocates its work arrays once
+
+
+@njit(cache=True, inline="always")
+def n_chunks(n):
+    """How many chunks of at most `_CHUNK` worlds `prange` splits n worlds into."""
+    return (n + _CHUNK - 1) // _CHUNK
 
 
 @njit(cache=True, parallel=True)
@@ -292,17 +346,13 @@ def scan_worlds(pos, quat, dirs, bins, max_range, active, n_obs, okind, oc, orot
     """
     bin_start, bin_rays = bins
     n = pos.shape[0]
-    for i in prange(n):
-        if active[i]:
-            _scan_world(pos[i], quat[i], dirs, bin_start, bin_rays, max_range, n_obs[i],
-                        okind[i], oc[i], orot[i], osz[i], obr[i], out[i])  # fmt: skip
-
-
-@njit(cache=True)
-def _scan_world(o, q, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot, osz, obr,
-                out):  # fmt: skip
-    R = np.empty(9)
-    quat_to_matrix(q, R)
-    wd = np.empty((4, dirs.shape[0]))
-    _cast_one(o, R, dirs, bin_start, bin_rays, max_range, n_obs, okind, oc, orot, osz, obr,
-              out, wd)  # fmt: skip
+    nch = n_chunks(n)
+    for c in prange(nch):
+        work = scratch(dirs.shape[0], okind.shape[1])
+        R = np.empty(9)
+        i0, i1 = chunk_bounds(c, nch, n)
+        for i in range(i0, i1):
+            if active[i]:
+                quat_to_matrix(quat[i], R)
+                cast_world(pos[i], R, dirs, bin_start, bin_rays, max_range, n_obs[i], okind[i],
+                           oc[i], orot[i], osz[i], obr[i], out[i], work)  # fmt: skip

@@ -34,9 +34,9 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sh_gym.batched import params as P
-from sh_gym.batched.collision import clearance_worlds
 from sh_gym.batched.dynamics import THRUST_RATES, VELOCITY, step_worlds
-from sh_gym.batched.raycast import ray_bins, scan_worlds
+from sh_gym.batched.observe import observe_worlds
+from sh_gym.batched.raycast import ray_bins
 from sh_gym.batched.scene import Scene
 from sh_gym.envs.config import ActionType, RewardConfig
 from sh_gym.envs.spaces import POS_LIMIT, action_space, observation_space, state_high
@@ -138,6 +138,7 @@ class DroneNavVectorEnv(VectorEnv):
         self._distance = np.zeros(n)
         self._collided = np.zeros(n, dtype=bool)
         self._ranges = np.zeros((n, len(self._dirs)))
+        self._clearance = np.full(n, np.inf)
         self.scene = Scene(n)
         self.specs: list[ScenarioSpec | None] = [None] * n
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
@@ -308,37 +309,39 @@ class DroneNavVectorEnv(VectorEnv):
         self._distance[i] = float(np.linalg.norm(self._goal[i] - self._pos[i]))
 
     def _get_obs(self, mask: np.ndarray, into: dict | None = None) -> dict[str, np.ndarray]:
-        """Observations of the worlds in `mask` (the others are taken from `into`)."""
+        """Observations of the worlds in `mask` (the others are taken from `into`).
+
+        Also measures the clearance of the worlds in `mask`, which `_infos` reports.
+        """
         cfg = self.lidar_config
         n_obs, okind, _, oc, orot, osz, obr, *_ = self.scene.arrays()
-        scan_worlds(self._pos, self._quat, self._dirs, self._bins, cfg.max_range, mask,
-                    n_obs, okind, oc, orot, osz, obr, self._ranges)  # fmt: skip
-        raw = self._ranges
-        hits = raw <= cfg.max_range
-        ranges = np.where(hits, np.clip(raw, cfg.min_range, cfg.max_range), cfg.max_range)
+        lidar = np.empty(self._ranges.shape, dtype=np.float32)
+        self._clearance = np.full(self.num_envs, np.inf)
+        observe_worlds(self._pos, self._quat, self._dirs, self._bins, cfg.max_range,
+                       cfg.min_range, mask, self._prm, self._rotors, n_obs, okind, oc, orot,
+                       osz, obr, self._ranges, lidar, self._clearance)  # fmt: skip
         if cfg.noise_std > 0.0 or cfg.dropout > 0.0:
+            raw = self._ranges
+            hits = raw <= cfg.max_range
             for i in np.flatnonzero(mask):
-                ranges[i] = _noise(np.where(hits[i], raw[i], cfg.max_range), hits[i], cfg,
-                                   self._rngs[i])  # fmt: skip
+                noisy = _noise(np.where(hits[i], raw[i], cfg.max_range), hits[i], cfg,
+                               self._rngs[i])  # fmt: skip
+                lidar[i] = np.clip(noisy.astype(np.float32), 0.0, np.float32(cfg.max_range))
         state = np.concatenate([self._pos, self._vel, self._quat, self._ang], axis=1)
         state = np.clip(state.astype(np.float32), -self._state_hi, self._state_hi)
         goal = np.clip((self._goal - self._pos).astype(np.float32), -2 * POS_LIMIT, 2 * POS_LIMIT)
-        lidar = np.clip(ranges.astype(np.float32), 0.0, np.float32(cfg.max_range))
         obs = {"state": state, "goal": goal, "lidar": lidar}
         if into is not None:
             obs = {k: np.where(_bcast(mask, v), v, into[k]) for k, v in obs.items()}
         return obs
 
     def _infos(self, collided, oob, success, terms, mask) -> dict[str, np.ndarray]:
-        n_obs, okind, _, oc, orot, osz, obr, *_ = self.scene.arrays()
-        clearance = np.full(self.num_envs, np.inf)
-        clearance_worlds(self._pos, self._quat, self._prm, self._rotors, mask,
-                         n_obs, okind, oc, orot, osz, obr, clearance)  # fmt: skip
+        """Infos of the worlds in `mask`, after `_get_obs(mask)` measured their clearance."""
         info = {
             "is_success": success.copy(),
             "collision": collided.copy(),
             "out_of_bounds": oob.copy(),
-            "min_clearance": clearance,
+            "min_clearance": self._clearance,
             "distance_to_goal": np.linalg.norm(self._goal - self._pos, axis=1),
             "sim_time": self._t.copy(),
         }
