@@ -27,7 +27,6 @@ def observe_worlds(pos, quat, dirs, bins, max_range, min_range, cast, prm, rotor
     makes without noise: a hit clipped to [min_range, max_range], a miss max_range.
     `pos` (N, 3) m, `quat` (N, 4) x, y, z, w body->world; `dirs`, `bins` as `scan_worlds`.
     """
-    bin_start, bin_rays = bins
     n, nr = pos.shape[0], dirs.shape[0]
     nch = n_chunks(n)
     top = np.float32(max_range)
@@ -39,8 +38,8 @@ def observe_worlds(pos, quat, dirs, bins, max_range, min_range, cast, prm, rotor
         for i in range(i0, i1):
             if cast[i]:
                 quat_to_matrix(quat[i], R)
-                cast_world(pos[i], R, dirs, bin_start, bin_rays, max_range, n_obs[i], okind[i],
-                           oc[i], orot[i], osz[i], obr[i], ranges[i], work)  # fmt: skip
+                cast_world(pos[i], R, bins, max_range, n_obs[i], okind[i], oc[i], orot[i],
+                           osz[i], obr[i], ranges[i], work)  # fmt: skip
                 clearance[i] = drone_clearance(pos[i], R, prm, rotors, n_obs[i], okind[i],
                                                oc[i], orot[i], osz[i], obr[i])  # fmt: skip
             for j in range(nr):
