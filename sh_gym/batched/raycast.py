@@ -8,9 +8,14 @@ subtends (and, for vertical cylinders, the heading wedge of its axis circle) are
 
 The cone test runs only on the rays of the body-frame bins (`ray_bins`: bands of body z
 by azimuth sectors) that the cone can reach, so the work per obstacle scales with the
-rays it subtends rather than with all rays. Vertical cylinders and capsules (Forest's
-trees: tall, so their bounding balls are wide) instead take the rays whose world-frame
-heading falls in the azimuth sectors of their wedge.
+rays it subtends rather than with all rays. The rays are kept in bin order as a structure
+of arrays, so the bins of one band are one contiguous run, and each shape's closed form
+runs over a run in a branch-free loop that compiles to SIMD code (the cone test is a
+mask). Vertical cylinders and capsules (Forest's trees: tall, so their bounding balls are
+wide) instead take the rays whose world-frame heading falls in the azimuth sectors of
+their wedge, from a copy of the rays sorted by heading once per world and step (when at
+least `_WEDGE_MIN` are in range; fewer go through the bins). Everything is rebuilt from
+the current pose and obstacle centres each step, so moving obstacles need nothing more.
 
 `scan_worlds(...)` writes distances (m) into `out` (N, n_rays): the first surface along
 each world-frame ray (body directions rotated by the drone's attitude), `inf` beyond
@@ -126,7 +131,6 @@ def ray_bins(dirs: np.ndarray, bands: int = 16, sectors: int = 32):
 
 
 _SECTORS = 128  # world-azimuth sectors for vertical cylinders and capsules
-_MARGIN = 1e-9  # m: slack on the lower bounds, so the early exit never drops a nearer hit
 # vertical cylinders and capsules in range from which sorting the rays by heading pays
 _WEDGE_MIN = 4
 
@@ -197,26 +201,6 @@ def _run_wedge(p0, p1, ws, ux, uy, uz, cos_half, wcos, hx, hy, kind, size, lx, l
             rs[p] = t if ok & (t < v) else v
 
 
-@njit(cache=True, inline="always")
-def _test_ray(q, wd, t_lo, ux, uy, uz, cos_half, wcos, hx, hy, kind, rot, size, lx, ly, lz,
-              out):  # fmt: skip
-    """Lower out[q] to ray q's entry into one obstacle, after the cheap rejections: a hit
-    nearer than the obstacle can be (t_lo), outside its bounding cone, outside its wedge."""
-    if out[q] < t_lo:
-        return
-    dx, dy, dz = wd[0, q], wd[1, q], wd[2, q]
-    if ux * dx + uy * dy + uz * dz < cos_half:
-        return
-    if wd[3, q] > 0.0 and hx * dx + hy * dy < wcos * wd[3, q]:
-        return
-    ldx = rot[0] * dx + rot[3] * dy + rot[6] * dz
-    ldy = rot[1] * dx + rot[4] * dy + rot[7] * dz
-    ldz = rot[2] * dx + rot[5] * dy + rot[8] * dz
-    t = ray_primitive(kind, rot, size, lx, ly, lz, ldx, ldy, ldz)
-    if t < out[q]:
-        out[q] = t
-
-
 @njit(cache=True)
 def _run(q0, q1, wd, ux, uy, uz, cos_half, kind, rot, size, lx, ly, lz, out):
     """Rays q0..q1 - 1 (contiguous) against one obstacle, where inside its bounding cone
@@ -260,14 +244,13 @@ def _run(q0, q1, wd, ux, uy, uz, cos_half, kind, rot, size, lx, ly, lz, out):
 @njit(cache=True, inline="always")
 def scratch(n_rays, capacity):
     """Work arrays of `cast_world`: (wd (4, n_rays), ranges in bin order (n_rays,), sec,
-    sec_start, sec_rays, lo, order, ws (4, n_rays), rs (n_rays,))."""
+    sec_start, sec_rays, order (capacity,), ws (4, n_rays), rs (n_rays,))."""
     return (
         np.empty((4, n_rays)),
         np.empty(n_rays),
         np.empty(n_rays + _SECTORS, np.int64),
         np.empty(_SECTORS + 1, np.int64),
         np.empty(n_rays, np.int64),
-        np.empty(capacity),
         np.empty(capacity, np.int64),
         np.empty((4, n_rays)),
         np.empty(n_rays),
@@ -283,7 +266,7 @@ def cast_world(o, R, bins, max_range, n_obs, okind, oc, orot, osz, obr, out, wor
     ray bin_rays[q]), so a run of bins is a run of contiguous columns.
     """
     bin_start, bin_rays, bdir = bins
-    wd, rng, sec, sec_start, sec_rays, lo, order, ws, rs = work
+    wd, rng, sec, sec_start, sec_rays, order, ws, rs = work
     nr = bin_rays.shape[0]
     bands = 16
     sectors = (bin_start.shape[0] - 1) // bands
@@ -299,27 +282,20 @@ def cast_world(o, R, bins, max_range, n_obs, okind, oc, orot, osz, obr, out, wor
     if o[2] <= 0.0:
         out[:] = 0.0
         return
-    # obstacles in range, nearest possible hit first, so later ones are mostly skipped
+    # obstacles in range, and whether enough vertical cylinders are for sorting by heading
     nc = n_tall = 0
     for m in range(n_obs):
         rx, ry, rz = oc[m, 0] - o[0], oc[m, 1] - o[1], oc[m, 2] - o[2]
-        t_lo = math.sqrt(rx * rx + ry * ry + rz * rz) - obr[m]
-        if t_lo > max_range:
+        if math.sqrt(rx * rx + ry * ry + rz * rz) - obr[m] > max_range:
             continue
         kind = okind[m]
         if (kind == CYLINDER or kind == CAPSULE) and _vertical(orot[m]):
-            t_lo = max(t_lo, math.sqrt(rx * rx + ry * ry) - osz[m, 0])
             n_tall += 1
-        t_lo -= _MARGIN
-        c = nc
-        while c > 0 and lo[c - 1] > t_lo:
-            lo[c], order[c] = lo[c - 1], order[c - 1]
-            c -= 1
-        lo[c], order[c] = t_lo, m
+        order[nc] = m
         nc += 1
     sorted_az = False
     for c in range(nc):
-        m, t_lo = order[c], lo[c]
+        m = order[c]
         rx, ry, rz = oc[m, 0] - o[0], oc[m, 1] - o[1], oc[m, 2] - o[2]
         dist = math.sqrt(rx * rx + ry * ry + rz * rz)
         r = obr[m]
