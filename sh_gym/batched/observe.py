@@ -15,7 +15,7 @@ from sh_gym.batched.quat import quat_to_matrix
 from sh_gym.batched.raycast import cast_world, chunk_bounds, n_chunks, scratch
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def observe_worlds(pos, quat, dirs, bins, max_range, min_range, cast, prm, rotors,
                    n_obs, okind, oc, orot, osz, obr, ranges, lidar, clearance):  # fmt: skip
     """Scan and measure the worlds in `cast` (N,) bool; convert every world's ranges.

@@ -26,6 +26,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -145,6 +146,7 @@ class DroneNavVectorEnv(VectorEnv):
         self._done = np.zeros(n, dtype=bool)
         self._needs_reset = True
         self._closed = False
+        self._executor: ThreadPoolExecutor | None = None
 
     # ------------------------------------------------------------ gym API
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -198,11 +200,20 @@ class DroneNavVectorEnv(VectorEnv):
             )
         cmd = self._commands(a)
         mode = VELOCITY if self.action_type is ActionType.VELOCITY else THRUST_RATES
-        step_worlds(
-            self._prm, self._rotors, self._mixer, self.substeps, mode, cmd, active,
-            self._pos, self._vel, self._quat, self._ang, self._rotor, self._yaw_des, self._t,
-            *self.scene.arrays(), self._collided,
-        )  # fmt: skip
+        lidar = np.empty(self._ranges.shape, dtype=np.float32)
+        self._clearance = np.full(n, np.inf)
+        idx = np.flatnonzero(resetting) if resetting is not None else np.zeros(0, np.int64)
+        specs: dict[int, ScenarioSpec] = {}
+        if len(idx) and self._fixed is None:
+            # The next scenarios are drawn (Python, each from its world's own generator)
+            # while the kernels, which release the GIL, step and observe the other worlds.
+            job = self._pool().submit(self._advance, cmd, mode, active, lidar)
+            try:
+                specs = {i: self._draw_scenario(i) for i in idx}
+            finally:
+                job.result()
+        else:
+            self._advance(cmd, mode, active, lidar)
         self._steps[active] += 1
         collided = self._collided & active
         distance = np.linalg.norm(self._goal - self._pos, axis=1)
@@ -218,10 +229,11 @@ class DroneNavVectorEnv(VectorEnv):
         self._distance = np.where(active, distance, self._distance)
         terminated = (success | collided | oob) & active
         truncated = ~terminated & (self._steps >= self._max_steps) & active
-        if resetting is not None and resetting.any():
-            for i in np.flatnonzero(resetting):
-                self._reset_world(i)
-        obs = self._get_obs(np.ones(n, dtype=bool))
+        for i in idx:
+            self._reset_world(i, specs.get(i))
+        if len(idx):
+            self._observe(resetting, lidar)
+        obs = self._get_obs(np.ones(n, dtype=bool), lidar=lidar)
         infos = self._infos(collided, oob, success, terms, np.ones(n, dtype=bool))
         if resetting is not None:
             for k in terms:
@@ -253,8 +265,26 @@ class DroneNavVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._closed = True
+        if self._executor is not None:
+            self._executor.shutdown()
+            self._executor = None
 
     # ------------------------------------------------------------ internals
+    def _pool(self) -> ThreadPoolExecutor:
+        if self._executor is None:
+            self._executor = ThreadPoolExecutor(1, thread_name_prefix="sh_gym_batched")
+        return self._executor
+
+    def _advance(self, cmd, mode, active, lidar) -> None:
+        """Physics of the `active` worlds, then their lidar and clearance (no Python work
+        on shared state: safe beside `_draw_scenario` of the other worlds)."""
+        step_worlds(
+            self._prm, self._rotors, self._mixer, self.substeps, mode, cmd, active,
+            self._pos, self._vel, self._quat, self._ang, self._rotor, self._yaw_des, self._t,
+            *self.scene.arrays(), self._collided,
+        )  # fmt: skip
+        self._observe(active, lidar)
+
     def _check_open(self) -> None:
         if self._closed:
             from sh_gym.envs.drone_env import EnvClosedError
@@ -282,13 +312,16 @@ class DroneNavVectorEnv(VectorEnv):
             cmd[:, 1:] = a[:, 1:] * np.asarray(self.gains.max_rate)
         return cmd
 
-    def _reset_world(self, i: int) -> None:
+    def _draw_scenario(self, i: int) -> ScenarioSpec:
+        """World i's next scenario, from its own generator."""
         if self._fixed is not None:
-            spec = self._fixed
-        else:
-            from sh_gym.scenarios import make_scenario
+            return self._fixed
+        from sh_gym.scenarios import make_scenario
 
-            spec = make_scenario(self._scenario, self._rngs[i], **self._scenario_params)
+        return make_scenario(self._scenario, self._rngs[i], **self._scenario_params)
+
+    def _reset_world(self, i: int, spec: ScenarioSpec | None = None) -> None:
+        spec = spec if spec is not None else self._draw_scenario(i)
         self.specs[i] = spec
         self.scene.set_world(i, spec)
         self._pos[i] = spec.start_position
@@ -308,18 +341,28 @@ class DroneNavVectorEnv(VectorEnv):
         self._steps[i] = 0
         self._distance[i] = float(np.linalg.norm(self._goal[i] - self._pos[i]))
 
-    def _get_obs(self, mask: np.ndarray, into: dict | None = None) -> dict[str, np.ndarray]:
-        """Observations of the worlds in `mask` (the others are taken from `into`).
-
-        Also measures the clearance of the worlds in `mask`, which `_infos` reports.
-        """
+    def _observe(self, cast: np.ndarray, lidar: np.ndarray) -> None:
+        """Cast and measure the worlds in `cast` (ranges, `_clearance`); every world's
+        noiseless float32 lidar into `lidar`."""
         cfg = self.lidar_config
         n_obs, okind, _, oc, orot, osz, obr, *_ = self.scene.arrays()
-        lidar = np.empty(self._ranges.shape, dtype=np.float32)
-        self._clearance = np.full(self.num_envs, np.inf)
         observe_worlds(self._pos, self._quat, self._dirs, self._bins, cfg.max_range,
-                       cfg.min_range, mask, self._prm, self._rotors, n_obs, okind, oc, orot,
+                       cfg.min_range, cast, self._prm, self._rotors, n_obs, okind, oc, orot,
                        osz, obr, self._ranges, lidar, self._clearance)  # fmt: skip
+
+    def _get_obs(
+        self, mask: np.ndarray, into: dict | None = None, lidar: np.ndarray | None = None
+    ) -> dict[str, np.ndarray]:
+        """Observations of the worlds in `mask` (the others are taken from `into`).
+
+        Casts and measures the clearance (which `_infos` reports) of the worlds in `mask`,
+        unless `lidar` comes from `_observe` calls that did.
+        """
+        cfg = self.lidar_config
+        if lidar is None:
+            lidar = np.empty(self._ranges.shape, dtype=np.float32)
+            self._clearance = np.full(self.num_envs, np.inf)
+            self._observe(mask, lidar)
         if cfg.noise_std > 0.0 or cfg.dropout > 0.0:
             raw = self._ranges
             hits = raw <= cfg.max_range
