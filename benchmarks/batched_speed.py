@@ -3,6 +3,7 @@
     python benchmarks/batched_speed.py [--scenarios NarrowGap,Forest,Dynamic]
         [--worlds 1,16,64,256] [--threads 1,2] [--seconds 3] [--json out.json]
         [--threading-layer workqueue]
+    python benchmarks/batched_speed.py --stages [--worlds 64,256] [--env-steps 20000]
 
 Every configuration runs the same policy (a seeded goal-seeking random walk, so episodes
 last and autoresets happen at a realistic rate; resets are included in the time) with
@@ -12,6 +13,12 @@ this process, and stable-baselines3's `SubprocVecEnv` with 2 workers. Rates are
 env-steps (one decision of one world, 0.1 s of flight) per wall-clock second, and per
 CPU-second of this process (`_cpu`; robust to other load when one thread runs). The
 machine's load average is recorded: on a shared machine every wall rate is a lower bound.
+
+`--stages` instead profiles one thread's batched step by stage, in CPU time per env-step
+(us): physics (controller, motors, 24 substeps, contact), lidar (the cast, and its float32
+observation), clearance (GJK), autoreset (drawing the next scenario, then loading it),
+and the rest (Python: actions, rewards, infos, observation dict). Scenario drawing runs
+after the kernels here, not beside them as it does in a normal step.
 """
 
 from __future__ import annotations
@@ -99,6 +106,77 @@ def bench_subproc(env_id: str, seconds: float, workers: int = 2):
     return n / dt, float("nan")
 
 
+def profile_stages(env_id: str, worlds: int, env_steps: int) -> dict:
+    """CPU us per env-step of each stage of the batched step (1 thread; module doc)."""
+    import numba
+
+    import sh_gym.batched.vector_env as V
+    from sh_gym.batched.collision import clearance_worlds
+
+    numba.set_num_threads(1)
+    acc = dict.fromkeys(("physics", "observe", "draw", "load", "total", "clearance"), 0.0)
+    saved = {}
+
+    def timed(owner, name, key):
+        f = getattr(owner, name)
+        saved[(owner, name)] = f
+
+        def g(*a, **k):
+            c = time.process_time()
+            out = f(*a, **k)
+            acc[key] += time.process_time() - c
+            return out
+
+        setattr(owner, name, g)
+
+    timed(V, "step_worlds", "physics")
+    timed(V, "observe_worlds", "observe")
+    timed(V.DroneNavVectorEnv, "_draw_scenario", "draw")
+    timed(V.DroneNavVectorEnv, "_reset_world", "load")  # includes its draw
+    try:
+        envs = gym.make_vec(env_id, num_envs=worlds, vectorization_mode="vector_entry_point")
+        env = envs.unwrapped
+        env._overlap_resets = False
+        rng = np.random.default_rng(0)
+        obs, _ = envs.reset(seed=0)
+        for _ in range(20):  # past the first, synchronised, episode starts
+            obs = envs.step(_policy(obs["goal"], rng))[0]
+        for k in acc:
+            acc[k] = 0.0
+        n = max(10, env_steps // worlds)
+        resets = 0
+        for _ in range(n):
+            a = _policy(obs["goal"], rng)
+            resets += int(env._done.sum())
+            c = time.process_time()
+            obs = envs.step(a)[0]
+            acc["total"] += time.process_time() - c
+            # the clearance share of the observation pass, measured again on its own
+            n_obs, okind, _, oc, orot, osz, obr, *_ = env.scene.arrays()
+            out = np.empty(worlds)
+            c = time.process_time()
+            clearance_worlds(env._pos, env._quat, env._prm, env._rotors, np.ones(worlds, bool),
+                             n_obs, okind, oc, orot, osz, obr, out)  # fmt: skip
+            acc["clearance"] += time.process_time() - c
+        envs.close()
+    finally:
+        for (owner, name), f in saved.items():
+            setattr(owner, name, f)
+    us = {k: 1e6 * v / (n * worlds) for k, v in acc.items()}
+    row = {
+        "env_steps_per_cpu_s": 1e6 / us["total"],
+        "physics": us["physics"],
+        "lidar": us["observe"] - us["clearance"],
+        "clearance": us["clearance"],
+        "autoreset": us["load"],
+        "autoreset_draw": us["draw"],  # the scenario generator's share of autoreset
+        "other": us["total"] - us["physics"] - us["observe"] - us["load"],
+        "total": us["total"],
+        "resets_per_step": resets / n,
+    }
+    return row
+
+
 def _cpu_model() -> str:
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
@@ -114,6 +192,8 @@ def main(argv=None) -> None:
     ap.add_argument("--threads", default="1,2")
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--stages", action="store_true", help="profile the step by stage instead")
+    ap.add_argument("--env-steps", type=int, default=20000, help="per --stages configuration")
     ap.add_argument(
         "--threading-layer",
         default=None,
@@ -128,6 +208,21 @@ def main(argv=None) -> None:
     meta = {"cpu": _cpu_model(), "cores": os.cpu_count(), "commit": commit,
             "load_before": os.getloadavg()}  # fmt: skip
     rows = []
+    if args.stages:
+        worlds = args.worlds if args.worlds != "1,16,64,256" else "64,256"
+        for name in args.scenarios.split(","):
+            for w in (int(x) for x in worlds.split(",")):
+                row = {"scenario": name, "worlds": w,
+                       **profile_stages(f"ShGym/{name}-v1", w, args.env_steps)}  # fmt: skip
+                rows.append(row)
+                print(json.dumps({k: (round(v, 2) if isinstance(v, float) else v)
+                                  for k, v in row.items()}))  # fmt: skip
+        meta["load_after"] = os.getloadavg()
+        print(json.dumps(meta))
+        if args.json:
+            with open(args.json, "w") as f:
+                json.dump({"meta": meta, "rows": rows}, f, indent=1)
+        return
     for name in args.scenarios.split(","):
         env_id = f"ShGym/{name}-v1"
         row = {"scenario": name}

@@ -147,6 +147,7 @@ class DroneNavVectorEnv(VectorEnv):
         self._needs_reset = True
         self._closed = False
         self._executor: ThreadPoolExecutor | None = None
+        self._overlap_resets = True  # False: draw scenarios after the kernels (profiling)
 
     # ------------------------------------------------------------ gym API
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -204,7 +205,7 @@ class DroneNavVectorEnv(VectorEnv):
         self._clearance = np.full(n, np.inf)
         idx = np.flatnonzero(resetting) if resetting is not None else np.zeros(0, np.int64)
         specs: dict[int, ScenarioSpec] = {}
-        if len(idx) and self._fixed is None:
+        if len(idx) and self._fixed is None and self._overlap_resets:
             # The next scenarios are drawn (Python, each from its world's own generator)
             # while the kernels, which release the GIL, step and observe the other worlds.
             job = self._pool().submit(self._advance, cmd, mode, active, lidar)
