@@ -9,6 +9,7 @@ lidar ray-cast over worlds x rays x primitives. Nothing here imports PyBullet.
 - `dynamics`: controller, motors and Bullet's semi-implicit Euler step.
 - `collision`: GJK distance between the drone's collision shape and the primitives.
 - `raycast`: the batched lidar.
+- `observe`: the per-step observation pass (lidar, float32 lidar, clearance).
 - `vector_env`: `DroneNavVectorEnv`, a native `gymnasium.vector.VectorEnv`.
 - `sb3`: a thin stable-baselines3 `VecEnv` adapter.
 """

@@ -16,6 +16,11 @@ the reset info); SAME_STEP (`autoreset_mode="same_step"`: reset at once, the las
 DISABLED (the caller resets with `reset(options={"reset_mask": mask})`). Infos are
 dicts of arrays, each key with its `_key` mask.
 
+Autoresets in NEXT_STEP mode draw the next scenarios (the Python generator, each from
+its world's own generator) in the calling thread while the numba kernels, which release
+the GIL, step and observe the other worlds in a worker thread; the answers are those of
+doing it in turn (rows of different worlds are disjoint).
+
 Not supported (a ValueError names them): rendering, the PYBULLET lidar backend.
 Lidar noise and dropout are drawn per world from that world's generator, in a Python
 loop (slower than the noiseless default).
