@@ -141,6 +141,10 @@ def profile_stages(env_id: str, worlds: int, env_steps: int) -> dict:
         obs, _ = envs.reset(seed=0)
         for _ in range(20):  # past the first, synchronised, episode starts
             obs = envs.step(_policy(obs["goal"], rng))[0]
+        n_obs, okind, _, oc, orot, osz, obr, *_ = env.scene.arrays()
+        # load the clearance kernel (numba's cache) before timing it
+        clearance_worlds(env._pos, env._quat, env._prm, env._rotors, np.ones(worlds, bool),
+                         n_obs, okind, oc, orot, osz, obr, np.empty(worlds))  # fmt: skip
         for k in acc:
             acc[k] = 0.0
         n = max(10, env_steps // worlds)
