@@ -277,62 +277,24 @@ def floor_penetrates(pos, R, prm, rotors):
     return False
 
 
-@njit(cache=True, inline="always")
-def _touches(m, pos, R, prm, rotors, okind, oc, orot, osz, obr):
-    """Whether the drone's collision shape penetrates obstacle m (distance <= 0).
-
-    An obstacle farther than the shape's enclosing ball (centre distance minus bounding
-    radius, then the exact distance of the centre) is ruled out before GJK.
-    """
-    reach = prm[P.SHAPE_R]
-    dx, dy, dz = oc[m, 0] - pos[0], oc[m, 1] - pos[1], oc[m, 2] - pos[2]
-    if math.sqrt(dx * dx + dy * dy + dz * dz) - obr[m] - reach > 0.0:
-        return False
-    if signed_distance(okind[m], oc[m], orot[m], osz[m], pos[0], pos[1], pos[2]) > reach:
-        return False
-    d = drone_obstacle_distance(pos, R, prm, rotors, okind[m], oc[m], orot[m], osz[m], 0.0)
-    return d <= 0.0
-
-
 @njit(cache=True)
 def drone_contact(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr):
-    """Whether the drone's collision shape penetrates the floor or any obstacle."""
+    """Whether the drone's collision shape penetrates the floor or any obstacle.
+
+    Obstacles farther than the shape's enclosing ball (centre distance minus bounding
+    radius, then the exact distance of the centre) are skipped before GJK.
+    """
     if floor_penetrates(pos, R, prm, rotors):
         return True
-    for m in range(n_obs):
-        if _touches(m, pos, R, prm, rotors, okind, oc, orot, osz, obr):
-            return True
-    return False
-
-
-@njit(cache=True)
-def near_obstacles(pos, prm, slack, n_obs, oc, obr, omk, out):
-    """Indices (into out, returns how many) of the obstacles the drone's collision shape
-    could touch before its centre moves `slack` (m) from `pos`: every moving obstacle, and
-    each static one whose bounding ball is within the shape's enclosing ball plus slack.
-
-    The others fail `drone_contact`'s first test at every position within `slack` of
-    `pos` (|c - p| >= |c - pos| - slack), so `drone_contact_among` them gives the same
-    answer as `drone_contact` there.
-    """
     reach = prm[P.SHAPE_R]
-    k = 0
     for m in range(n_obs):
         dx, dy, dz = oc[m, 0] - pos[0], oc[m, 1] - pos[1], oc[m, 2] - pos[2]
-        # (1e-9 m: far above the rounding of these distances)
-        if omk[m] != 0 or math.sqrt(dx * dx + dy * dy + dz * dz) - obr[m] - reach <= slack + 1e-9:
-            out[k] = m
-            k += 1
-    return k
-
-
-@njit(cache=True)
-def drone_contact_among(pos, R, prm, rotors, idx, n_idx, okind, oc, orot, osz, obr):
-    """`drone_contact` over the obstacles idx[:n_idx] only (see `near_obstacles`)."""
-    if floor_penetrates(pos, R, prm, rotors):
-        return True
-    for k in range(n_idx):
-        if _touches(idx[k], pos, R, prm, rotors, okind, oc, orot, osz, obr):
+        if math.sqrt(dx * dx + dy * dy + dz * dz) - obr[m] - reach > 0.0:
+            continue
+        if signed_distance(okind[m], oc[m], orot[m], osz[m], pos[0], pos[1], pos[2]) > reach:
+            continue
+        d = drone_obstacle_distance(pos, R, prm, rotors, okind[m], oc[m], orot[m], osz[m], 0.0)
+        if d <= 0.0:
             return True
     return False
 

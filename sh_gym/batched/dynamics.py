@@ -34,13 +34,11 @@ import numpy as np
 from numba import njit, prange
 
 from sh_gym.batched import params as P
-from sh_gym.batched.collision import drone_contact_among, near_obstacles
+from sh_gym.batched.collision import drone_contact
 from sh_gym.batched.quat import quat_to_matrix
 from sh_gym.batched.scene import update_centres
 
 VELOCITY, THRUST_RATES = 0, 1
-# m: how far the drone may move before its list of near static obstacles is made again
-_SLACK = 0.25
 
 
 @njit(cache=True, inline="always")
@@ -200,16 +198,9 @@ def advance_world(
     """
     R = np.empty(9)
     thr = np.empty(4)
-    near = np.empty(n_obs, np.int64)
-    ax, ay, az = pos[0], pos[1], pos[2]  # where the list of near obstacles was made
-    n_near = near_obstacles(pos, prm, _SLACK, n_obs, oc, obr, omk, near)
     for _ in range(substeps):
-        dx, dy, dz = pos[0] - ax, pos[1] - ay, pos[2] - az
-        if dx * dx + dy * dy + dz * dz > _SLACK * _SLACK:
-            ax, ay, az = pos[0], pos[1], pos[2]
-            n_near = near_obstacles(pos, prm, _SLACK, n_obs, oc, obr, omk, near)
         quat_to_matrix(quat, R)
-        hit = drone_contact_among(pos, R, prm, rotors, near, n_near, okind, oc, orot, osz, obr)
+        hit = drone_contact(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr)
         yaw_des[0] = physics_step(
             prm, rotors, mixer, pos, vel, quat, ang, rotor, yaw_des[0], cmd, mode, R, thr
         )

@@ -134,39 +134,3 @@ def test_capsule_distance_and_rays_are_exact():
     np.testing.assert_array_equal(np.isfinite(ref), np.isfinite(out[0]))
     fin = np.isfinite(ref)
     np.testing.assert_allclose(out[0][fin], ref[fin], rtol=0, atol=1e-6)
-
-
-def test_contact_among_near_obstacles_equals_contact_with_all():
-    """The per-decision-step list of near obstacles (`near_obstacles`) loses no contact:
-    anywhere within its slack of the anchor, contact among the listed obstacles equals
-    contact with all of them (static trees and boxes, moving spheres; poses at and near
-    the surfaces, inside and out)."""
-    from scipy.spatial.transform import Rotation
-
-    from sh_gym import scenarios
-
-    rng = np.random.default_rng(11)
-    slack = 0.25
-    for name in ("Forest", "Clutter", "Dynamic"):
-        spec = scenarios.make_scenario(name, np.random.default_rng(2))
-        scene = Scene(1)
-        scene.set_world(0, spec)
-        n_obs, okind, _, oc, orot, osz, obr, omk, *_ = scene.arrays()
-        near = np.empty(n_obs[0], np.int64)
-        touching = 0
-        for _ in range(300):
-            # an anchor near a random obstacle's surface, then poses within the slack
-            m = rng.integers(n_obs[0])
-            anchor = oc[0, m] + rng.normal(size=3) * (obr[0, m] + 0.3) / np.sqrt(3)
-            k = C.near_obstacles(anchor, PRM, slack, n_obs[0], oc[0], obr[0], omk[0], near)
-            for _ in range(5):
-                step = rng.normal(size=3)
-                pos = anchor + step / np.linalg.norm(step) * rng.uniform(0, slack)
-                R = Rotation.random(random_state=rng.integers(1 << 30)).as_matrix().ravel()
-                full = C.drone_contact(pos, R, PRM, ROTORS, n_obs[0], okind[0], oc[0], orot[0],
-                                       osz[0], obr[0])  # fmt: skip
-                among = C.drone_contact_among(pos, R, PRM, ROTORS, near, k, okind[0], oc[0],
-                                              orot[0], osz[0], obr[0])  # fmt: skip
-                assert full == among
-                touching += full
-        assert touching > 50  # the poses do touch obstacles
