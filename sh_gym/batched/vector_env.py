@@ -34,6 +34,7 @@ from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -59,8 +60,8 @@ class DroneNavVectorEnv(VectorEnv):
 
     Args (as `DroneNavEnv`, plus): `num_envs` (N >= 1); `autoreset_mode` ("next_step",
     "same_step", "disabled" or an `AutoresetMode`); `max_episode_steps` (None: each
-    scenario's `time_limit`; an int caps it); `num_threads` (numba threads, a process-wide
-    setting; None leaves it).
+    scenario's `time_limit`; an int caps it); `num_threads` (numba threads: numba's setting for
+    the calling thread, which the env's worker thread follows at each step; None leaves it).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -101,8 +102,6 @@ class DroneNavVectorEnv(VectorEnv):
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps}")
         if num_threads is not None:
-            import numba
-
             numba.set_num_threads(int(num_threads))
         # the PyBullet env's own argument checks and scenario resolver (no world is built)
         from sh_gym.envs.drone_env import check_rates, resolve_fixed_scenario
@@ -213,7 +212,9 @@ class DroneNavVectorEnv(VectorEnv):
         if len(idx) and self._fixed is None and self._overlap_resets:
             # The next scenarios are drawn (Python, each from its world's own generator)
             # while the kernels, which release the GIL, step and observe the other worlds.
-            job = self._pool().submit(self._advance, cmd, mode, active, lidar)
+            # (numba's thread count is per calling thread: the worker takes the caller's)
+            threads = numba.get_num_threads()
+            job = self._pool().submit(self._advance, cmd, mode, active, lidar, threads)
             try:
                 specs = {i: self._draw_scenario(i) for i in idx}
             finally:
@@ -281,9 +282,12 @@ class DroneNavVectorEnv(VectorEnv):
             self._executor = ThreadPoolExecutor(1, thread_name_prefix="sh_gym_batched")
         return self._executor
 
-    def _advance(self, cmd, mode, active, lidar) -> None:
+    def _advance(self, cmd, mode, active, lidar, threads: int | None = None) -> None:
         """Physics of the `active` worlds, then their lidar and clearance (no Python work
-        on shared state: safe beside `_draw_scenario` of the other worlds)."""
+        on shared state: safe beside `_draw_scenario` of the other worlds), on `threads`
+        numba threads (None: this thread's setting)."""
+        if threads is not None:
+            numba.set_num_threads(threads)
         step_worlds(
             self._prm, self._rotors, self._mixer, self.substeps, mode, cmd, active,
             self._pos, self._vel, self._quat, self._ang, self._rotor, self._yaw_des, self._t,

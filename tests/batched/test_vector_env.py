@@ -145,3 +145,39 @@ def test_bad_input_is_a_clear_error():
         envs.step(np.zeros((3, 4), np.float32))
     with pytest.raises(ValueError, match="finite"):
         envs.step(np.full((2, 4), np.nan, np.float32))
+
+
+def test_autoresets_beside_the_kernels_give_the_answers_of_doing_them_in_turn():
+    """NEXT_STEP autoresets draw scenarios while a worker thread runs the kernels: same
+    observations, rewards and infos as drawing after the kernels, and the worker runs the
+    caller's numba thread count (a per-thread setting)."""
+    import numba
+
+    runs = []
+    for overlap in (True, False):
+        envs = _make("ShGym/Forest-v1", n=4, max_episode_steps=2)  # a reset every 3rd step
+        envs.unwrapped._overlap_resets = overlap
+        obs, _ = envs.reset(seed=3)
+        rng = np.random.default_rng(0)
+        out = []
+        for _ in range(7):
+            obs, rew, term, trunc, info = envs.step(rng.uniform(-1, 1, (4, 4)))
+            out.append((obs, rew, term, trunc, info["min_clearance"]))
+        if overlap:
+            assert envs.unwrapped._executor is not None  # the worker did run
+            before = numba.get_num_threads()
+            numba.set_num_threads(1)
+            try:
+                for _ in range(3):  # one of them autoresets
+                    envs.step(rng.uniform(-1, 1, (4, 4)))
+                worker = envs.unwrapped._executor.submit(numba.get_num_threads).result()
+                assert worker == 1
+            finally:
+                numba.set_num_threads(before)
+        envs.close()
+        runs.append(out)
+    for a, b in zip(*runs, strict=True):
+        for k in a[0]:
+            np.testing.assert_array_equal(a[0][k], b[0][k])
+        for x, y in zip(a[1:], b[1:], strict=True):
+            np.testing.assert_array_equal(x, y)
