@@ -4,6 +4,7 @@
         [--worlds 1,16,64,256] [--threads 1,2] [--seconds 3] [--json out.json]
         [--threading-layer workqueue]
     python benchmarks/batched_speed.py --stages [--worlds 64,256] [--env-steps 20000]
+    (--serial-resets: draw autoreset scenarios after the kernels, as before the overlap)
 
 Every configuration runs the same policy (a seeded goal-seeking random walk, so episodes
 last and autoresets happen at a realistic rate; resets are included in the time) with
@@ -53,11 +54,12 @@ def _timed_loop(step, seconds: float) -> tuple[int, float, float]:
     return n, time.perf_counter() - t0, time.process_time() - c0
 
 
-def bench_batched(env_id: str, worlds: int, threads: int, seconds: float):
+def bench_batched(env_id: str, worlds: int, threads: int, seconds: float, overlap: bool = True):
     import numba
 
     numba.set_num_threads(threads)
     envs = gym.make_vec(env_id, num_envs=worlds, vectorization_mode="vector_entry_point")
+    envs.unwrapped._overlap_resets = overlap  # False: draw scenarios after the kernels
     rng = np.random.default_rng(0)
     obs, _ = envs.reset(seed=0)
     state = {"obs": obs}
@@ -197,6 +199,11 @@ def main(argv=None) -> None:
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--json", default=None)
     ap.add_argument("--stages", action="store_true", help="profile the step by stage instead")
+    ap.add_argument(
+        "--serial-resets",
+        action="store_true",
+        help="draw autoreset scenarios after the kernels, not beside them in a worker thread",
+    )
     ap.add_argument("--env-steps", type=int, default=20000, help="per --stages configuration")
     ap.add_argument(
         "--threading-layer",
@@ -210,7 +217,7 @@ def main(argv=None) -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()  # fmt: skip
     meta = {"cpu": _cpu_model(), "cores": os.cpu_count(), "commit": commit,
-            "load_before": os.getloadavg()}  # fmt: skip
+            "load_before": os.getloadavg(), "serial_resets": args.serial_resets}  # fmt: skip
     rows = []
     if args.stages:
         worlds = args.worlds if args.worlds != "1,16,64,256" else "64,256"
@@ -234,7 +241,7 @@ def main(argv=None) -> None:
         row["pybullet_subproc_2"], _ = bench_subproc(env_id, args.seconds)
         for t in (int(x) for x in args.threads.split(",")):
             for w in (int(x) for x in args.worlds.split(",")):
-                wall, cpu = bench_batched(env_id, w, t, args.seconds)
+                wall, cpu = bench_batched(env_id, w, t, args.seconds, not args.serial_resets)
                 row[f"batched_{w}w_{t}t"], row[f"batched_{w}w_{t}t_cpu"] = wall, cpu
         best = max(v for k, v in row.items() if k.startswith("batched") and "cpu" not in k)
         row["best_over_pybullet_1"] = best / row["pybullet_1"]
