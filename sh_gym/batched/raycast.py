@@ -10,7 +10,7 @@ The cone test runs only on the rays of the body-frame bins (`ray_bins`: bands of
 by azimuth sectors) that the cone can reach, so the work per obstacle scales with the
 rays it subtends rather than with all rays. The rays are kept in bin order as a structure
 of arrays, so the bins of one band are one contiguous run, and each shape's closed form
-runs over a run in a branch-free loop that compiles to SIMD code (the cone test is a
+runs over a run in a branch-free loop that LLVM can vectorise (the cone test is a
 mask). Vertical cylinders and capsules (Forest's trees: tall, so their bounding balls are
 wide) instead take the rays whose world-frame heading falls in the azimuth sectors of
 their wedge, from a copy of the rays sorted by heading once per world and step (when at
