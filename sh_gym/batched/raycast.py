@@ -38,7 +38,7 @@ _MIN_A = 1e-18  # as sh_gym.sim.raycast
 
 
 # The closed forms below are written without early returns (a miss is selected at the end),
-# so the loops over contiguous rays in `_run` compile to SIMD code; the results are those of
+# so the loops over contiguous rays in `_run` can vectorise; the results are those of
 # the branchy forms, since a branch taken on a miss returned inf either way.
 @njit(cache=True, inline="always")
 def _interval_hit(t_near, t_far):
@@ -182,7 +182,7 @@ def _sort_by_azimuth(wd, sec, sec_start, sec_rays, ws, rs):
 def _run_wedge(p0, p1, ws, ux, uy, uz, cos_half, wcos, hx, hy, kind, size, lx, ly, lz, rs):
     """Rays p0..p1 - 1 of the azimuth-sorted `ws` against a vertical cylinder or capsule
     (local frame = world frame up to its centre), where inside its bounding cone and its
-    axis circle's heading wedge; branch-free, so it vectorises."""
+    axis circle's heading wedge; branch-free, so it can vectorise."""
     wx, wy, wz, wh = ws[0], ws[1], ws[2], ws[3]
     r, hh = size[0], size[1]
     if kind == CYLINDER:
@@ -204,7 +204,7 @@ def _run_wedge(p0, p1, ws, ux, uy, uz, cos_half, wcos, hx, hy, kind, size, lx, l
 @njit(cache=True)
 def _run(q0, q1, wd, ux, uy, uz, cos_half, kind, rot, size, lx, ly, lz, out):
     """Rays q0..q1 - 1 (contiguous) against one obstacle, where inside its bounding cone
-    (cos_half = -2: every ray); a loop per shape, free of branches, so it vectorises."""
+    (cos_half = -2: every ray); a loop per shape, free of branches, so it can vectorise."""
     wx, wy, wz = wd[0], wd[1], wd[2]
     r0, r1, r2, r3, r4, r5, r6, r7, r8 = (rot[0], rot[1], rot[2], rot[3], rot[4], rot[5],
                                           rot[6], rot[7], rot[8])  # fmt: skip
