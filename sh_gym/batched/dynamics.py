@@ -211,7 +211,7 @@ def advance_world(
     return False
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, nogil=True)
 def step_worlds(
     prm, rotors, mixer, substeps, mode, cmd, active,
     pos, vel, quat, ang, rotor, yaw_des, t,

@@ -16,6 +16,11 @@ the reset info); SAME_STEP (`autoreset_mode="same_step"`: reset at once, the las
 DISABLED (the caller resets with `reset(options={"reset_mask": mask})`). Infos are
 dicts of arrays, each key with its `_key` mask.
 
+Autoresets in NEXT_STEP mode draw the next scenarios (the Python generator, each from
+its world's own generator) in the calling thread while the numba kernels, which release
+the GIL, step and observe the other worlds in a worker thread; the answers are those of
+doing it in turn (rows of different worlds are disjoint).
+
 Not supported (a ValueError names them): rendering, the PYBULLET lidar backend.
 Lidar noise and dropout are drawn per world from that world's generator, in a Python
 loop (slower than the noiseless default).
@@ -26,17 +31,19 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import numba
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sh_gym.batched import params as P
-from sh_gym.batched.collision import clearance_worlds
 from sh_gym.batched.dynamics import THRUST_RATES, VELOCITY, step_worlds
-from sh_gym.batched.raycast import ray_bins, scan_worlds
+from sh_gym.batched.observe import observe_worlds
+from sh_gym.batched.raycast import ray_bins
 from sh_gym.batched.scene import Scene
 from sh_gym.envs.config import ActionType, RewardConfig
 from sh_gym.envs.spaces import POS_LIMIT, action_space, observation_space, state_high
@@ -53,8 +60,8 @@ class DroneNavVectorEnv(VectorEnv):
 
     Args (as `DroneNavEnv`, plus): `num_envs` (N >= 1); `autoreset_mode` ("next_step",
     "same_step", "disabled" or an `AutoresetMode`); `max_episode_steps` (None: each
-    scenario's `time_limit`; an int caps it); `num_threads` (numba threads, a process-wide
-    setting; None leaves it).
+    scenario's `time_limit`; an int caps it); `num_threads` (numba threads: numba's setting for
+    the calling thread, which the env's worker thread follows at each step; None leaves it).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -95,8 +102,6 @@ class DroneNavVectorEnv(VectorEnv):
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be >= 1 or None, got {max_episode_steps}")
         if num_threads is not None:
-            import numba
-
             numba.set_num_threads(int(num_threads))
         # the PyBullet env's own argument checks and scenario resolver (no world is built)
         from sh_gym.envs.drone_env import check_rates, resolve_fixed_scenario
@@ -138,12 +143,15 @@ class DroneNavVectorEnv(VectorEnv):
         self._distance = np.zeros(n)
         self._collided = np.zeros(n, dtype=bool)
         self._ranges = np.zeros((n, len(self._dirs)))
+        self._clearance = np.full(n, np.inf)
         self.scene = Scene(n)
         self.specs: list[ScenarioSpec | None] = [None] * n
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
         self._done = np.zeros(n, dtype=bool)
         self._needs_reset = True
         self._closed = False
+        self._executor: ThreadPoolExecutor | None = None
+        self._overlap_resets = True  # False: draw scenarios after the kernels (profiling)
 
     # ------------------------------------------------------------ gym API
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
@@ -197,11 +205,22 @@ class DroneNavVectorEnv(VectorEnv):
             )
         cmd = self._commands(a)
         mode = VELOCITY if self.action_type is ActionType.VELOCITY else THRUST_RATES
-        step_worlds(
-            self._prm, self._rotors, self._mixer, self.substeps, mode, cmd, active,
-            self._pos, self._vel, self._quat, self._ang, self._rotor, self._yaw_des, self._t,
-            *self.scene.arrays(), self._collided,
-        )  # fmt: skip
+        lidar = np.empty(self._ranges.shape, dtype=np.float32)
+        self._clearance = np.full(n, np.inf)
+        idx = np.flatnonzero(resetting) if resetting is not None else np.zeros(0, np.int64)
+        specs: dict[int, ScenarioSpec] = {}
+        if len(idx) and self._fixed is None and self._overlap_resets:
+            # The next scenarios are drawn (Python, each from its world's own generator)
+            # while the kernels, which release the GIL, step and observe the other worlds.
+            # (numba's thread count is per calling thread: the worker takes the caller's)
+            threads = numba.get_num_threads()
+            job = self._pool().submit(self._advance, cmd, mode, active, lidar, threads)
+            try:
+                specs = {i: self._draw_scenario(i) for i in idx}
+            finally:
+                job.result()
+        else:
+            self._advance(cmd, mode, active, lidar)
         self._steps[active] += 1
         collided = self._collided & active
         distance = np.linalg.norm(self._goal - self._pos, axis=1)
@@ -217,10 +236,11 @@ class DroneNavVectorEnv(VectorEnv):
         self._distance = np.where(active, distance, self._distance)
         terminated = (success | collided | oob) & active
         truncated = ~terminated & (self._steps >= self._max_steps) & active
-        if resetting is not None and resetting.any():
-            for i in np.flatnonzero(resetting):
-                self._reset_world(i)
-        obs = self._get_obs(np.ones(n, dtype=bool))
+        for i in idx:
+            self._reset_world(i, specs.get(i))
+        if len(idx):
+            self._observe(resetting, lidar)
+        obs = self._get_obs(np.ones(n, dtype=bool), lidar=lidar)
         infos = self._infos(collided, oob, success, terms, np.ones(n, dtype=bool))
         if resetting is not None:
             for k in terms:
@@ -252,8 +272,29 @@ class DroneNavVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._closed = True
+        if self._executor is not None:
+            self._executor.shutdown()
+            self._executor = None
 
     # ------------------------------------------------------------ internals
+    def _pool(self) -> ThreadPoolExecutor:
+        if self._executor is None:
+            self._executor = ThreadPoolExecutor(1, thread_name_prefix="sh_gym_batched")
+        return self._executor
+
+    def _advance(self, cmd, mode, active, lidar, threads: int | None = None) -> None:
+        """Physics of the `active` worlds, then their lidar and clearance (no Python work
+        on shared state: safe beside `_draw_scenario` of the other worlds), on `threads`
+        numba threads (None: this thread's setting)."""
+        if threads is not None:
+            numba.set_num_threads(threads)
+        step_worlds(
+            self._prm, self._rotors, self._mixer, self.substeps, mode, cmd, active,
+            self._pos, self._vel, self._quat, self._ang, self._rotor, self._yaw_des, self._t,
+            *self.scene.arrays(), self._collided,
+        )  # fmt: skip
+        self._observe(active, lidar)
+
     def _check_open(self) -> None:
         if self._closed:
             from sh_gym.envs.drone_env import EnvClosedError
@@ -281,13 +322,16 @@ class DroneNavVectorEnv(VectorEnv):
             cmd[:, 1:] = a[:, 1:] * np.asarray(self.gains.max_rate)
         return cmd
 
-    def _reset_world(self, i: int) -> None:
+    def _draw_scenario(self, i: int) -> ScenarioSpec:
+        """World i's next scenario, from its own generator."""
         if self._fixed is not None:
-            spec = self._fixed
-        else:
-            from sh_gym.scenarios import make_scenario
+            return self._fixed
+        from sh_gym.scenarios import make_scenario
 
-            spec = make_scenario(self._scenario, self._rngs[i], **self._scenario_params)
+        return make_scenario(self._scenario, self._rngs[i], **self._scenario_params)
+
+    def _reset_world(self, i: int, spec: ScenarioSpec | None = None) -> None:
+        spec = spec if spec is not None else self._draw_scenario(i)
         self.specs[i] = spec
         self.scene.set_world(i, spec)
         self._pos[i] = spec.start_position
@@ -307,38 +351,50 @@ class DroneNavVectorEnv(VectorEnv):
         self._steps[i] = 0
         self._distance[i] = float(np.linalg.norm(self._goal[i] - self._pos[i]))
 
-    def _get_obs(self, mask: np.ndarray, into: dict | None = None) -> dict[str, np.ndarray]:
-        """Observations of the worlds in `mask` (the others are taken from `into`)."""
+    def _observe(self, cast: np.ndarray, lidar: np.ndarray) -> None:
+        """Cast and measure the worlds in `cast` (ranges, `_clearance`); every world's
+        noiseless float32 lidar into `lidar`."""
         cfg = self.lidar_config
         n_obs, okind, _, oc, orot, osz, obr, *_ = self.scene.arrays()
-        scan_worlds(self._pos, self._quat, self._dirs, self._bins, cfg.max_range, mask,
-                    n_obs, okind, oc, orot, osz, obr, self._ranges)  # fmt: skip
-        raw = self._ranges
-        hits = raw <= cfg.max_range
-        ranges = np.where(hits, np.clip(raw, cfg.min_range, cfg.max_range), cfg.max_range)
+        observe_worlds(self._pos, self._quat, self._dirs, self._bins, cfg.max_range,
+                       cfg.min_range, cast, self._prm, self._rotors, n_obs, okind, oc, orot,
+                       osz, obr, self._ranges, lidar, self._clearance)  # fmt: skip
+
+    def _get_obs(
+        self, mask: np.ndarray, into: dict | None = None, lidar: np.ndarray | None = None
+    ) -> dict[str, np.ndarray]:
+        """Observations of the worlds in `mask` (the others are taken from `into`).
+
+        Casts and measures the clearance (which `_infos` reports) of the worlds in `mask`,
+        unless `lidar` comes from `_observe` calls that did.
+        """
+        cfg = self.lidar_config
+        if lidar is None:
+            lidar = np.empty(self._ranges.shape, dtype=np.float32)
+            self._clearance = np.full(self.num_envs, np.inf)
+            self._observe(mask, lidar)
         if cfg.noise_std > 0.0 or cfg.dropout > 0.0:
+            raw = self._ranges
+            hits = raw <= cfg.max_range
             for i in np.flatnonzero(mask):
-                ranges[i] = _noise(np.where(hits[i], raw[i], cfg.max_range), hits[i], cfg,
-                                   self._rngs[i])  # fmt: skip
+                noisy = _noise(np.where(hits[i], raw[i], cfg.max_range), hits[i], cfg,
+                               self._rngs[i])  # fmt: skip
+                lidar[i] = np.clip(noisy.astype(np.float32), 0.0, np.float32(cfg.max_range))
         state = np.concatenate([self._pos, self._vel, self._quat, self._ang], axis=1)
         state = np.clip(state.astype(np.float32), -self._state_hi, self._state_hi)
         goal = np.clip((self._goal - self._pos).astype(np.float32), -2 * POS_LIMIT, 2 * POS_LIMIT)
-        lidar = np.clip(ranges.astype(np.float32), 0.0, np.float32(cfg.max_range))
         obs = {"state": state, "goal": goal, "lidar": lidar}
         if into is not None:
             obs = {k: np.where(_bcast(mask, v), v, into[k]) for k, v in obs.items()}
         return obs
 
     def _infos(self, collided, oob, success, terms, mask) -> dict[str, np.ndarray]:
-        n_obs, okind, _, oc, orot, osz, obr, *_ = self.scene.arrays()
-        clearance = np.full(self.num_envs, np.inf)
-        clearance_worlds(self._pos, self._quat, self._prm, self._rotors, mask,
-                         n_obs, okind, oc, orot, osz, obr, clearance)  # fmt: skip
+        """Infos of the worlds in `mask`, after `_get_obs(mask)` measured their clearance."""
         info = {
             "is_success": success.copy(),
             "collision": collided.copy(),
             "out_of_bounds": oob.copy(),
-            "min_clearance": clearance,
+            "min_clearance": self._clearance,
             "distance_to_goal": np.linalg.norm(self._goal - self._pos, axis=1),
             "sim_time": self._t.copy(),
         }
