@@ -60,10 +60,14 @@ class TrackerConfig:
     meas_angular: float = knob(0.1, "rad", "centroid noise per metre of range, / sqrt(points)")
     confidence: float = knob(0.99, "", "chi-square quantile of the moving test (2 dof)")
     min_speed: float = knob(0.15, "m/s", "slowest speed classified as moving")
-    viewpoint_factor: float = knob(1.0, "", "x the apparent speed from the turning view")
+    viewpoint_factor: float = knob(0.0, "", "x the apparent speed from the turning view")
     confirm_scans: int = knob(3, "", "passes in a row to become moving")
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
     max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
+    view_offset: float = knob(
+        0.4, "", "x the seen width across the line of sight: centre behind the seen surface"
+    )
+    view_offset_max: float = knob(0.25, "m", "largest such shift (walls are thin)")
     slots: int = knob(8, "", "moving tracks the MPC constrains against (nearest first)")
     kappa: float = knob(2.0, "", "covariance margin in standard deviations")
     margin: float = knob(0.1, "m", "clearance from a predicted track beyond the agent radius")
@@ -76,7 +80,16 @@ class TrackerConfig:
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"tracks.{name} must be > 0, got {v!r}")
-        for name in ("meas_angular", "min_speed", "viewpoint_factor", "kappa", "margin"):
+        nonneg = (
+            "meas_angular",
+            "min_speed",
+            "viewpoint_factor",
+            "kappa",
+            "margin",
+            "view_offset",
+            "view_offset_max",
+        )
+        for name in nonneg:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"tracks.{name} must be >= 0, got {v!r}")
@@ -99,7 +112,8 @@ class Track:
     the axis-aligned size of its latest cluster (what the lidar saw; one-sided). velocity
     (3,) m/s: the filtered velocity. covariance (6, 6): of [position, velocity] (m, m/s).
     age: scans since it started; missed: scans since its last cluster. moving: the
-    static/moving decision. n_points: points in its latest cluster.
+    static/moving decision. n_points: points in its latest cluster. shift (m): how far
+    its latest measurement was moved behind the seen surface (`TrackerConfig.view_offset`).
     """
 
     id: int
@@ -111,11 +125,13 @@ class Track:
     missed: int
     moving: bool
     n_points: int = 0
+    shift: float = 0.0
 
     @property
     def radius_xy(self) -> float:
-        """Half the horizontal diagonal of the extent (m): a circle around the seen part."""
-        return 0.5 * float(np.hypot(self.extent[0], self.extent[1]))
+        """Half the horizontal diagonal of the extent plus the view shift (m): a circle
+        around the seen part, centred on the shifted centroid."""
+        return 0.5 * float(np.hypot(self.extent[0], self.extent[1])) + self.shift
 
     def predict(self, t: float) -> np.ndarray:
         """Centroid (3,) m predicted t s ahead at constant velocity."""
@@ -151,6 +167,7 @@ class _TrackState:
     kf: ConstantVelocityKF
     extent: np.ndarray
     n_points: int
+    shift: float = 0.0
     age: int = 1
     missed: int = 0
     moving: bool = False
@@ -168,6 +185,7 @@ class _TrackState:
             missed=self.missed,
             moving=self.moving,
             n_points=self.n_points,
+            shift=self.shift,
         )
 
 
@@ -236,7 +254,8 @@ class TrackerPart:
         p0 = np.asarray(percept.x0, dtype=float)[0:3]
         v0 = np.asarray(percept.x0, dtype=float)[3:6]
         clusters = cluster_cloud(self._world_cloud(percept), cfg.eps, cfg.min_samples)
-        cents = np.array([c.mean(axis=0) for c in clusters]).reshape(-1, 3)
+        measured = [self._centre(c, p0) for c in clusters]
+        cents = np.array([m[0] for m in measured]).reshape(-1, 3)
         for tr in self._tracks:
             tr.kf.predict(dt)
         match = self._associate(cents)
@@ -248,6 +267,7 @@ class TrackerPart:
             tr.kf.update(cents[ci], self._meas_std(rng, pts.shape[0]))
             tr.extent = pts.max(axis=0) - pts.min(axis=0)
             tr.n_points = int(pts.shape[0])
+            tr.shift = measured[ci][1]
             tr.age += 1
             tr.missed = 0
             self._classify(tr, pts, p0, v0)
@@ -262,9 +282,36 @@ class TrackerPart:
                 cents[ci], self._meas_std(rng, pts.shape[0]), 1.5, cfg.accel_std
             )
             ext = pts.max(axis=0) - pts.min(axis=0)
-            self._tracks.append(_TrackState(self._next_id, kf, ext, int(pts.shape[0])))
+            self._tracks.append(
+                _TrackState(self._next_id, kf, ext, int(pts.shape[0]), measured[ci][1])
+            )
             self._next_id += 1
         return TrackSet(tuple(t.snapshot() for t in self._tracks), now)
+
+    def _centre(self, pts: np.ndarray, p0: np.ndarray) -> tuple[np.ndarray, float]:
+        """(The measured centre (3,) m, the shift m) of a cluster (k, 3) seen from p0 (3,):
+        its centroid, moved horizontally away from the drone by `view_offset` x the
+        cluster's width across the line of sight, at most `view_offset_max`.
+
+        The lidar sees only the near side, whose centroid lies in front of the object's
+        centre (2/3 of the radius for a sphere, half the depth for a box seen face-on)
+        and turns with the line of sight as the drone flies past: an apparent velocity
+        of a static object. The shift puts the measurement near the centre of a round or
+        square object, so it no longer turns with the view; the cap keeps a wall's
+        centre near its face. The track's radius grows by the shift, so its circle still
+        covers the seen surface.
+        """
+        c = pts.mean(axis=0)
+        k = self.config.view_offset
+        los = c[0:2] - p0[0:2]
+        r = float(np.hypot(los[0], los[1]))
+        if k == 0.0 or r < 1e-6:
+            return c, 0.0
+        u = los / r
+        across = pts[:, 0:2] @ np.array([-u[1], u[0]])
+        shift = min(k * float(across.max() - across.min()), self.config.view_offset_max)
+        c[0:2] += shift * u
+        return c, shift
 
     def _meas_std(self, rng: float, n: int) -> float:
         """Centroid noise (m) of an n-point cluster at range rng (m): the ray spacing grows
