@@ -180,7 +180,12 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             tc = config.tracks
             self.track_part = TrackerPart(tc) if tc.source == "lidar" else TruthTracksPart()
             self.track_constraint = TrackConstraint(
-                tc.slots, r_agent, margin=tc.margin, kappa=tc.kappa, part=self.track_part.name
+                tc.slots,
+                r_agent,
+                margin=tc.margin,
+                kappa=tc.kappa,
+                part=self.track_part.name,
+                relax=tc.relax,
             )
             factories.append(self.track_constraint)
             parts.append(self.track_part)

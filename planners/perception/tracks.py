@@ -32,6 +32,7 @@ differences of the current poses): the upper bound the lidar tracker is compared
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -41,6 +42,10 @@ from planners.mpc.constraints import StepContext
 from planners.perception.kalman import ConstantVelocityKF
 
 SOURCES = ("lidar", "truth")
+# the phases of a tracker step, timed in thread CPU time (`TrackerPart.last_cpu_ms`, ms):
+# crop the cloud; cluster it; centres, filter prediction and association; filter
+# updates, classification, new tracks and the output
+PHASES = ("crop", "cluster", "associate", "update")
 
 
 @dataclass(frozen=True)
@@ -71,6 +76,7 @@ class TrackerConfig:
     slots: int = knob(8, "", "moving tracks the MPC constrains against (nearest first)")
     kappa: float = knob(2.0, "", "covariance margin in standard deviations")
     margin: float = knob(0.1, "m", "clearance from a predicted track beyond the agent radius")
+    relax: bool = knob(False, "-", "shrink a track's margin when the drone is already inside it")
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
@@ -222,7 +228,10 @@ def cluster_cloud(points: np.ndarray, eps: float, min_samples: int) -> list[np.n
 
 
 class TrackerPart:
-    """Perception part "tracks" (see the module docstring); `reset()` drops every track."""
+    """Perception part "tracks" (see the module docstring); `reset()` drops every track.
+
+    `last_cpu_ms` holds the last step's thread CPU time (ms) per phase (`PHASES`).
+    """
 
     def __init__(self, config: TrackerConfig | None = None, name: str = "tracks") -> None:
         from scipy.stats import chi2
@@ -235,6 +244,7 @@ class TrackerPart:
     def reset(self) -> None:
         self._tracks: list[_TrackState] = []
         self._next_id = 0
+        self.last_cpu_ms: dict[str, float] = {}
         self._time: float | None = None
 
     def _world_cloud(self, percept: StepContext) -> np.ndarray:
@@ -253,12 +263,17 @@ class TrackerPart:
         self._time = now
         p0 = np.asarray(percept.x0, dtype=float)[0:3]
         v0 = np.asarray(percept.x0, dtype=float)[3:6]
-        clusters = cluster_cloud(self._world_cloud(percept), cfg.eps, cfg.min_samples)
+        marks = [time.thread_time()]
+        cloud = self._world_cloud(percept)
+        marks.append(time.thread_time())
+        clusters = cluster_cloud(cloud, cfg.eps, cfg.min_samples)
+        marks.append(time.thread_time())
         measured = [self._centre(c, p0) for c in clusters]
         cents = np.array([m[0] for m in measured]).reshape(-1, 3)
         for tr in self._tracks:
             tr.kf.predict(dt)
         match = self._associate(cents)
+        marks.append(time.thread_time())
         matched = set()
         for ti, ci in match:
             tr, pts = self._tracks[ti], clusters[ci]
@@ -286,7 +301,12 @@ class TrackerPart:
                 _TrackState(self._next_id, kf, ext, int(pts.shape[0]), measured[ci][1])
             )
             self._next_id += 1
-        return TrackSet(tuple(t.snapshot() for t in self._tracks), now)
+        out = TrackSet(tuple(t.snapshot() for t in self._tracks), now)
+        marks.append(time.thread_time())
+        self.last_cpu_ms = {
+            name: 1e3 * (b - a) for name, a, b in zip(PHASES, marks[:-1], marks[1:], strict=True)
+        }
+        return out
 
     def _centre(self, pts: np.ndarray, p0: np.ndarray) -> tuple[np.ndarray, float]:
         """(The measured centre (3,) m, the shift m) of a cluster (k, 3) seen from p0 (3,):

@@ -142,3 +142,23 @@ def test_escape_scores_prefer_stepping_out_of_a_tracks_path():
     free = np.array([5.0, 0.1, 0.1, 5.0])  # -x and +y blocked by static structure
     assert best_direction(s, dirs, free, None, min_free=0.3).tolist() == [0, -1.0, 0]
     assert np.all(np.isinf(predicted_scores(con, [], p0, dirs, 1.3)))
+
+
+def test_relaxed_margin_puts_a_drone_inside_a_track_just_outside_it():
+    con = TrackConstraint(1, 0.2, margin=0.1, kappa=2.0, relax=True)
+    tr = _track([1.0, 0.0, 1.5], [-0.5, 0.0, 0.0], sd=0.05)
+    # the drone at (0.6, 0, 1.5): 0.4 m from the centre, inside r_xy + 0.3 + 0.1 = 0.68 m
+    inside = SimpleNamespace(parts={"tracks": TrackSet((tr,), 0.0)}, x0=[0.6, 0, 1.5, 0, 0, 0])
+    lam = con.numeric_parameters(inside)[11]
+    assert 0.0 < lam < 1.0
+    margin = 0.3 + 2.0 * 0.05
+    a = tr.radius_xy + lam * margin
+    assert 0.4 / a == pytest.approx(1.05, rel=1e-6)  # at RELAX_AT, just outside
+    far = SimpleNamespace(parts={"tracks": TrackSet((tr,), 0.0)}, x0=[-1.0, 0, 1.5, 0, 0, 0])
+    assert con.numeric_parameters(far)[11] == 1.0
+    # inside the seen body itself: no margin left
+    body = SimpleNamespace(parts={"tracks": TrackSet((tr,), 0.0)}, x0=[1.0, 0.1, 1.5, 0, 0, 0])
+    assert con.numeric_parameters(body)[11] == 0.0
+    # off by default
+    plain = TrackConstraint(1, 0.2, margin=0.1, kappa=2.0)
+    assert plain.numeric_parameters(inside)[11] == 1.0
