@@ -162,3 +162,34 @@ def test_relaxed_margin_puts_a_drone_inside_a_track_just_outside_it():
     # off by default
     plain = TrackConstraint(1, 0.2, margin=0.1, kappa=2.0)
     assert plain.numeric_parameters(inside)[11] == 1.0
+
+
+def _near_side_of_sphere(centre, radius, viewer, n=400, seed=0):
+    """Points on the half of a sphere that faces `viewer` (what a lidar sees)."""
+    rng = np.random.default_rng(seed)
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    facing = u @ (np.asarray(viewer, float) - np.asarray(centre, float)) > 0
+    return np.asarray(centre, float) + radius * u[facing]
+
+
+def test_view_shift_moves_the_measurement_to_a_round_objects_centre():
+    part = TrackerPart()
+    centre = np.array([3.0, 1.0, 1.5])
+    drones = [np.array([0.0, 0.0, 1.5]), np.array([3.0, -2.0, 1.5])]  # in front, beside
+    for drone in drones:
+        pts = _near_side_of_sphere(centre, 0.4, drone)
+        measured, shift = part._centre(pts, drone)
+        raw = pts.mean(axis=0)
+        # the raw centroid sits ~0.2-0.27 m in front of the centre; the shifted one within 0.1
+        assert np.linalg.norm(raw[:2] - centre[:2]) > 0.15
+        assert np.linalg.norm(measured[:2] - centre[:2]) < 0.1
+        assert 0.0 < shift <= part.config.view_offset_max
+    # a wall seen face-on: 3 m wide, but its centre stays within the cap of its face
+    wall = np.stack(np.meshgrid([3.0], np.linspace(-1.5, 1.5, 31), np.linspace(0.5, 2.5, 11)))
+    wall = wall.reshape(3, -1).T
+    measured, shift = part._centre(wall, drones[0])
+    assert shift == part.config.view_offset_max
+    assert measured[0] == pytest.approx(3.0 + shift)
+    off = TrackerPart(TrackerConfig(view_offset=0.0))
+    np.testing.assert_allclose(off._centre(wall, drones[0])[0], wall.mean(axis=0))
