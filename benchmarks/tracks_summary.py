@@ -7,7 +7,8 @@ concatenated into OUT/episodes.csv and summarised per planner and scenario in
 OUT/summary.md: episodes, successes, collisions, stuck, timeouts, other (left the flight
 volume), median time to goal (s), median of the per-episode minimum clearance (m) and the
 median of the per-episode median planning time (ms, wall clock). With --reference CSV (an
-earlier sweep's episodes.csv) the same seeds of each scenario are compared row by row.
+earlier sweep's episodes.csv) the same seeds of each scenario are compared row by row;
+each --note TEXT is a paragraph under the title (provenance: commit, machine, load).
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ def main() -> None:
     ap.add_argument("runs", nargs="+", type=Path)
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--reference", type=Path, action="append", default=[])
+    ap.add_argument("--note", action="append", default=[], help="a paragraph under the title")
     args = ap.parse_args()
     rows = [
         r
@@ -76,7 +78,10 @@ def main() -> None:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-    lines = ["# Issue 17 sweep: lidar tracks", "", *table(rows)]
+    lines = ["# Issue 17 sweep: lidar tracks", ""]
+    for note in args.note:
+        lines += [note, ""]
+    lines += table(rows)
     for ref_path in args.reference:
         ref = read(ref_path)
         mine = {(r["scenario"], r["seed"]) for r in rows}
