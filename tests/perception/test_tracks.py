@@ -142,3 +142,54 @@ def test_escape_scores_prefer_stepping_out_of_a_tracks_path():
     free = np.array([5.0, 0.1, 0.1, 5.0])  # -x and +y blocked by static structure
     assert best_direction(s, dirs, free, None, min_free=0.3).tolist() == [0, -1.0, 0]
     assert np.all(np.isinf(predicted_scores(con, [], p0, dirs, 1.3)))
+
+
+def test_relaxed_margin_puts_a_drone_inside_a_track_just_outside_it():
+    con = TrackConstraint(1, 0.2, margin=0.1, kappa=2.0, relax=True)
+    tr = _track([1.0, 0.0, 1.5], [-0.5, 0.0, 0.0], sd=0.05)
+    # the drone at (0.6, 0, 1.5): 0.4 m from the centre, inside r_xy + 0.3 + 0.1 = 0.68 m
+    inside = SimpleNamespace(parts={"tracks": TrackSet((tr,), 0.0)}, x0=[0.6, 0, 1.5, 0, 0, 0])
+    lam = con.numeric_parameters(inside)[11]
+    assert 0.0 < lam < 1.0
+    margin = 0.3 + 2.0 * 0.05
+    a = tr.radius_xy + lam * margin
+    assert 0.4 / a == pytest.approx(1.05, rel=1e-6)  # at RELAX_AT, just outside
+    far = SimpleNamespace(parts={"tracks": TrackSet((tr,), 0.0)}, x0=[-1.0, 0, 1.5, 0, 0, 0])
+    assert con.numeric_parameters(far)[11] == 1.0
+    # inside the seen body itself: no margin left
+    body = SimpleNamespace(parts={"tracks": TrackSet((tr,), 0.0)}, x0=[1.0, 0.1, 1.5, 0, 0, 0])
+    assert con.numeric_parameters(body)[11] == 0.0
+    # off by default
+    plain = TrackConstraint(1, 0.2, margin=0.1, kappa=2.0)
+    assert plain.numeric_parameters(inside)[11] == 1.0
+
+
+def _near_side_of_sphere(centre, radius, viewer, n=400, seed=0):
+    """Points on the half of a sphere that faces `viewer` (what a lidar sees)."""
+    rng = np.random.default_rng(seed)
+    u = rng.normal(size=(n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    facing = u @ (np.asarray(viewer, float) - np.asarray(centre, float)) > 0
+    return np.asarray(centre, float) + radius * u[facing]
+
+
+def test_view_shift_moves_the_measurement_to_a_round_objects_centre():
+    part = TrackerPart()
+    centre = np.array([3.0, 1.0, 1.5])
+    drones = [np.array([0.0, 0.0, 1.5]), np.array([3.0, -2.0, 1.5])]  # in front, beside
+    for drone in drones:
+        pts = _near_side_of_sphere(centre, 0.4, drone)
+        measured, shift = part._centre(pts, drone)
+        raw = pts.mean(axis=0)
+        # the raw centroid sits ~0.2-0.27 m in front of the centre; the shifted one within 0.1
+        assert np.linalg.norm(raw[:2] - centre[:2]) > 0.15
+        assert np.linalg.norm(measured[:2] - centre[:2]) < 0.1
+        assert 0.0 < shift <= part.config.view_offset_max
+    # a wall seen face-on: 3 m wide, but its centre stays within the cap of its face
+    wall = np.stack(np.meshgrid([3.0], np.linspace(-1.5, 1.5, 31), np.linspace(0.5, 2.5, 11)))
+    wall = wall.reshape(3, -1).T
+    measured, shift = part._centre(wall, drones[0])
+    assert shift == part.config.view_offset_max
+    assert measured[0] == pytest.approx(3.0 + shift)
+    off = TrackerPart(TrackerConfig(view_offset=0.0))
+    np.testing.assert_allclose(off._centre(wall, drones[0])[0], wall.mean(axis=0))
