@@ -19,10 +19,9 @@ import math
 
 import numpy as np
 
-__all__ = ["available", "real_sh_kernel"]
+from planners.sh.lazy_kernel import LazyKernel
 
-_KERNEL = None
-_ERROR: str | None = None
+__all__ = ["available", "real_sh_kernel"]
 
 
 def _build():
@@ -58,15 +57,8 @@ def _build():
     return kernel
 
 
-def available() -> bool:
-    """True when numba imports and the kernel compiles (once per process; then cached)."""
-    global _KERNEL, _ERROR
-    if _KERNEL is None and _ERROR is None:
-        try:
-            _KERNEL = _build()
-        except Exception as exc:  # numba missing or broken: the numpy path stays
-            _ERROR = f"{type(exc).__name__}: {exc}"
-    return _KERNEL is not None
+_KERNEL = LazyKernel(_build, "numba SH kernel")
+available = _KERNEL.available
 
 
 @functools.lru_cache(maxsize=16)
@@ -90,8 +82,6 @@ def _constants(order: int):
 def real_sh_kernel(order: int, directions: np.ndarray) -> np.ndarray:
     """``(n, (order+1)**2)`` real SH at ``directions (n, 3)`` (float64, C-contiguous),
     bit-identical to the numpy path of `basis.real_sh`; needs `available()`."""
-    if not available():
-        raise RuntimeError(f"numba SH kernel unavailable: {_ERROR}")
     u = np.ascontiguousarray(directions, dtype=np.float64)
     out = np.empty((u.shape[0], (order + 1) ** 2))
     return _KERNEL(u, order, *_constants(order), out)

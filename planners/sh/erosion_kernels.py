@@ -18,10 +18,9 @@ import math
 
 import numpy as np
 
-__all__ = ["available", "table_erode"]
+from planners.sh.lazy_kernel import LazyKernel
 
-_KERNEL = None
-_ERROR: str | None = None
+__all__ = ["available", "table_erode"]
 
 
 def _build():
@@ -75,23 +74,14 @@ def _build():
     return kernel
 
 
-def available() -> bool:
-    """True when numba imports and the kernel compiles (once per process; then cached)."""
-    global _KERNEL, _ERROR
-    if _KERNEL is None and _ERROR is None:
-        try:
-            _KERNEL = _build()
-        except Exception as exc:  # numba missing or broken: the numpy path stays
-            _ERROR = f"{type(exc).__name__}: {exc}"
-    return _KERNEL is not None
+_KERNEL = LazyKernel(_build, "numba erosion kernel")
+available = _KERNEL.available
 
 
 def table_erode(table, ranges: np.ndarray, agent_radius: float, cap: float) -> np.ndarray:
     """Free distances ``(m,)`` (m) at `table`'s query directions for hit ``ranges (k,)`` (m)
     along its obstacle directions; equals ``table.erode(ranges, r, cap)`` (numpy path).
     Needs ``agent_radius > 0`` and ``table.alpha_max <= pi / 4`` (the dense rule's cone)."""
-    if not available():
-        raise RuntimeError(f"numba erosion kernel unavailable: {_ERROR}")
     return _KERNEL(
         table._key,
         table._start,

@@ -301,7 +301,7 @@ class SHFreeSpace:
 
         if erosion_kernels.available():
             return True
-        _warn_once(f"numba erosion unavailable, using numpy: {erosion_kernels._ERROR}")
+        _warn_once(f"numba erosion unavailable, using numpy: {erosion_kernels._KERNEL.error}")
         return False
 
     def free_distances(
