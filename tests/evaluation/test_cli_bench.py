@@ -33,6 +33,14 @@ def _scenario_file(tmp_path: Path) -> Path:
     return path
 
 
+def _bench_argv(planners: str, scenarios: str, seeds: str, out: Path, *extra: str) -> list[str]:
+    """`sh-gym bench` in this process (workers 0), no progress bar and no plots."""
+    return [
+        "bench", "--planners", planners, "--scenarios", scenarios, "--seeds", seeds,
+        "--workers", "0", "--out", str(out), "--no-progress", "--no-plots", *extra,
+    ]  # fmt: skip
+
+
 def _installed_plugin(tmp_path: Path) -> Path:
     """What `pip install examples/plugin` leaves for entry-point discovery: a dist-info."""
     site = tmp_path / "site"
@@ -100,21 +108,7 @@ def test_plugin_package_through_the_cli_with_two_workers(tmp_path):
 def test_variants_of_one_planner_in_one_sweep_and_resume_checks_config(tmp_path, capsys):
     scen = _scenario_file(tmp_path)
     out = tmp_path / "out"
-    argv = [
-        "bench",
-        "--planners",
-        "fast=goal-seeker,slow=goal-seeker:cruise_speed=0.8",
-        "--scenarios",
-        str(scen),
-        "--seeds",
-        "0",
-        "--workers",
-        "0",
-        "--out",
-        str(out),
-        "--no-progress",
-        "--no-plots",
-    ]
+    argv = _bench_argv("fast=goal-seeker,slow=goal-seeker:cruise_speed=0.8", str(scen), "0", out)
     assert cli_main(argv) == 0
     rows = {r["label"]: r for r in read_episodes(out / "episodes.csv")}
     assert set(rows) == {"fast", "slow"} and rows["fast"]["scenario"] == "open_room"  # stem
@@ -124,12 +118,11 @@ def test_variants_of_one_planner_in_one_sweep_and_resume_checks_config(tmp_path,
     md = (out / "summary.md").read_text()
     assert "| open_room | fast |" in md and "| open_room | slow |" in md
     # the same label with another config may not resume into this directory
-    argv[2] = "fast=goal-seeker,slow=goal-seeker:cruise_speed=0.5"
+    argv = _bench_argv("fast=goal-seeker,slow=goal-seeker:cruise_speed=0.5", str(scen), "0", out)
     assert cli_main(argv) == 2
     assert "'slow'" in capsys.readouterr().err
     # two unlabelled copies of one planner are refused with a hint
-    argv[2] = "goal-seeker,goal-seeker"
-    assert cli_main(argv) == 2
+    assert cli_main(_bench_argv("goal-seeker,goal-seeker", str(scen), "0", out)) == 2
     assert "label" in capsys.readouterr().err
 
 
@@ -163,21 +156,7 @@ def test_bad_parameters_are_caught_before_the_first_episode(
     tmp_path, capsys, planners, scenarios, expect
 ):
     out = tmp_path / "out"
-    argv = [
-        "bench",
-        "--planners",
-        planners,
-        "--scenarios",
-        scenarios,
-        "--seeds",
-        "0-3",
-        "--workers",
-        "0",
-        "--out",
-        str(out),
-        "--no-progress",
-    ]
-    assert cli_main(argv) == 2
+    assert cli_main(_bench_argv(planners, scenarios, "0-3", out)) == 2
     err = capsys.readouterr().err
     for word in expect:
         assert word in err
@@ -186,21 +165,8 @@ def test_bad_parameters_are_caught_before_the_first_episode(
 
 def test_errored_episodes_give_exit_1_and_each_distinct_error_once_whole(tmp_path, capsys):
     scen = _scenario_file(tmp_path)
-    argv = [
-        "bench",
-        "--planners",
-        "R=tests.evaluation.plugin_helpers:make_raiser,goal-seeker",
-        "--scenarios",
-        str(scen),
-        "--seeds",
-        "0-2",
-        "--workers",
-        "0",
-        "--out",
-        str(tmp_path / "out"),
-        "--no-progress",
-        "--no-plots",
-    ]
+    planners = "R=tests.evaluation.plugin_helpers:make_raiser,goal-seeker"
+    argv = _bench_argv(planners, str(scen), "0-2", tmp_path / "out")
     assert cli_main(argv) == 1
     err = capsys.readouterr().err
     assert err.count(LONG) == 1 and "3 episode(s)" in err and "1 distinct error" in err
@@ -216,28 +182,11 @@ def test_errored_episodes_give_exit_1_and_each_distinct_error_once_whole(tmp_pat
 def test_identical_episodes_count_as_one_trial(tmp_path, capsys):
     """A JSON scenario without randomness: three seeds, one trial, no interval."""
     scen = _scenario_file(tmp_path)
-    argv = [
-        "bench",
-        "--planners",
-        "goal-seeker",
-        "--scenarios",
-        str(scen),
-        "--seeds",
-        "0-2",
-        "--workers",
-        "0",
-        "--out",
-        str(tmp_path / "out"),
-        "--no-progress",
-        "--no-plots",
-    ]
-    assert cli_main(argv) == 0
+    assert cli_main(_bench_argv("goal-seeker", str(scen), "0-2", tmp_path / "out")) == 0
     md = (tmp_path / "out" / "summary.md").read_text()
     assert "| open_room | goal-seeker | 1 (3) | 100 [one trial] |" in md
     # a randomised scenario keeps one trial per seed, with its interval
-    argv[4] = "NarrowGap"
-    argv[-3] = str(tmp_path / "gap")
-    cli_main(argv + ["--time-limit", "1"])
+    cli_main(_bench_argv("goal-seeker", "NarrowGap", "0-2", tmp_path / "gap", "--time-limit", "1"))
     md = (tmp_path / "gap" / "summary.md").read_text()
     assert "| NarrowGap | goal-seeker | 3 | 0 [0, 56.1] |" in md
 
@@ -285,31 +234,16 @@ def test_dotted_overrides_reach_the_nested_planner_config(tmp_path, capsys):
 
     scen = _scenario_file(tmp_path)
     out = tmp_path / "out"
-    argv = [
-        "bench",
-        "--planners",
-        "L2=sh-mpc:sh.order=2,sh-mpc",
-        "--scenarios",
-        str(scen),
-        "--seeds",
-        "0",
-        "--workers",
-        "0",
-        "--time-limit",
-        "1.5",
-        "--out",
-        str(out),
-        "--no-progress",
-        "--no-plots",
-    ]
+    argv = _bench_argv("L2=sh-mpc:sh.order=2,sh-mpc", str(scen), "0", out, "--time-limit", "1.5")
     assert cli_main(argv) == 0
     rows = {r["label"]: r for r in read_episodes(out / "episodes.csv")}
     assert set(rows) == {"L2", "sh-mpc"} and rows["L2"]["planner"] == "sh-mpc"
     assert rows["L2"]["config_hash"] != rows["sh-mpc"]["config_hash"]
     assert resolved_config("sh-mpc", '{"sh.order": 2}')["sh"]["order"] == 2
     assert planners.config_of("sh-mpc").sh.order != 2  # the variant differs from the default
-    argv[2] = "L2=sh-mpc:sh.ordr=2"
-    argv[-3] = str(tmp_path / "bad")
+    argv = _bench_argv(
+        "L2=sh-mpc:sh.ordr=2", str(scen), "0", tmp_path / "bad", "--time-limit", "1.5"
+    )
     assert cli_main(argv) == 2
     err = capsys.readouterr().err
     assert "'L2'" in err and "sh.ordr" in err and "sh.order" in err
