@@ -38,7 +38,7 @@ from planners.ellipsoid.constraints import (
 )
 from planners.ellipsoid.geometry import FACE_SETS
 from planners.ellipsoid.sources import EllipsoidSource
-from planners.guide import guided_local_goal, ray_radius
+from planners.guide import guide_goal, ray_radius
 from planners.mpc.constraints import BoundsConstraint
 from planners.mpc.local_goal import ScanFreeDistances, local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
@@ -141,22 +141,10 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         scale, margin = self._goal_rule.scale, self.config.margins.constraint
         step = ctx.parts.get("guide")
         if step is not None:
-            guide = self.config.guide
-            lg = guided_local_goal(
-                ctx.x0[:3],
-                ctx.goal,
-                step.path,
-                ray_radius(dirs, free),
-                margin,
-                guide.min_reach,
-                guide.carrot,
-            )
-            if rec is not None:
-                rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
-                if lg is not None:
-                    rec.info["guide_point"] = lg.point.tolist()
+            radius = ray_radius(dirs, free)
+            lg = guide_goal(step, ctx.x0[:3], ctx.goal, radius, margin, self.config.guide, rec)
             if lg is not None:
-                return lg.goal
+                return lg
         return local_goal(ctx.x0[:3], ctx.goal, dirs, free, scale, margin)
 
     @property

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from planners.config import knob, section
-from planners.guide import guided_local_goal
+from planners.guide import guide_goal
 from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.fallback import Fallback
 from planners.mpc.local_goal import local_goal
@@ -285,17 +285,10 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         p0 = np.asarray(ctx.x0[:3], dtype=float)
         step = ctx.parts.get("guide")
         if step is not None and region.ok:
-            guide = self.config.guide
             margin = self.config.margins.constraint
-            lg = guided_local_goal(
-                p0, ctx.goal, step.path, region.radius, margin, guide.min_reach, guide.carrot
-            )
-            if rec is not None:
-                rec.info["local_goal_source"] = "lidar" if lg is None else "guide"
-                if lg is not None:
-                    rec.info["guide_point"] = lg.point.tolist()
+            lg = guide_goal(step, p0, ctx.goal, region.radius, margin, self.config.guide, rec)
             if lg is not None:
-                return lg.goal
+                return lg
         rel = ctx.goal - p0
         dist = float(np.linalg.norm(rel))
         if dist < 1e-9:

@@ -11,7 +11,13 @@ Pure numpy/scipy; no simulator.
 """
 
 from planners.guide.guide import Guide, GuideConfig, GuideStep
-from planners.guide.local_goal import GuidedGoal, carrot, guided_local_goal, ray_radius
+from planners.guide.local_goal import (
+    GuidedGoal,
+    carrot,
+    guide_goal,
+    guided_local_goal,
+    ray_radius,
+)
 from planners.guide.search import CostField, GridSearch, cell_costs
 from planners.guide.voxel_map import VoxelMap, VoxelMapConfig
 
@@ -26,6 +32,7 @@ __all__ = [
     "VoxelMapConfig",
     "carrot",
     "cell_costs",
+    "guide_goal",
     "guided_local_goal",
     "ray_radius",
 ]

@@ -15,7 +15,8 @@ order-L region smooths over, say), the direction to a point a few centimetres aw
 the direction is then that of `carrot(path, carrot_distance)`, the path point that far along the
 path (outside the region: the MPC's constraint still keeps the plan inside). Returns None when no
 path point is inside the region at all (the caller then falls back to
-`planners.mpc.local_goal`).
+`planners.mpc.local_goal`). `guide_goal` is the MPC planners' entry: the rule with a guide
+step's path and a `GuideConfig`, noted in the step record.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["GuidedGoal", "carrot", "guided_local_goal", "ray_radius"]
+__all__ = ["GuidedGoal", "carrot", "guide_goal", "guided_local_goal", "ray_radius"]
 
 
 class GuidedGoal(NamedTuple):
@@ -84,6 +85,29 @@ def guided_local_goal(
     u = rel[last] / dist[last]
     length = max(float(dist[last]), float(np.linalg.norm(g - p0)))
     return GuidedGoal(p0 + length * u, q.copy(), last)
+
+
+def guide_goal(
+    step,
+    position: np.ndarray,
+    goal: np.ndarray,
+    radius: Callable[[np.ndarray], np.ndarray],
+    margin: float,
+    config,
+    record=None,
+) -> np.ndarray | None:
+    """`guided_local_goal` on a guide step's path (`GuideStep.path`, world m) with the knobs of
+    `config` (`GuideConfig.min_reach`, `.carrot`); the local goal (3,) world m, or None for the
+    caller's lidar rule. With a step `record`, notes `local_goal_source` ("guide" / "lidar")
+    and the chosen `guide_point` (world m) in its info."""
+    lg = guided_local_goal(
+        position, goal, step.path, radius, margin, config.min_reach, config.carrot
+    )
+    if record is not None:
+        record.info["local_goal_source"] = "lidar" if lg is None else "guide"
+        if lg is not None:
+            record.info["guide_point"] = lg.point.tolist()
+    return None if lg is None else lg.goal
 
 
 def carrot(path: np.ndarray, distance: float) -> np.ndarray | None:

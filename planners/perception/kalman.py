@@ -41,9 +41,7 @@ class ConstantVelocityKF:
     process noise (see the module docstring).
     """
 
-    def __init__(
-        self, position, pos_std: float, vel_std: float, accel_std: float
-    ) -> None:
+    def __init__(self, position, pos_std: float, vel_std: float, accel_std: float) -> None:
         p = np.asarray(position, dtype=float).reshape(3)
         if not np.all(np.isfinite(p)):
             raise ValueError(f"position must be 3 finite numbers, got {position!r}")
