@@ -1,9 +1,10 @@
 """The SH region certified on the env's own 1024-ray lidar, every static scenario.
 
-    PYTHONPATH=. .venv/bin/python benchmarks/env_certificate.py [--seeds 4] [--every 5] \
-        [--out docs/bench/env_certificate/certificate.json]
+    PYTHONPATH=. .venv/bin/python benchmarks/env_certificate.py [--seeds 4] [--first-seed 0] \
+        [--every 5] [--scales 0 0.5 1 1.5 2 2.5] [--out docs/bench/env_certificate/certificate.json]
 
-Clouds: SH-MPC flies each static built-in scenario (`static_scenario_names()`; seeds 0..n-1,
+Clouds: SH-MPC flies each static built-in scenario (`static_scenario_names()`; seeds
+first..first+n-1,
 default env and lidar: 1024-ray Fibonacci pattern, 8 m, default noise) and every `every`-th
 observation of the first 150 steps is kept (position, attitude, ranges). For each the region
 is fitted exactly as SH-MPC does (`SHFreeSpace`, order 4, R = v_max T + r, erosion radius r
@@ -32,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-SCALES = (0.0, 0.5, 1.0, 1.5, 2.0)
+SCALES = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5)
 DENSE_RAYS = 50_000
 CERT_DIRECTIONS = 10_000
 
@@ -42,7 +43,7 @@ def _commit() -> str:
     return out.stdout.strip()
 
 
-def collect_clouds(seeds: int, every: int) -> list[dict]:
+def collect_clouds(seeds: int, every: int, first_seed: int = 0) -> list[dict]:
     """Observations along SH-MPC flights: scenario, seed, step, position, rotation, ranges."""
     import gymnasium as gym
 
@@ -56,7 +57,7 @@ def collect_clouds(seeds: int, every: int) -> list[dict]:
     for scenario in static_scenario_names():
         env = gym.make(env_id(scenario))
         try:
-            for seed in range(seeds):
+            for seed in range(first_seed, first_seed + seeds):
                 obs, _ = env.reset(seed=seed)
                 planner = planners.make("sh-mpc", env)
                 planner.reset()
@@ -103,26 +104,32 @@ def main(argv=None) -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=4)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--every", type=int, default=5, help="keep every k-th step's scan")
+    ap.add_argument("--scales", type=float, nargs="+", default=list(SCALES))
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
-    clouds = collect_clouds(args.seeds, args.every)
+    clouds = collect_clouds(args.seeds, args.every, args.first_seed)
+    scales = sorted(set(args.scales))
+    default = SHFreeSpace().margin_scale
     pattern = Lidar().spec().directions
     r_fit, r_hit = 0.25, 0.20
     R = radius_of_concern(2.0, 2.0, 0.2)
-    ests = {m: SHFreeSpace(order=4, radius=R, agent_radius=r_fit, margin_scale=m) for m in SCALES}
+    ests = {m: SHFreeSpace(order=4, radius=R, agent_radius=r_fit, margin_scale=m) for m in scales}
     for est in ests.values():
         est.prepare(pattern)
     dense_dirs = fibonacci_sphere(DENSE_RAYS)
-    rows = {m: [] for m in SCALES}
+    rows = {m: [] for m in scales}
     for c in clouds:
         dense = dense_cloud(c, dense_dirs, R + r_fit + 0.05)  # farther points cannot matter
         for m, est in ests.items():
             reg = est.fit_directions(pattern, c["ranges"], c["rotation"])
             a = certify(reg, dense, r_fit, n_directions=CERT_DIRECTIONS, tol=0.0)
-            b = certify(reg, dense, r_hit, n_directions=CERT_DIRECTIONS, tol=0.0) if m == 2.0 else a
+            b = a
+            if m == default:
+                b = certify(reg, dense, r_hit, n_directions=CERT_DIRECTIONS, tol=0.0)
             rows[m].append(
                 {
                     "scenario": c["scenario"],
@@ -135,32 +142,34 @@ def main(argv=None) -> None:
                     "volume": reg.volume(),
                 }
             )
-    base = np.mean([r["volume"] for r in rows[0.0]])
+    base = np.mean([r["volume"] for r in rows[scales[0]]])
     names = ", ".join(dict.fromkeys(c["scenario"] for c in clouds))
     cpu = platform.processor() or platform.machine()
     lines = [
-        f"{len(clouds)} clouds from SH-MPC flights on {names} (seeds 0-"
-        f"{args.seeds - 1}, every {args.every}th step), 1024-ray env pattern, {DENSE_RAYS} "
-        f"dense rays, certified on {CERT_DIRECTIONS} directions, tolerance 0; "
+        f"{len(clouds)} clouds from SH-MPC flights on {names} (seeds {args.first_seed}-"
+        f"{args.first_seed + args.seeds - 1}, every {args.every}th step), 1024-ray env pattern, "
+        f"{DENSE_RAYS} dense rays, certified on {CERT_DIRECTIONS} directions, tolerance 0; "
         f"{time.perf_counter() - t0:.0f} s; commit {_commit()}, {cpu}",
         "",
         "| margin scale | worst violation vs r + 0.05 = 0.25 m (m) | clouds violating | "
-        "worst vs r = 0.20 m (m) | clouds violating | mean volume (m^3) | vs no margin |",
+        "worst vs r = 0.20 m (m) | clouds violating | mean volume (m^3) | "
+        f"vs scale {scales[0]:g} |",
         "|---|---|---|---|---|---|---|",
     ]
     for m, vals in rows.items():
         w25 = np.array([v["worst_025"] for v in vals])
-        w20 = np.array([v["worst_020"] for v in vals]) if m == 2.0 else np.array([np.nan])
+        w20 = np.array([v["worst_020"] for v in vals]) if m == default else np.array([np.nan])
         vol = np.mean([v["volume"] for v in vals])
         lines.append(
-            f"| {m:g}{' (default)' if m == 2.0 else ''} | {w25.max():.4f} | "
+            f"| {m:g}{' (default)' if m == default else ''} | {w25.max():.4f} | "
             f"{int(np.sum(w25 > 0))}/{len(vals)} | {np.max(w20):.4f} | "
             f"{int(np.sum(w20 > 0))}/{len(w20)} | {vol:.1f} | {100 * (vol / base - 1):+.0f}% |"
         )
     per = {}
-    for v in rows[2.0]:
+    for v in rows.get(default, rows[scales[-1]]):
         per.setdefault(v["scenario"], []).append(v["worst_025"])
-    lines += ["", "Default (margin x2), per scenario: clouds, worst violation vs 0.25 m (m):", ""]
+    shown = default if default in rows else scales[-1]
+    lines += ["", f"Margin x{shown:g}, per scenario: clouds, worst violation vs 0.25 m (m):", ""]
     lines += [f"- {k}: {len(w)} clouds, {max(w):.4f}" for k, w in per.items()]
     text = "\n".join(lines)
     print(text)

@@ -37,6 +37,7 @@ import hashlib
 import os
 import queue
 import shutil
+import signal
 import subprocess
 import tempfile
 import threading
@@ -162,6 +163,9 @@ def _build(handle: CompiledLibrary, src: str, cc: str) -> None:
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
+            # Its own process group, so that a kill at exit reaches the compiler proper
+            # (cc1, a child of the gcc driver) too instead of orphaning it.
+            start_new_session=os.name == "posix",
         )
         _RUNNING.add(proc)
         try:
@@ -181,10 +185,17 @@ def _worker() -> None:
 
 @atexit.register
 def _stop_compiles() -> None:
-    """Kill a compile still running at exit (its temporary folder is left, no library)."""
+    """Kill a compile still running at exit, with every process of it (its temporary folder
+    is left, no library)."""
     _STOP.set()
     for proc in list(_RUNNING):
-        proc.kill()
+        try:
+            if os.name == "posix":
+                os.killpg(proc.pid, signal.SIGKILL)  # the driver and cc1 / as / ld
+            else:
+                proc.kill()
+        except (ProcessLookupError, PermissionError):
+            pass
 
 
 def request(

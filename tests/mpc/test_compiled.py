@@ -129,6 +129,42 @@ def test_processes_sharing_a_cache_build_a_library_once(cache, tmp_path):
     assert len(list(cache.glob("*.so"))) == 1
 
 
+@pytest.mark.skipif(os.name != "posix", reason="process groups")
+def test_a_compile_running_at_exit_is_killed_with_its_children(cache, tmp_path):
+    """gcc runs its compiler proper (cc1) as a child: an exit during a background compile
+    must end that child too, not leave it running orphaned (it used to, one per process)."""
+    import subprocess
+    import sys
+    import time
+
+    pidfile = tmp_path / "child.pid"
+    cc = tmp_path / "slowcc"  # a driver whose child outlives a kill of the driver alone
+    cc.write_text(f"#!/bin/sh\nsleep 120 &\necho $! > {pidfile}\nwait\n")
+    cc.chmod(0o755)
+    script = (
+        "import time, casadi as ca\n"
+        "from planners.mpc.compiled import Compile, request\n"
+        "x = ca.SX.sym('x')\n"
+        "request('t', ['x7'], lambda: [ca.Function('f', [x], [x * 7])], Compile.BACKGROUND)\n"
+        f"while not __import__('os').path.exists({str(pidfile)!r}): time.sleep(0.05)\n"
+    )
+    env = {**os.environ, "SH_GYM_CACHE_DIR": str(cache), "CC": str(cc)}
+    proc = subprocess.run([sys.executable, "-c", script], env=env, timeout=120)
+    assert proc.returncode == 0
+    child = int(pidfile.read_text())
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child, 9)
+        pytest.fail("the compiler's child process outlived the interpreter")
+    assert not list(cache.glob("*.so"))
+
+
 def test_no_compiler_warns_once_and_stays_interpreted(cache, monkeypatch):
     monkeypatch.setattr(compiled, "compiler", lambda: None)
     monkeypatch.setattr(compiled, "_WARNED", set())
