@@ -150,9 +150,14 @@ class SHFreeSpace:
         erosion: :class:`Erosion` (geometric by default; radial only for comparison).
         angular_margin: subtract ``margin_scale * d_i * delta_i`` from each free distance,
             ``delta_i`` the angle to the ``margin_neighbours``-th nearest ray. Default scale
-            2: the smallest tried that certified safe on the margin study (20 random clutter
-            clouds, 1500 rays: worst violation -0.016 m; scale 1 left 0.10 m) at a cost of
-            46 % of free volume vs no margin (benchmarks/sh_certificate.py).
+            2.5, calibrated on the env's own 1024-ray pattern (benchmarks/env_certificate.py,
+            docs/bench/env_certificate/): the smallest of 2, 2.25, 2.5, 2.75, 3 with no
+            violation of the 0.25 m promise on 220 clouds from SH-MPC flights in every static
+            scenario (seeds 0-1; worst -0.0018 m), and none on 213 held-out clouds (seeds
+            2-3; worst -0.016 m); scale 2 left +0.070 m on 5 + 1 clouds. It costs 23 % of
+            the volume of scale 2. Another ray pattern needs its own calibration (the same
+            script). Scale 2 was the earlier default, from 20 synthetic 1500-ray clouds
+            (benchmarks/sh_certificate.py).
         erode_sphere_points: also bound ``A x`` at the sphere points by the geometric free
             distance there (with the median-spacing margin), not only by ``b``.
         solver, method: QP back end; `FitMethod` (None: ``HOT`` with DAQP, the working
@@ -169,7 +174,7 @@ class SHFreeSpace:
     coefficient_bound: float | None = None
     erosion: Erosion = Erosion.GEOMETRIC
     angular_margin: bool = True
-    margin_scale: float = 2.0
+    margin_scale: float = 2.5
     margin_neighbours: int = 4
     erode_sphere_points: bool = True
     solver: QPSolver = QPSolver.DAQP
