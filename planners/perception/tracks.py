@@ -76,7 +76,7 @@ class TrackerConfig:
     slots: int = knob(8, "", "moving tracks the MPC constrains against (nearest first)")
     kappa: float = knob(2.0, "", "covariance margin in standard deviations")
     margin: float = knob(0.1, "m", "clearance from a predicted track beyond the agent radius")
-    relax: bool = knob(False, "-", "shrink a track's margin when the drone is already inside it")
+    relax: bool = knob(True, "-", "shrink a track's margin when the drone is already inside it")
 
     def __post_init__(self) -> None:
         if self.source not in SOURCES:
