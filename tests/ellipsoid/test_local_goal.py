@@ -70,7 +70,8 @@ def test_scan_free_distances_match_sh_free_space_and_are_rotation_invariant():
     rot = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
     scan = ScanFreeDistances(dirs, agent_radius=0.25, radius=4.2, margin_scale=2.0)
     u, free = scan(ranges, rot)
-    ref = SHFreeSpace(order=4, radius=4.2, agent_radius=0.25).free_distances(dirs, ranges, rot)
+    fit = SHFreeSpace(order=4, radius=4.2, agent_radius=0.25, margin_scale=2.0)
+    ref = fit.free_distances(dirs, ranges, rot)
     np.testing.assert_allclose(u, ref.directions, atol=1e-12)
     np.testing.assert_allclose(free, ref.free, atol=1e-12)
     assert free.max() <= scan.cap + 1e-12 and free.min() >= 0.0
