@@ -63,6 +63,15 @@ class SFCConfig:
     that no acceptable plan exists) and, when it is infeasible, skip the cold retry and
     Ipopt (the checked fallback flies, as it would after they failed). Where the MPC was
     infeasible the chain had taken about 0.3 s of CPU per step (Ipopt's 100 iterations).
+
+    braking_time (s): every face the polytope's repair moves or adds leaves the drone
+    ``margins.constraint + braking_time * max(0, n . v)`` inside (n the face's unit normal,
+    v the measured velocity): the distance a first-order velocity loop of that time
+    constant needs to stop the velocity component into the face. None (the default): the
+    closed loop's own ``tau`` (0.42 s for the default drone); 0: the repair leaves only
+    ``margins.constraint``, which left the MPC infeasible by construction while the drone
+    flew into a repaired face (Forest seed 31, 16 failed solves and a collision:
+    docs/bench/sfc_sweep/forest31.md).
     """
 
     region_radius: float | None = knob(
@@ -76,6 +85,9 @@ class SFCConfig:
     screen: bool = knob(
         True, "-", "skip retry and Ipopt when the step's LP relaxation is infeasible"
     )
+    braking_time: float | None = knob(
+        None, "s", "braking room of repaired faces, x max(0, n.v) (None: closed-loop tau; 0 off)"
+    )
 
     def __post_init__(self) -> None:
         if self.region_radius is not None and not self.region_radius > 0:
@@ -84,6 +96,9 @@ class SFCConfig:
             raise ValueError(f"sfc.max_faces must be an integer >= 14, got {self.max_faces!r}")
         if not (np.isfinite(self.min_seed_length) and self.min_seed_length > 0):
             raise ValueError(f"sfc.min_seed_length must be > 0 m, got {self.min_seed_length!r}")
+        bt = self.braking_time
+        if bt is not None and not (np.isfinite(bt) and bt >= 0):
+            raise ValueError(f"sfc.braking_time must be >= 0 s or None, got {bt!r}")
 
 
 @dataclass(frozen=True)
@@ -118,6 +133,8 @@ class SFCPlanner(RecedingHorizonPlanner):
             radius = radius_of_concern(v_max, config.horizon, r)
         self.radius = float(radius)
         self.inflation = r + config.margins.safety
+        bt = config.sfc.braking_time
+        self.braking_time = float(interface.closed_loop.tau) if bt is None else float(bt)
         rule = config.local_goal
         goal_radius = rule.radius if rule.radius is not None else radius
         scan_free = ScanFreeDistances(
@@ -136,6 +153,7 @@ class SFCPlanner(RecedingHorizonPlanner):
             use_local_goal=rule.enabled,
             scan_part=self.scan_part.name,
             bounds=self.bounds if config.sfc.goal_in_bounds else None,
+            braking_time=self.braking_time,
         )
         # Only for the escape (SH-MPC's rule): the erosion at the inflation radius.
         self._escape_space = SHFreeSpace(order=0, radius=self.radius, agent_radius=self.inflation)

@@ -39,7 +39,9 @@ class SFCPart:
     the local-goal rule's scale and margin; use_local_goal False: seed towards the goal.
     scan_part: name of the free-distance part it reads. bounds: a `BoundsConstraint` (or
     None): the local goal's free distances (seed and cost) are also capped at the flight
-    bounds the MPC keeps to (`SFCConfig.goal_in_bounds`).
+    bounds the MPC keeps to (`SFCConfig.goal_in_bounds`). braking_time (s): every face the
+    repair moves or adds leaves the drone ``keep_inside + braking_time * max(0, n . v)``
+    inside, v the measured velocity (world, m/s; `SFCConfig.braking_time`).
     """
 
     def __init__(
@@ -55,7 +57,11 @@ class SFCPart:
         scan_part: str = "scan_free",
         bounds=None,
         name: str = "sfc",
+        braking_time: float = 0.0,
     ) -> None:
+        if not (np.isfinite(braking_time) and braking_time >= 0):
+            raise ValueError(f"braking_time must be >= 0 s, got {braking_time!r}")
+        self.braking_time = float(braking_time)
         self.bounds = bounds
         self.name, self.scan_part = name, scan_part
         self.inflation, self.radius, self.keep_inside = inflation, radius, keep_inside
@@ -95,5 +101,7 @@ class SFCPart:
             self.radius,
             keep_inside=self.keep_inside,
             max_faces=self.max_faces,
+            velocity=np.asarray(percept.x0[3:6], dtype=float),
+            braking_time=self.braking_time,
         )
         return SFCPercept(poly, seed, goal)

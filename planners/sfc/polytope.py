@@ -13,12 +13,18 @@ radius ``R`` around every point the plane excluded outside (the rows are unit ve
    bound the polytope to the radius of concern. No-hit rays add no points (pulled in to the
    radius of concern as SH-MPC does, they made DecompUtil return 67-325 faces on the built-in
    scenarios' first scans, against 10-19 without them).
-2. **repair**: a shrunk face can pass closer to the drone than ``keep_inside`` (the plane is
-   tangent to DecompUtil's ellipsoid, not to the drone). Such faces move out until the drone
-   is ``keep_inside`` inside, and every point ``q`` that then touches the polytope gets,
-   nearest first, a plane tangent to its inflated ball whose normal is the moved face's,
-   tilted towards ``q - p0`` just enough to leave the drone ``keep_inside`` inside
-   (`tilted_normal`; radial where that is impossible). The result
+2. **repair**: a shrunk face can pass closer to the drone than its *room* (the plane is
+   tangent to DecompUtil's ellipsoid, not to the drone). The room of a face with normal
+   ``n`` is ``keep_inside + braking_time * max(0, n . v)`` (``v`` the drone's velocity):
+   the plan margin plus the distance a first-order velocity loop with time constant
+   ``braking_time`` covers while the velocity component into the face decays to zero, so the
+   MPC can stop inside every face the repair touches (without it, a face at ``keep_inside``
+   with the drone flying into it left the MPC infeasible by construction: Forest seed 31,
+   docs/bench/sfc_sweep/forest31.md). Such faces move out until the drone has that room,
+   and every point ``q`` that then touches the polytope gets, nearest first, a plane tangent
+   to its inflated ball whose normal is the moved face's, tilted towards ``q - p0`` just
+   enough to leave the drone the room of the tilted normal (`tilted_normal`, iterated
+   because the room depends on the normal; radial where that is impossible). The result
    contains the drone whenever no point is within ``R`` of it. Tilted planes each exclude
    few points; if they come to more than ``max_faces``, the repair is redone with radial
    planes (normal ``q - p0``, the farthest from the drone; fewer, blunter faces).
@@ -176,6 +182,12 @@ def tilted_normal(w: np.ndarray, preferred: np.ndarray, clearance: float) -> np.
     return c * w_hat + np.sqrt(1.0 - c * c) * (t / t_norm)
 
 
+def _room(n: np.ndarray, keep_inside: float, velocity: np.ndarray, braking_time: float):
+    """The room (m) a face with unit normal(s) ``n`` (..., 3) must leave the drone:
+    ``keep_inside + braking_time * max(0, n . v)`` (v world m/s, braking_time s)."""
+    return keep_inside + braking_time * np.maximum(0.0, n @ velocity)
+
+
 def _exclude_all(
     A: np.ndarray,
     b: np.ndarray,
@@ -184,19 +196,23 @@ def _exclude_all(
     inflation: float,
     keep_inside: float = 0.0,
     dropped: tuple[np.ndarray, np.ndarray] | None = None,
+    velocity: np.ndarray | None = None,
+    braking_time: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Add, nearest first, a plane tangent to the inflated ball of every point q that the
     polytope (A, b) still touches; returns (A, b, planes added).
 
     Its normal is the one nearest the moved DecompUtil face that excluded q (``dropped``:
     (normals, offsets) before the shrink and the move), tilted just enough to keep the drone
-    ``keep_inside`` inside (`tilted_normal`); radial (q - p0) for a point no dropped face
-    excluded. So a repaired face keeps DecompUtil's orientation as far as it can, rather than
-    turning across the direction of travel.
+    the face's room inside (`_room`: ``keep_inside`` plus the braking room of ``velocity``
+    (3,) m/s over ``braking_time`` s into the face; `tilted_normal`); radial (q - p0) for a
+    point no dropped face excluded. So a repaired face keeps DecompUtil's orientation as far
+    as it can, rather than turning across the direction of travel.
     """
     added = 0
     if points.shape[0] == 0:
         return A, b, added
+    v = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=float).reshape(3)
     rel = points - p0
     dist = np.linalg.norm(rel, axis=1)
     order = np.argsort(dist)
@@ -212,13 +228,25 @@ def _exclude_all(
             j = int(np.argmax(gap))
             if gap[j] >= -tol:
                 preferred = dropped[0][j]
-        n = tilted_normal(rel[i], preferred, inflation + keep_inside)
+        # The room depends on the normal and the normal on the room: a few fixed-point
+        # steps, the clearance only growing (radial once it reaches the point's distance).
+        c = inflation + keep_inside
+        for _ in range(_ROOM_ITERATIONS):
+            n = tilted_normal(rel[i], preferred, c)
+            need = inflation + float(_room(n, keep_inside, v, braking_time))
+            if n @ rel[i] >= need - tol or c >= dist[i]:
+                break
+            c = min(max(c, need), float(dist[i]))
         off = float(n @ pts[i]) - inflation
         A = np.vstack([A, n[None]])
         b = np.append(b, off)
         added += 1
         todo &= (pts @ n - off) < inflation - tol
     return A, b, added
+
+
+# Fixed-point steps of the repair's room (docs/bench/sfc_sweep/forest31/cf_perface.py's 5).
+_ROOM_ITERATIONS = 5
 
 
 def _prune(A: np.ndarray, b: np.ndarray, p0: np.ndarray):
@@ -248,6 +276,8 @@ def safe_polytope(
     keep_inside: float = 0.0,
     max_faces: int = 32,
     consider_radius: float | None = None,
+    velocity: np.ndarray | None = None,
+    braking_time: float = 0.0,
 ) -> SafePolytope:
     """The drone's free polytope among lidar hits (see the module docstring).
 
@@ -261,6 +291,9 @@ def safe_polytope(
             its constraint margin inside each face, so pass that).
         max_faces: most faces returned. consider_radius (m): points beyond it are ignored
             (default 1.5 x radius: beyond every clip vertex, at 1.24 x (radius - R), plus R).
+        velocity: (3,) the drone's velocity, world frame (m/s); None: at rest.
+        braking_time: s; every face the repair moves or adds leaves the drone
+            ``keep_inside + braking_time * max(0, n . velocity)`` inside (0: ``keep_inside``).
     """
     p0 = np.asarray(position, dtype=np.float64).reshape(3)
     q = np.asarray(seed_end, dtype=np.float64).reshape(3)
@@ -270,6 +303,11 @@ def safe_polytope(
         raise ValueError(f"radius must exceed inflation ({inflation} m), got {radius!r}")
     if int(max_faces) != max_faces or max_faces < 14:
         raise ValueError(f"max_faces must be an integer >= 14, got {max_faces!r}")
+    if not (np.isfinite(braking_time) and braking_time >= 0):
+        raise ValueError(f"braking_time must be >= 0 s, got {braking_time!r}")
+    v = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=np.float64).reshape(3)
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"velocity must be finite (m/s), got {v!r}")
     consider = 1.5 * radius if consider_radius is None else float(consider_radius)
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     pts = pts[np.all(np.isfinite(pts), axis=1)]
@@ -288,22 +326,22 @@ def safe_polytope(
         Ad, bd = decompose(pts, np.stack([p0, q]), consider)
         n_decomp = Ad.shape[0]
         bd = bd - inflation
-        # Faces that leave the drone too little room move out until they leave it
-        # keep_inside; the points that then touch them get tilted planes below.
-        bd_kept = np.maximum(bd, Ad @ p0 + keep_inside)
+        # Faces that leave the drone too little room (`_room`) move out until they leave
+        # it that; the points that then touch them get tilted planes below.
+        bd_kept = np.maximum(bd, Ad @ p0 + _room(Ad, keep_inside, v, braking_time))
         moved = bd_kept > bd
         A, b = np.vstack([Ad, Ac]), np.concatenate([bd_kept, bc])
         dropped = (Ad[moved], bd[moved] + inflation)
     else:
         A, b, dropped = Ac, bc, None
     A0, b0 = A, b
-    A, b, n_rep = _exclude_all(A0, b0, pts, p0, inflation, keep_inside, dropped)
+    A, b, n_rep = _exclude_all(A0, b0, pts, p0, inflation, keep_inside, dropped, v, braking_time)
     k0 = A.shape[0]
     A, b, verts = _prune(A, b, p0)
     repair = "tilted"
     if A.shape[0] > max_faces and dropped is not None:
         # Tilted planes each exclude few points; radial ones (fewer, blunter) instead.
-        A, b, n_rep = _exclude_all(A0, b0, pts, p0, inflation, keep_inside, None)
+        A, b, n_rep = _exclude_all(A0, b0, pts, p0, inflation, keep_inside, None, v, braking_time)
         k0 = A.shape[0]
         A, b, verts = _prune(A, b, p0)
         repair = "radial"
