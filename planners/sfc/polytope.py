@@ -245,8 +245,9 @@ def _exclude_all(
     return A, b, added
 
 
-# Fixed-point steps of the repair's room (docs/bench/sfc_sweep/forest31/cf_perface.py's 5).
-_ROOM_ITERATIONS = 5
+# Most fixed-point steps of the repair's room (cf_perface.py had 5, which left one face in 40
+# random clouds 0.4 mm short; the steps stop once the room is met).
+_ROOM_ITERATIONS = 50
 
 
 def _prune(A: np.ndarray, b: np.ndarray, p0: np.ndarray):

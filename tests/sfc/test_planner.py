@@ -52,6 +52,7 @@ def test_config_validates_naming_the_field():
         ("sfc.min_seed_length", 0.0),
         ("escape.speed", 0.0),
         ("sfc.region_radius", -1.0),
+        ("sfc.braking_time", -0.1),
     ]:
         with pytest.raises(ValueError, match=key.split(".")[1]):
             planners.config_of("sfc-mpc", **{key: value})
@@ -94,12 +95,15 @@ def test_wide_gap_passes():
 
 
 def test_infeasible_steps_skip_the_solver_chain_and_the_checked_fallback_flies():
-    """A 0.6 m gap between 0.6 m boxes (no slack for the centre): some steps' MPC is
-    infeasible; the LP screen proves it after the failed SQP (no cold retry, no Ipopt), the
-    re-checked plan tail flies, and the drone passes without a collision."""
+    """A 0.6 m gap between 0.6 m boxes (no slack for the centre), without the repair's
+    braking room (``sfc.braking_time=0``: faces 5 cm from a drone flying into them, as
+    before the Forest-31 fix): some steps' MPC is infeasible; the LP screen proves it after
+    the failed SQP (no cold retry, no Ipopt), the re-checked plan tail flies, and the drone
+    passes without a collision. (With the braking room the MPC stays feasible there and
+    the drone stops short of the gap: below sfc-mpc's gap threshold.)"""
     env = gym.make("ShGym/NarrowGap-v1", gap_width=0.6, box_width=0.6)
     obs, _ = env.reset(seed=0)
-    planner = planners.make("sfc-mpc", env)
+    planner = planners.make("sfc-mpc", env, **{"sfc.braking_time": 0.0})
     info = rollout(env, planner, obs)
     env.close()
     assert not info["collision"] and info["is_success"], info
@@ -110,6 +114,31 @@ def test_infeasible_steps_skip_the_solver_chain_and_the_checked_fallback_flies()
         assert r.fallback in ("plan-tail", "stop") and r.info["fallback_checked"] != "none"
     failed = [r for r in planner.records if not r.success and r.status != "skipped"]
     assert len(screened) >= 0.6 * len(failed)
+
+
+# The issue-16 sweep's one collision (docs/bench/sfc_sweep/forest31.md); what undoes the fix.
+FOREST31_BEFORE = {"sfc.braking_time": 0.0}
+
+
+def test_forest_31_flies_through_with_every_solve_feasible():
+    """Forest seed 31: from step 34 a repaired face sat 5 cm from the drone flying into it at
+    up to 1.2 m/s, so every MPC was infeasible (16 steps), the stale plan tail flew and the
+    drone hit a tree. With the braking room every step's MPC solves and the drone gets
+    through; without it (the same scene, the same seed) it collides again."""
+    env = gym.make("ShGym/Forest-v1")
+    try:
+        obs, _ = env.reset(seed=31)
+        planner = planners.make("sfc-mpc", env)
+        info = rollout(env, planner, obs)
+        assert info["is_success"] and not info["collision"], info
+        assert all(r.success for r in planner.records)  # no fallback flew
+        obs, _ = env.reset(seed=31)
+        before = planners.make("sfc-mpc", env, **FOREST31_BEFORE)
+        info = rollout(env, before, obs)
+        assert info["collision"], info
+        assert sum(not r.success for r in before.records) >= 10
+    finally:
+        env.close()
 
 
 def test_seed_respects_the_flight_bounds_the_lidar_cannot_see():

@@ -165,3 +165,60 @@ def test_tilted_normal_is_nearest_the_preferred_one_that_leaves_the_clearance():
         cand /= np.linalg.norm(cand, axis=1, keepdims=True)
         ok = cand @ w >= c
         assert np.all(cand[ok] @ pref <= n @ pref + 1e-9)
+
+
+TAU = 0.4233  # the default drone's closed-loop velocity time constant (s)
+
+
+def braking_shortfalls(poly, points, p0, v, keep):
+    """Faces (indices) leaving the drone less than keep + TAU * max(0, n . v) that are not
+    radial planes at a point too near for that room (the only allowed exception)."""
+    room = keep + TAU * np.maximum(0.0, poly.A @ v)
+    slack = poly.b - poly.A @ p0
+    rel = points - p0
+    u = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    out = []
+    for j in np.flatnonzero(slack < room - 1e-7):
+        k = int(np.argmax(u @ poly.A[j]))
+        radial = (
+            u[k] @ poly.A[j] > 1 - 1e-9 and abs(poly.A[j] @ points[k] - R_INFL - poly.b[j]) < 1e-9
+        )
+        if not radial:
+            out.append(j)
+    return out
+
+
+def test_repaired_faces_leave_the_braking_room_into_them():
+    """Every face leaves the drone keep_inside + tau * max(0, n . v) inside (or is radial at a
+    point too near for it), the exclusion still holds, and at rest the polytope is the one
+    without braking room. Random clouds and velocities (0.5 to 2 m/s); in about a third of
+    them the polytope without braking room leaves some face short (asserted: not vacuous)."""
+    keep, short_without = 0.05, 0
+    for seed in range(40):
+        rng = np.random.default_rng(100 + seed)
+        p0 = rng.uniform(-1.0, 1.0, 3)
+        v = rng.normal(size=3)
+        v *= rng.uniform(0.5, 2.0) / np.linalg.norm(v)
+        pts = random_cloud(rng, int(rng.integers(100, 600)), p0, R_INFL + keep + 0.02)
+        end = p0 + rng.normal(size=3)
+        poly = safe_polytope(pts, p0, end, R_INFL, RADIUS, keep, velocity=v, braking_time=TAU)
+        without = safe_polytope(pts, p0, end, R_INFL, RADIUS, keep)
+        if seed < 6:  # the exact exclusion check is slow: a few clouds suffice
+            check(poly, pts, p0)
+        assert poly.status is DecompStatus.OK
+        assert braking_shortfalls(poly, pts, p0, v, keep) == [], seed
+        short_without += len(braking_shortfalls(without, pts, p0, v, keep)) > 0
+        at_rest = safe_polytope(
+            pts, p0, end, R_INFL, RADIUS, keep, velocity=np.zeros(3), braking_time=TAU
+        )
+        np.testing.assert_array_equal(at_rest.A, without.A)
+        np.testing.assert_array_equal(at_rest.b, without.b)
+    assert short_without >= 8, short_without
+
+
+def test_braking_room_arguments_are_checked():
+    pts = np.array([[2.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="braking_time"):
+        safe_polytope(pts, np.zeros(3), np.ones(3), R_INFL, RADIUS, braking_time=-0.1)
+    with pytest.raises(ValueError, match="velocity"):
+        safe_polytope(pts, np.zeros(3), np.ones(3), R_INFL, RADIUS, velocity=[np.nan, 0, 0])
