@@ -72,6 +72,15 @@ class SFCConfig:
     ``margins.constraint``, which left the MPC infeasible by construction while the drone
     flew into a repaired face (Forest seed 31, 16 failed solves and a collision:
     docs/bench/sfc_sweep/forest31.md).
+
+    margin_scale: SH-MPC's angular-resolution margin on the polytope (`planners.sfc.
+    polytope`, step 5): every face's slack at the drone shortened by ``scale * slack *
+    delta``, as SH-MPC shortens each free distance (`planners.sh.preprocess.
+    angular_margin`), so the two free-space models get the same margin for the gaps
+    between rays; delta is the largest over the lidar's rays of the angle to the 4th-nearest
+    ray (SH-MPC's per-ray spacing, 0.113-0.136 rad for the default lidar). None (the
+    default): SH-MPC's own `margin_scale` (`planners.sh.SHFreeSpace`, 2); 0: off (in
+    Forest seed 31 the plan, 0.30 m from every hit, was then 0.233 m from the real tree).
     """
 
     region_radius: float | None = knob(
@@ -88,6 +97,9 @@ class SFCConfig:
     braking_time: float | None = knob(
         None, "s", "braking room of repaired faces, x max(0, n.v) (None: closed-loop tau; 0 off)"
     )
+    margin_scale: float | None = knob(
+        None, "", "angular-resolution margin of the hits (None: SH-MPC's margin_scale; 0 off)"
+    )
 
     def __post_init__(self) -> None:
         if self.region_radius is not None and not self.region_radius > 0:
@@ -99,6 +111,9 @@ class SFCConfig:
         bt = self.braking_time
         if bt is not None and not (np.isfinite(bt) and bt >= 0):
             raise ValueError(f"sfc.braking_time must be >= 0 s or None, got {bt!r}")
+        ms = self.margin_scale
+        if ms is not None and not (np.isfinite(ms) and ms >= 0):
+            raise ValueError(f"sfc.margin_scale must be >= 0 or None, got {ms!r}")
 
 
 @dataclass(frozen=True)
@@ -135,6 +150,8 @@ class SFCPlanner(RecedingHorizonPlanner):
         self.inflation = r + config.margins.safety
         bt = config.sfc.braking_time
         self.braking_time = float(interface.closed_loop.tau) if bt is None else float(bt)
+        ms = config.sfc.margin_scale
+        self.margin_scale = float(SHFreeSpace.margin_scale if ms is None else ms)
         rule = config.local_goal
         goal_radius = rule.radius if rule.radius is not None else radius
         scan_free = ScanFreeDistances(
@@ -154,6 +171,8 @@ class SFCPlanner(RecedingHorizonPlanner):
             scan_part=self.scan_part.name,
             bounds=self.bounds if config.sfc.goal_in_bounds else None,
             braking_time=self.braking_time,
+            spacing=float(np.max(scan_free.spacing)),
+            margin_scale=self.margin_scale,
         )
         # Only for the escape (SH-MPC's rule): the erosion at the inflation radius.
         self._escape_space = SHFreeSpace(order=0, radius=self.radius, agent_radius=self.inflation)

@@ -42,6 +42,8 @@ class SFCPart:
     bounds the MPC keeps to (`SFCConfig.goal_in_bounds`). braking_time (s): every face the
     repair moves or adds leaves the drone ``keep_inside + braking_time * max(0, n . v)``
     inside, v the measured velocity (world, m/s; `SFCConfig.braking_time`).
+    spacing (rad) and margin_scale: the polytope's sampling margin (`safe_polytope`, step 5;
+    `SFCConfig.margin_scale`; 0: off).
     """
 
     def __init__(
@@ -58,7 +60,10 @@ class SFCPart:
         bounds=None,
         name: str = "sfc",
         braking_time: float = 0.0,
+        spacing: float = 0.0,
+        margin_scale: float = 0.0,
     ) -> None:
+        self.spacing, self.margin_scale = float(spacing), float(margin_scale)
         if not (np.isfinite(braking_time) and braking_time >= 0):
             raise ValueError(f"braking_time must be >= 0 s, got {braking_time!r}")
         self.braking_time = float(braking_time)
@@ -103,5 +108,7 @@ class SFCPart:
             max_faces=self.max_faces,
             velocity=np.asarray(percept.x0[3:6], dtype=float),
             braking_time=self.braking_time,
+            spacing=self.spacing,
+            margin_scale=self.margin_scale,
         )
         return SFCPercept(poly, seed, goal)

@@ -34,6 +34,15 @@ radius ``R`` around every point the plane excluded outside (the rows are unit ve
    dropped, so the MPC gets the few faces that matter; if more than ``max_faces`` remain the
    nearest are kept and the polytope is marked ``TRUNCATED`` (it may then miss a point).
 
+5. **sampling margin**: an obstacle can hide between neighbouring rays. SH-MPC shortens each
+   ray's free distance ``f`` to ``f - scale * f * delta`` (`planners.sh.preprocess.
+   angular_margin`, ``delta`` the ray spacing); the polytope gets the same formula: its
+   free distance along every direction from the drone (each face's slack ``b - A p0``)
+   is shortened by ``scale * slack * delta``, a homothety about the drone by
+   ``1 - scale * delta`` that keeps its angular openings (a gap stays a gap) and pulls its
+   reach in, as SH-MPC's margin does to the star-shaped region. The repair asks for its
+   room divided by that factor, so the room holds after it; exclusion only improves.
+
 If some point is within ``R`` of the drone there is no such polytope: status ``INFEASIBLE``.
 """
 
@@ -44,6 +53,8 @@ import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from planners.sh.preprocess import angular_margin
 
 __all__ = [
     "DecompStatus",
@@ -279,6 +290,8 @@ def safe_polytope(
     consider_radius: float | None = None,
     velocity: np.ndarray | None = None,
     braking_time: float = 0.0,
+    spacing: float = 0.0,
+    margin_scale: float = 0.0,
 ) -> SafePolytope:
     """The drone's free polytope among lidar hits (see the module docstring).
 
@@ -295,6 +308,8 @@ def safe_polytope(
         velocity: (3,) the drone's velocity, world frame (m/s); None: at rest.
         braking_time: s; every face the repair moves or adds leaves the drone
             ``keep_inside + braking_time * max(0, n . velocity)`` inside (0: ``keep_inside``).
+        spacing: the lidar's angular ray spacing delta (rad); margin_scale: the sampling
+            margin's scale (step 5; 0: off). ``margin_scale * spacing`` must be < 1.
     """
     p0 = np.asarray(position, dtype=np.float64).reshape(3)
     q = np.asarray(seed_end, dtype=np.float64).reshape(3)
@@ -306,6 +321,15 @@ def safe_polytope(
         raise ValueError(f"max_faces must be an integer >= 14, got {max_faces!r}")
     if not (np.isfinite(braking_time) and braking_time >= 0):
         raise ValueError(f"braking_time must be >= 0 s, got {braking_time!r}")
+    if not (np.isfinite(spacing) and spacing >= 0 and np.isfinite(margin_scale)):
+        raise ValueError(f"spacing must be >= 0 rad, got {spacing!r}")
+    if not (margin_scale >= 0 and margin_scale * spacing < 1):
+        raise ValueError(
+            f"margin_scale must be >= 0 with margin_scale * spacing < 1, got {margin_scale!r}"
+        )
+    # The sampling margin scales every slack by `shrink` at the end: ask the repair for more.
+    shrink = 1.0 - float(margin_scale) * float(spacing)
+    keep_inside, braking_time = keep_inside / shrink, braking_time / shrink
     v = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=np.float64).reshape(3)
     if not np.all(np.isfinite(v)):
         raise ValueError(f"velocity must be finite (m/s), got {v!r}")
@@ -350,9 +374,14 @@ def safe_polytope(
     if A.shape[0] > max_faces:
         near = np.argsort(b - A @ p0)[:max_faces]
         A, b, status = A[near], b[near], DecompStatus.TRUNCATED
+    if shrink < 1.0:  # the sampling margin: SH-MPC's formula on every slack
+        b = A @ p0 + angular_margin(b - A @ p0, spacing, margin_scale)
+        if verts is not None:
+            verts = p0 + shrink * (verts - p0)
     info = {
         "d_min": float(dist.min()) if dist.size else np.inf,
         "n_points": int(pts.shape[0]),
         "repair": repair,
+        "shrink": shrink,
     }
     return SafePolytope(A, b, p0, status, n_decomp, n_rep, k0 - A.shape[0], verts, info)

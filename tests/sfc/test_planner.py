@@ -43,6 +43,11 @@ WALL_START = {  # tests/mpc/test_closed_loop.py's: the centre starts 0.22 m from
     ],
 }
 
+# The issue-16 sweep's one collision (docs/bench/sfc_sweep/forest31.md): the planner as it
+# was (no braking room, no sampling margin), and with the braking room alone.
+FOREST31_BEFORE = {"sfc.braking_time": 0.0, "sfc.margin_scale": 0.0}
+BRAKING_ONLY = {"sfc.margin_scale": 0.0}
+
 
 def test_config_validates_naming_the_field():
     for key, value in [
@@ -53,6 +58,7 @@ def test_config_validates_naming_the_field():
         ("escape.speed", 0.0),
         ("sfc.region_radius", -1.0),
         ("sfc.braking_time", -0.1),
+        ("sfc.margin_scale", -1.0),
     ]:
         with pytest.raises(ValueError, match=key.split(".")[1]):
             planners.config_of("sfc-mpc", **{key: value})
@@ -95,15 +101,15 @@ def test_wide_gap_passes():
 
 
 def test_infeasible_steps_skip_the_solver_chain_and_the_checked_fallback_flies():
-    """A 0.6 m gap between 0.6 m boxes (no slack for the centre), without the repair's
-    braking room (``sfc.braking_time=0``: faces 5 cm from a drone flying into them, as
-    before the Forest-31 fix): some steps' MPC is infeasible; the LP screen proves it after
+    """A 0.6 m gap between 0.6 m boxes (no slack for the centre), with the planner as it was
+    before the Forest-31 fix (no braking room: faces 5 cm from a drone flying into them; no
+    sampling margin): some steps' MPC is infeasible; the LP screen proves it after
     the failed SQP (no cold retry, no Ipopt), the re-checked plan tail flies, and the drone
     passes without a collision. (With the braking room the MPC stays feasible there and
     the drone stops short of the gap: below sfc-mpc's gap threshold.)"""
     env = gym.make("ShGym/NarrowGap-v1", gap_width=0.6, box_width=0.6)
     obs, _ = env.reset(seed=0)
-    planner = planners.make("sfc-mpc", env, **{"sfc.braking_time": 0.0})
+    planner = planners.make("sfc-mpc", env, **FOREST31_BEFORE)
     info = rollout(env, planner, obs)
     env.close()
     assert not info["collision"] and info["is_success"], info
@@ -116,19 +122,15 @@ def test_infeasible_steps_skip_the_solver_chain_and_the_checked_fallback_flies()
     assert len(screened) >= 0.6 * len(failed)
 
 
-# The issue-16 sweep's one collision (docs/bench/sfc_sweep/forest31.md); what undoes the fix.
-FOREST31_BEFORE = {"sfc.braking_time": 0.0}
-
-
 def test_forest_31_flies_through_with_every_solve_feasible():
     """Forest seed 31: from step 34 a repaired face sat 5 cm from the drone flying into it at
     up to 1.2 m/s, so every MPC was infeasible (16 steps), the stale plan tail flew and the
-    drone hit a tree. With the braking room every step's MPC solves and the drone gets
-    through; without it (the same scene, the same seed) it collides again."""
+    drone hit a tree. With the braking room (alone, to isolate it) every step's MPC solves
+    and the drone gets through; without it (the same scene and seed) it collides again."""
     env = gym.make("ShGym/Forest-v1")
     try:
         obs, _ = env.reset(seed=31)
-        planner = planners.make("sfc-mpc", env)
+        planner = planners.make("sfc-mpc", env, **BRAKING_ONLY)
         info = rollout(env, planner, obs)
         assert info["is_success"] and not info["collision"], info
         assert all(r.success for r in planner.records)  # no fallback flew
@@ -139,6 +141,41 @@ def test_forest_31_flies_through_with_every_solve_feasible():
         assert sum(not r.success for r in before.records) >= 10
     finally:
         env.close()
+
+
+def plan_intrusions(seed: int, **config) -> tuple[int, float]:
+    """Fly Forest `seed`; (accepted plans with a sample nearer a real tree than the
+    inflation radius (agent radius + margins.safety), the smallest such clearance - R in m)."""
+    env = gym.make("ShGym/Forest-v1")
+    try:
+        obs, _ = env.reset(seed=seed)
+        trees = env.unwrapped.planner_interface().obstacles
+        planner = planners.make("sfc-mpc", env, **config)
+        planner.reset()
+        n, worst, done = 0, np.inf, False
+        while not done:
+            action = planner.predict(obs)[0]
+            rec = planner.last_record
+            if rec.success and rec.plan is not None:
+                plan = np.asarray(rec.plan)
+                gap = np.min([t.signed_distance(plan) for t in trees]) - planner.inflation
+                n, worst = n + int(gap < 0), min(worst, float(gap))
+            obs, _, terminated, truncated, _ = env.step(action)
+            done = terminated or truncated
+    finally:
+        env.close()
+    return n, worst
+
+
+def test_plans_keep_the_real_trees_outside_the_inflation_radius():
+    """The sampling margin (`sfc.margin_scale`, SH-MPC's angular-resolution margin): along
+    Forest seed 2 no accepted plan comes nearer a real tree than agent radius + safety
+    margin. Without it the plans, 0.30 m from every hit, reach to 0.05 m of the trees'
+    real surfaces: the gaps between rays at 2-4 m."""
+    n, worst = plan_intrusions(2)
+    assert n == 0, (n, worst)
+    n, worst = plan_intrusions(2, **{"sfc.margin_scale": 0.0})
+    assert n >= 3 and worst < -0.1, (n, worst)
 
 
 def test_seed_respects_the_flight_bounds_the_lidar_cannot_see():

@@ -16,6 +16,7 @@ pytest.importorskip("pydecomp")
 from planners.sfc import DecompStatus, clip_normals, safe_polytope  # noqa: E402
 
 R_INFL = 0.25  # agent radius 0.2 m + safety margin 0.05 m
+TAU = 0.4233  # the default drone's closed-loop velocity time constant (s)
 RADIUS = 4.2  # radius of concern (m)
 
 
@@ -167,13 +168,10 @@ def test_tilted_normal_is_nearest_the_preferred_one_that_leaves_the_clearance():
         assert np.all(cand[ok] @ pref <= n @ pref + 1e-9)
 
 
-TAU = 0.4233  # the default drone's closed-loop velocity time constant (s)
-
-
-def braking_shortfalls(poly, points, p0, v, keep):
-    """Faces (indices) leaving the drone less than keep + TAU * max(0, n . v) that are not
+def braking_shortfalls(poly, points, p0, v, keep, tau=TAU):
+    """Faces (indices) leaving the drone less than keep + tau * max(0, n . v) that are not
     radial planes at a point too near for that room (the only allowed exception)."""
-    room = keep + TAU * np.maximum(0.0, poly.A @ v)
+    room = keep + tau * np.maximum(0.0, poly.A @ v)
     slack = poly.b - poly.A @ p0
     rel = points - p0
     u = rel / np.linalg.norm(rel, axis=1, keepdims=True)
@@ -214,6 +212,42 @@ def test_repaired_faces_leave_the_braking_room_into_them():
         np.testing.assert_array_equal(at_rest.A, without.A)
         np.testing.assert_array_equal(at_rest.b, without.b)
     assert short_without >= 8, short_without
+
+
+def test_sampling_margin_is_sh_mpcs_formula_on_every_slack():
+    """With spacing delta and scale k, every face's slack at the drone is SH-MPC's shortened
+    free distance (`angular_margin`: s - k s delta) of the polytope built for the room
+    divided by 1 - k delta: so the room still holds, the faces keep their normals (the
+    openings), the exclusion still holds, and the polytope shrinks towards the drone."""
+    from planners.sh.preprocess import angular_margin
+
+    delta, k, keep = 0.136, 2.0, 0.05
+    shrink = 1 - k * delta
+    for seed in range(6):
+        rng = np.random.default_rng(200 + seed)
+        p0 = rng.uniform(-1.0, 1.0, 3)
+        v = rng.normal(size=3)
+        pts = random_cloud(rng, int(rng.integers(100, 600)), p0, R_INFL + keep + 0.02)
+        end = p0 + rng.normal(size=3)
+        kw = dict(velocity=v, braking_time=TAU)
+        poly = safe_polytope(
+            pts, p0, end, R_INFL, RADIUS, keep, **kw, spacing=delta, margin_scale=k
+        )
+        base = safe_polytope(
+            pts, p0, end, R_INFL, RADIUS, keep / shrink, velocity=v, braking_time=TAU / shrink
+        )
+        np.testing.assert_array_equal(poly.A, base.A)
+        slack = poly.b - poly.A @ p0
+        np.testing.assert_allclose(
+            slack, angular_margin(base.b - base.A @ p0, delta, k), atol=1e-12
+        )
+        assert braking_shortfalls(base, pts, p0, v, keep / shrink, TAU / shrink) == [], seed
+        check(poly, pts, p0)
+        assert poly.info["shrink"] == pytest.approx(shrink)
+    with pytest.raises(ValueError, match="margin_scale"):
+        safe_polytope(pts, p0, end, R_INFL, RADIUS, spacing=0.5, margin_scale=2.0)
+    with pytest.raises(ValueError, match="spacing"):
+        safe_polytope(pts, p0, end, R_INFL, RADIUS, spacing=-0.1, margin_scale=2.0)
 
 
 def test_braking_room_arguments_are_checked():
