@@ -53,6 +53,16 @@ class PolytopeConstraint:
             A, b = poly.padded(self.max_faces)
         return np.concatenate([A.reshape(-1), b])
 
+    def region_margin(self, theta: np.ndarray, position: np.ndarray) -> float:
+        """Margin (m) of `position` (3,) world inside the polytope with parameters `theta`
+        ([A row-major, b]): min over faces of b - A p, positive inside (the safety monitor's
+        measure, `planners.mpc.monitor`; the plan margin is not subtracted, as SH-MPC's
+        `SHConstraint.region_margin`). Padded rows (0 . p <= pad) never bind."""
+        theta = np.asarray(theta, dtype=float).reshape(-1)
+        k = self.max_faces
+        A, b = theta[: 3 * k].reshape(k, 3), theta[3 * k : 4 * k]
+        return float(np.min(b - A @ np.asarray(position, dtype=float).reshape(3)))
+
     def describe(self, context: StepContext) -> dict:
         poly = self.polytope(context)
         if poly is None:

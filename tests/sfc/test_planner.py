@@ -236,3 +236,34 @@ def test_faulty_lidar_never_raises_and_is_recorded(fault):
         assert status == {"infeasible"} and all(np.allclose(r.command, 0) for r in records)
     else:
         assert status <= {"ok", "empty"} and any(r.success for r in records)
+
+
+def test_polytope_region_margin_is_the_smallest_slack_and_the_monitor_records_it():
+    """`PolytopeConstraint.region_margin` (m): min over faces of b - A p from the MPC's
+    parameters (padding inactive); the safety monitor records it for sfc-mpc (it was NaN)."""
+    from planners.mpc.monitor import region_margin
+    from planners.sfc.constraint import PolytopeConstraint
+    from planners.sfc.polytope import DecompStatus, SafePolytope
+
+    A = np.vstack([np.eye(3), -np.eye(3)])
+    center = np.array([1.0, 2.0, 3.0])
+    cube = SafePolytope(A, A @ center + 0.5, center, DecompStatus.OK)
+    factory = PolytopeConstraint(max_faces=20, margin=0.05)
+    ctx = type("Ctx", (), {"parts": {"sfc": type("P", (), {"polytope": cube})()}})()
+    theta = factory.numeric_parameters(ctx)
+    assert factory.region_margin(theta, center) == pytest.approx(0.5)
+    assert factory.region_margin(theta, center + [0.4, 0.1, 0.0]) == pytest.approx(0.1)
+    assert factory.region_margin(theta, center + [0.0, 0.0, -0.7]) == pytest.approx(-0.2)
+    sl = [slice(0, factory.n_parameters)]
+    assert region_margin([factory], sl, theta, center + [0.2, 0.0, 0.0]) == pytest.approx(0.3)
+
+    env = gym.make("ShGym/NarrowGap-v1")
+    obs, _ = env.reset(seed=0)
+    planner = planners.make("sfc-mpc", env)
+    planner.reset()
+    for _ in range(8):
+        obs, *_ = env.step(planner.predict(obs)[0])
+    env.close()
+    margins = np.array([r.monitor_margin for r in planner.records[1:]])
+    assert np.all(np.isfinite(margins)) and np.all(margins > 0), margins
+    assert np.all(margins < planner.radius)  # a real face, not a padded row
