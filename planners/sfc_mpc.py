@@ -77,8 +77,9 @@ class SFCConfig:
     polytope`, step 5): every face's slack at the drone shortened by ``scale * slack *
     delta``, as SH-MPC shortens each free distance (`planners.sh.preprocess.
     angular_margin`), so the two free-space models get the same margin for the gaps
-    between rays; delta is the largest over the lidar's rays of the angle to the 4th-nearest
-    ray (SH-MPC's per-ray spacing, 0.113-0.136 rad for the default lidar). None (the
+    between rays; delta is the median over the lidar's rays of the angle to the 4th-nearest
+    ray (SH-MPC's per-ray spacing, 0.113-0.136 rad for the default lidar, median 0.122; the
+    median is what SH-MPC uses for directions that are not rays, its sphere points). None (the
     default): SH-MPC's own `margin_scale` (`planners.sh.SHFreeSpace`, 2); 0: off (in
     Forest seed 31 the plan, 0.30 m from every hit, was then 0.233 m from the real tree).
     """
@@ -171,7 +172,7 @@ class SFCPlanner(RecedingHorizonPlanner):
             scan_part=self.scan_part.name,
             bounds=self.bounds if config.sfc.goal_in_bounds else None,
             braking_time=self.braking_time,
-            spacing=float(np.max(scan_free.spacing)),
+            spacing=float(np.median(scan_free.spacing)),
             margin_scale=self.margin_scale,
         )
         # Only for the escape (SH-MPC's rule): the erosion at the inflation radius.
