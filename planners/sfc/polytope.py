@@ -41,7 +41,9 @@ radius ``R`` around every point the plane excluded outside (the rows are unit ve
    is shortened by ``scale * slack * delta``, a homothety about the drone by
    ``1 - scale * delta`` that keeps its angular openings (a gap stays a gap) and pulls its
    reach in, as SH-MPC's margin does to the star-shaped region. The repair asks for its
-   room divided by that factor, so the room holds after it; exclusion only improves.
+   room divided by that factor, so the room holds after it; exclusion only improves. A face
+   the room could not be had for (a radial plane at a hit nearer than ``R`` plus the room)
+   keeps at least ``min(slack, keep_inside)``, so the drone can stay where it is.
 
 If some point is within ``R`` of the drone there is no such polytope: status ``INFEASIBLE``.
 """
@@ -329,6 +331,7 @@ def safe_polytope(
         )
     # The sampling margin scales every slack by `shrink` at the end: ask the repair for more.
     shrink = 1.0 - float(margin_scale) * float(spacing)
+    keep_plan = float(keep_inside)
     keep_inside, braking_time = keep_inside / shrink, braking_time / shrink
     v = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=np.float64).reshape(3)
     if not np.all(np.isfinite(v)):
@@ -375,8 +378,16 @@ def safe_polytope(
         near = np.argsort(b - A @ p0)[:max_faces]
         A, b, status = A[near], b[near], DecompStatus.TRUNCATED
     if shrink < 1.0:  # the sampling margin: SH-MPC's formula on every slack
-        b = A @ p0 + angular_margin(b - A @ p0, spacing, margin_scale)
-        if verts is not None:
+        slack = b - A @ p0
+        # ...but never below keep_inside where the face had it: a radial plane at a hit too
+        # near for the room (slack < keep_inside / shrink) would otherwise leave the drone
+        # outside the plan margin where it stands, and every solve infeasible.
+        floor = np.minimum(slack, keep_plan)
+        margined = angular_margin(slack, spacing, margin_scale)
+        b = A @ p0 + np.maximum(margined, floor)
+        if np.any(floor > margined):
+            A, b, verts = _prune(A, b, p0)
+        elif verts is not None:
             verts = p0 + shrink * (verts - p0)
     info = {
         "d_min": float(dist.min()) if dist.size else np.inf,

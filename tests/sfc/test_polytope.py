@@ -256,3 +256,16 @@ def test_braking_room_arguments_are_checked():
         safe_polytope(pts, np.zeros(3), np.ones(3), R_INFL, RADIUS, braking_time=-0.1)
     with pytest.raises(ValueError, match="velocity"):
         safe_polytope(pts, np.zeros(3), np.ones(3), R_INFL, RADIUS, velocity=[np.nan, 0, 0])
+
+
+def test_sampling_margin_leaves_the_plan_margin_where_the_drone_stands():
+    """A hit 0.055 m beyond R ahead: its radial plane leaves 0.055 m, which the margin
+    (x 0.728) would cut to 0.040 m, under the 5 cm plan margin, so the MPC could not even
+    stay put; the face keeps min(slack, keep_inside) = 0.05 m instead, and still excludes."""
+    p0 = np.zeros(3)
+    pts = np.array([[R_INFL + 0.055, 0.0, 0.0], [2.0, 1.5, 0.0], [1.0, -2.0, 1.0]])
+    poly = safe_polytope(
+        pts, p0, np.array([1.0, 0.3, 0.0]), R_INFL, RADIUS, 0.05, spacing=0.136, margin_scale=2.0
+    )
+    check(poly, pts, p0)
+    assert poly.slack(p0[None])[0] == pytest.approx(0.05, abs=1e-12)

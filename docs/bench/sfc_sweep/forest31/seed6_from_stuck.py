@@ -1,8 +1,10 @@
 """Forest seed 6's scene, started at rest where the braking-room run stopped (1.84, -0.16, 1.48)."""
 
-import gymnasium as gym, numpy as np, sh_gym
+import gymnasium as gym
+
+import sh_gym  # noqa: F401  (registers the envs)
+from evaluation.rollout import RolloutConfig, run_episode
 from sh_gym.scenarios.loader import scenario_to_dict
-from evaluation.rollout import run_episode, RolloutConfig
 
 env = gym.make("ShGym/Forest-v1")
 env.reset(seed=6)
@@ -12,14 +14,13 @@ d["start"]["position"] = [1.84, -0.16, 1.48]
 d["name"] = "forest6_stuck"
 for planner, kw in [
     ("sfc-mpc", {}),
-    ("sfc-mpc", {"sfc.braking_time": 0.0}),
+    ("sfc-mpc", {"sfc.margin_scale": 0.0}),
+    ("sfc-mpc", {"sfc.braking_time": 0.0, "sfc.margin_scale": 0.0}),
     ("sh-mpc", {}),
     ("ellipsoid-mpc", {}),
 ]:
     res = run_episode(d, planner, seed=0, config=RolloutConfig(planner_config=kw))
     r = res.row()
-    tr = res.trajectory
-    pos = np.asarray(tr["position"]) if isinstance(tr, dict) and "position" in tr else None
     print(
         planner,
         kw,

@@ -1,7 +1,14 @@
-import sys, numpy as np
-import planners
+"""Trace Forest seed 6 with sfc-mpc: seed6_trace.py BRAKING_TIME|none EVERY FIRST (sfc.braking_time,
+"none" = the default; print every EVERY-th step and the FIRST ones): position, velocity, local goal,
+fallback, solve ok, faces, repaired faces, the drone's slack in its polytope, command, status.
+The sampling margin is off (sfc.margin_scale=0), as when forest31.md's seed-6 note was written."""
+
+import sys
+
+import numpy as np
+
+from evaluation.rollout import RolloutConfig, run_episode
 from planners.sfc_mpc import SFCPlanner
-from evaluation.rollout import run_episode
 
 bt = None if sys.argv[1] == "none" else float(sys.argv[1])
 caps = []
@@ -33,8 +40,7 @@ def _act(self, i, obs):
 
 
 SFCPlanner._act = _act
-kw = {} if bt is None else {"sfc.braking_time": bt}
-from evaluation.rollout import RolloutConfig
+kw = {"sfc.margin_scale": 0.0} if bt is None else {"sfc.braking_time": bt, "sfc.margin_scale": 0.0}
 
 cfg = RolloutConfig(planner_config=kw)
 res = run_episode("Forest", "sfc-mpc", seed=6, config=cfg)
