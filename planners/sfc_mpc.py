@@ -80,7 +80,8 @@ class SFCConfig:
     between rays; delta is the median over the lidar's rays of the angle to the 4th-nearest
     ray (SH-MPC's per-ray spacing, 0.113-0.136 rad for the default lidar, median 0.122; the
     median is what SH-MPC uses for directions that are not rays, its sphere points). None (the
-    default): SH-MPC's own `margin_scale` (`planners.sh.SHFreeSpace`, 2); 0: off (in
+    default): SH-MPC's own `margin_scale` (`planners.sh.SHFreeSpace`: 2.5, calibrated on the
+    env's lidar), so the two stay equal if it is recalibrated; 0: off (in
     Forest seed 31 the plan, 0.30 m from every hit, was then 0.233 m from the real tree).
     """
 
@@ -99,7 +100,7 @@ class SFCConfig:
         None, "s", "braking room of repaired faces, x max(0, n.v) (None: closed-loop tau; 0 off)"
     )
     margin_scale: float | None = knob(
-        None, "", "angular-resolution margin of the hits (None: SH-MPC's margin_scale; 0 off)"
+        None, "", "angular-resolution margin on the faces' slack (None: SH-MPC's; 0 off)"
     )
 
     def __post_init__(self) -> None:
