@@ -63,6 +63,26 @@ class SFCConfig:
     that no acceptable plan exists) and, when it is infeasible, skip the cold retry and
     Ipopt (the checked fallback flies, as it would after they failed). Where the MPC was
     infeasible the chain had taken about 0.3 s of CPU per step (Ipopt's 100 iterations).
+
+    braking_time (s): every face the polytope's repair moves or adds leaves the drone
+    ``margins.constraint + braking_time * max(0, n . v)`` inside (n the face's unit normal,
+    v the measured velocity): the distance a first-order velocity loop of that time
+    constant needs to stop the velocity component into the face. None (the default): the
+    closed loop's own ``tau`` (0.42 s for the default drone); 0: the repair leaves only
+    ``margins.constraint``, which left the MPC infeasible by construction while the drone
+    flew into a repaired face (Forest seed 31, 16 failed solves and a collision:
+    docs/bench/sfc_sweep/forest31.md).
+
+    margin_scale: SH-MPC's angular-resolution margin on the polytope (`planners.sfc.
+    polytope`, step 5): every face's slack at the drone shortened by ``scale * slack *
+    delta``, as SH-MPC shortens each free distance (`planners.sh.preprocess.
+    angular_margin`), so the two free-space models get the same margin for the gaps
+    between rays; delta is the median over the lidar's rays of the angle to the 4th-nearest
+    ray (SH-MPC's per-ray spacing, 0.113-0.136 rad for the default lidar, median 0.122; the
+    median is what SH-MPC uses for directions that are not rays, its sphere points). None (the
+    default): SH-MPC's own `margin_scale` (`planners.sh.SHFreeSpace`: 2.5, calibrated on the
+    env's lidar), so the two stay equal if it is recalibrated; 0: off (in
+    Forest seed 31 the plan, 0.30 m from every hit, was then 0.233 m from the real tree).
     """
 
     region_radius: float | None = knob(
@@ -76,6 +96,12 @@ class SFCConfig:
     screen: bool = knob(
         True, "-", "skip retry and Ipopt when the step's LP relaxation is infeasible"
     )
+    braking_time: float | None = knob(
+        None, "s", "braking room of repaired faces, x max(0, n.v) (None: closed-loop tau; 0 off)"
+    )
+    margin_scale: float | None = knob(
+        None, "", "angular-resolution margin on the faces' slack (None: SH-MPC's; 0 off)"
+    )
 
     def __post_init__(self) -> None:
         if self.region_radius is not None and not self.region_radius > 0:
@@ -84,6 +110,12 @@ class SFCConfig:
             raise ValueError(f"sfc.max_faces must be an integer >= 14, got {self.max_faces!r}")
         if not (np.isfinite(self.min_seed_length) and self.min_seed_length > 0):
             raise ValueError(f"sfc.min_seed_length must be > 0 m, got {self.min_seed_length!r}")
+        bt = self.braking_time
+        if bt is not None and not (np.isfinite(bt) and bt >= 0):
+            raise ValueError(f"sfc.braking_time must be >= 0 s or None, got {bt!r}")
+        ms = self.margin_scale
+        if ms is not None and not (np.isfinite(ms) and ms >= 0):
+            raise ValueError(f"sfc.margin_scale must be >= 0 or None, got {ms!r}")
 
 
 @dataclass(frozen=True)
@@ -118,6 +150,10 @@ class SFCPlanner(RecedingHorizonPlanner):
             radius = radius_of_concern(v_max, config.horizon, r)
         self.radius = float(radius)
         self.inflation = r + config.margins.safety
+        bt = config.sfc.braking_time
+        self.braking_time = float(interface.closed_loop.tau) if bt is None else float(bt)
+        ms = config.sfc.margin_scale
+        self.margin_scale = float(SHFreeSpace.margin_scale if ms is None else ms)
         rule = config.local_goal
         goal_radius = rule.radius if rule.radius is not None else radius
         scan_free = ScanFreeDistances(
@@ -136,6 +172,9 @@ class SFCPlanner(RecedingHorizonPlanner):
             use_local_goal=rule.enabled,
             scan_part=self.scan_part.name,
             bounds=self.bounds if config.sfc.goal_in_bounds else None,
+            braking_time=self.braking_time,
+            spacing=float(np.median(scan_free.spacing)),
+            margin_scale=self.margin_scale,
         )
         # Only for the escape (SH-MPC's rule): the erosion at the inflation radius.
         self._escape_space = SHFreeSpace(order=0, radius=self.radius, agent_radius=self.inflation)

@@ -16,6 +16,7 @@ pytest.importorskip("pydecomp")
 from planners.sfc import DecompStatus, clip_normals, safe_polytope  # noqa: E402
 
 R_INFL = 0.25  # agent radius 0.2 m + safety margin 0.05 m
+TAU = 0.4233  # the default drone's closed-loop velocity time constant (s)
 RADIUS = 4.2  # radius of concern (m)
 
 
@@ -165,3 +166,106 @@ def test_tilted_normal_is_nearest_the_preferred_one_that_leaves_the_clearance():
         cand /= np.linalg.norm(cand, axis=1, keepdims=True)
         ok = cand @ w >= c
         assert np.all(cand[ok] @ pref <= n @ pref + 1e-9)
+
+
+def braking_shortfalls(poly, points, p0, v, keep, tau=TAU):
+    """Faces (indices) leaving the drone less than keep + tau * max(0, n . v) that are not
+    radial planes at a point too near for that room (the only allowed exception)."""
+    room = keep + tau * np.maximum(0.0, poly.A @ v)
+    slack = poly.b - poly.A @ p0
+    rel = points - p0
+    u = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    out = []
+    for j in np.flatnonzero(slack < room - 1e-7):
+        k = int(np.argmax(u @ poly.A[j]))
+        radial = (
+            u[k] @ poly.A[j] > 1 - 1e-9 and abs(poly.A[j] @ points[k] - R_INFL - poly.b[j]) < 1e-9
+        )
+        if not radial:
+            out.append(j)
+    return out
+
+
+def test_repaired_faces_leave_the_braking_room_into_them():
+    """Every face leaves the drone keep_inside + tau * max(0, n . v) inside (or is radial at a
+    point too near for it), the exclusion still holds, and at rest the polytope is the one
+    without braking room. Random clouds and velocities (0.5 to 2 m/s); in about a third of
+    them the polytope without braking room leaves some face short (asserted: not vacuous)."""
+    keep, short_without = 0.05, 0
+    for seed in range(40):
+        rng = np.random.default_rng(100 + seed)
+        p0 = rng.uniform(-1.0, 1.0, 3)
+        v = rng.normal(size=3)
+        v *= rng.uniform(0.5, 2.0) / np.linalg.norm(v)
+        pts = random_cloud(rng, int(rng.integers(100, 600)), p0, R_INFL + keep + 0.02)
+        end = p0 + rng.normal(size=3)
+        poly = safe_polytope(pts, p0, end, R_INFL, RADIUS, keep, velocity=v, braking_time=TAU)
+        without = safe_polytope(pts, p0, end, R_INFL, RADIUS, keep)
+        if seed < 6:  # the exact exclusion check is slow: a few clouds suffice
+            check(poly, pts, p0)
+        assert poly.status is DecompStatus.OK
+        assert braking_shortfalls(poly, pts, p0, v, keep) == [], seed
+        short_without += len(braking_shortfalls(without, pts, p0, v, keep)) > 0
+        at_rest = safe_polytope(
+            pts, p0, end, R_INFL, RADIUS, keep, velocity=np.zeros(3), braking_time=TAU
+        )
+        np.testing.assert_array_equal(at_rest.A, without.A)
+        np.testing.assert_array_equal(at_rest.b, without.b)
+    assert short_without >= 8, short_without
+
+
+def test_sampling_margin_is_sh_mpcs_formula_on_every_slack():
+    """With spacing delta and scale k, every face's slack at the drone is SH-MPC's shortened
+    free distance (`angular_margin`: s - k s delta) of the polytope built for the room
+    divided by 1 - k delta: so the room still holds, the faces keep their normals (the
+    openings), the exclusion still holds, and the polytope shrinks towards the drone."""
+    from planners.sh.preprocess import angular_margin
+
+    delta, k, keep = 0.136, 2.0, 0.05
+    shrink = 1 - k * delta
+    for seed in range(6):
+        rng = np.random.default_rng(200 + seed)
+        p0 = rng.uniform(-1.0, 1.0, 3)
+        v = rng.normal(size=3)
+        pts = random_cloud(rng, int(rng.integers(100, 600)), p0, R_INFL + keep + 0.02)
+        end = p0 + rng.normal(size=3)
+        kw = dict(velocity=v, braking_time=TAU)
+        poly = safe_polytope(
+            pts, p0, end, R_INFL, RADIUS, keep, **kw, spacing=delta, margin_scale=k
+        )
+        base = safe_polytope(
+            pts, p0, end, R_INFL, RADIUS, keep / shrink, velocity=v, braking_time=TAU / shrink
+        )
+        np.testing.assert_array_equal(poly.A, base.A)
+        slack = poly.b - poly.A @ p0
+        np.testing.assert_allclose(
+            slack, angular_margin(base.b - base.A @ p0, delta, k), atol=1e-12
+        )
+        assert braking_shortfalls(base, pts, p0, v, keep / shrink, TAU / shrink) == [], seed
+        check(poly, pts, p0)
+        assert poly.info["shrink"] == pytest.approx(shrink)
+    with pytest.raises(ValueError, match="margin_scale"):
+        safe_polytope(pts, p0, end, R_INFL, RADIUS, spacing=0.5, margin_scale=2.0)
+    with pytest.raises(ValueError, match="spacing"):
+        safe_polytope(pts, p0, end, R_INFL, RADIUS, spacing=-0.1, margin_scale=2.0)
+
+
+def test_braking_room_arguments_are_checked():
+    pts = np.array([[2.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match="braking_time"):
+        safe_polytope(pts, np.zeros(3), np.ones(3), R_INFL, RADIUS, braking_time=-0.1)
+    with pytest.raises(ValueError, match="velocity"):
+        safe_polytope(pts, np.zeros(3), np.ones(3), R_INFL, RADIUS, velocity=[np.nan, 0, 0])
+
+
+def test_sampling_margin_leaves_the_plan_margin_where_the_drone_stands():
+    """A hit 0.055 m beyond R ahead: its radial plane leaves 0.055 m, which the margin
+    (x 0.728) would cut to 0.040 m, under the 5 cm plan margin, so the MPC could not even
+    stay put; the face keeps min(slack, keep_inside) = 0.05 m instead, and still excludes."""
+    p0 = np.zeros(3)
+    pts = np.array([[R_INFL + 0.055, 0.0, 0.0], [2.0, 1.5, 0.0], [1.0, -2.0, 1.0]])
+    poly = safe_polytope(
+        pts, p0, np.array([1.0, 0.3, 0.0]), R_INFL, RADIUS, 0.05, spacing=0.136, margin_scale=2.0
+    )
+    check(poly, pts, p0)
+    assert poly.slack(p0[None])[0] == pytest.approx(0.05, abs=1e-12)
