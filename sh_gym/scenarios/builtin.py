@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sh_gym.scenarios import geometry
+from sh_gym.scenarios._accept import sequential_accept
 from sh_gym.scenarios._params import (
     BugTrapParams,
     ClutterParams,
@@ -96,15 +97,8 @@ def _finish(
     pts = np.array([start, goal], dtype=float)
     b_lo, b_hi = np.asarray(bounds_min, dtype=float), np.asarray(bounds_max, dtype=float)
     checked = slice(0, 2) if z_overhang else slice(0, 3)
-    for i, ob in enumerate(obstacles):
-        d = geometry.swept_signed_distance(ob, pts)
-        if d.min() < CLEARANCE - 1e-9:
-            raise _Retry(f"obstacle {i} is {d.min():.3f} m from start/goal")
-        lo, hi = geometry.aabb(ob)
-        if np.any(lo[checked] < b_lo[checked] - 1e-6) or np.any(hi[checked] > b_hi[checked] + 1e-6):
-            raise _Retry(f"obstacle {i} is outside the bounds")
-        if not (lo[2] < b_hi[2] and hi[2] > b_lo[2]):
-            raise _Retry(f"obstacle {i} misses the bounds' z range")
+    if not _guarantees_hold(obstacles, pts, b_lo, b_hi, checked):
+        _raise_first_violation(obstacles, pts, b_lo, b_hi, checked)
     if z_overhang:
         meta["z_overhang"] = True
     return ScenarioSpec(
@@ -117,6 +111,49 @@ def _finish(
         time_limit=params.time_limit,
         metadata={"params": dataclasses.asdict(params), **meta},
     )
+
+
+def _guarantees_hold(obstacles, pts, b_lo, b_hi, checked) -> bool:
+    """`_raise_first_violation`'s checks, vectorised over the obstacles: True iff it
+    would pass.
+
+    The bounding boxes are the same expressions (centre -+ half extents) on arrays. The
+    clearance check is skipped for a static obstacle whose bounding box is at least
+    CLEARANCE + 1e-6 from start and goal (a lower bound on its distance, with a margin far
+    above rounding); the others get the exact swept signed distance, as before.
+    """
+    if not obstacles:
+        return True
+    c = np.array([ob.center for ob in obstacles], dtype=float)
+    half = np.array([ob.aabb_half_extents() for ob in obstacles], dtype=float)
+    lo, hi = c - half, c + half
+    if np.any(lo[:, checked] < b_lo[checked] - 1e-6):
+        return False
+    if np.any(hi[:, checked] > b_hi[checked] + 1e-6):
+        return False
+    if not np.all((lo[:, 2] < b_hi[2]) & (hi[:, 2] > b_lo[2])):
+        return False
+    outside = np.maximum(np.maximum(lo[None] - pts[:, None], pts[:, None] - hi[None]), 0.0)
+    box_dist = np.sqrt(np.sum(outside * outside, axis=2)).min(axis=0)  # (n,)
+    moving = np.array([ob.motion is not None for ob in obstacles])
+    for i in np.flatnonzero(moving | (box_dist < CLEARANCE + 1e-6)):
+        if geometry.swept_signed_distance(obstacles[i], pts).min() < CLEARANCE - 1e-9:
+            return False
+    return True
+
+
+def _raise_first_violation(obstacles, pts, b_lo, b_hi, checked) -> None:
+    """Raise `_Retry` naming the first obstacle that breaks a guarantee (module docstring)."""
+    for i, ob in enumerate(obstacles):
+        d = geometry.swept_signed_distance(ob, pts)
+        if d.min() < CLEARANCE - 1e-9:
+            raise _Retry(f"obstacle {i} is {d.min():.3f} m from start/goal")
+        lo, hi = geometry.aabb(ob)
+        if np.any(lo[checked] < b_lo[checked] - 1e-6) or np.any(hi[checked] > b_hi[checked] + 1e-6):
+            raise _Retry(f"obstacle {i} is outside the bounds")
+        if not (lo[2] < b_hi[2] and hi[2] > b_lo[2]):
+            raise _Retry(f"obstacle {i} misses the bounds' z range")
+    raise AssertionError("_guarantees_hold and _raise_first_violation disagree")  # unreachable
 
 
 def narrow_gap(rng: np.random.Generator, p: NarrowGapParams) -> ScenarioSpec:
@@ -227,21 +264,6 @@ def window(rng: np.random.Generator, p: WindowParams) -> ScenarioSpec:
     )
 
 
-def _sequential_accept(cands: np.ndarray, radii: np.ndarray, gap: float, n_max: int) -> list[int]:
-    """Indices of candidates (centres, bounding radii) kept greedily `gap` apart."""
-    keep: list[int] = []
-    for i in range(len(cands)):
-        if len(keep) >= n_max:
-            break
-        if keep:
-            k = np.asarray(keep)
-            d = np.linalg.norm(cands[k] - cands[i], axis=1) - radii[k] - radii[i]
-            if d.min() < gap:
-                continue
-        keep.append(i)
-    return keep
-
-
 def forest(rng: np.random.Generator, p: ForestParams) -> ScenarioSpec:
     """Floor-to-ceiling trees drawn uniformly at `density` per m^2, kept `min_gap` apart."""
     area = p.forest_length * 2 * p.half_width
@@ -263,7 +285,7 @@ def forest(rng: np.random.Generator, p: ForestParams) -> ScenarioSpec:
         >= CLEARANCE + 1e-6
     )
     idx = np.flatnonzero(clear)
-    keep = idx[_sequential_accept(xy[idx], r[idx], p.min_gap, n)]
+    keep = idx[sequential_accept(xy[idx], r[idx], p.min_gap, n)]
     trees = [Cylinder(_v(xy[i, 0], xy[i, 1], p.ceiling / 2), float(r[i]), p.ceiling) for i in keep]
     hw = p.half_width + 1.0
     return _finish(
@@ -298,7 +320,7 @@ def clutter(rng: np.random.Generator, p: ClutterParams) -> ScenarioSpec:
         >= CLEARANCE + 1e-6
     )
     idx = np.flatnonzero(clear)
-    keep = idx[_sequential_accept(c[idx], rho[idx], p.min_gap, n)]
+    keep = idx[sequential_accept(c[idx], rho[idx], p.min_gap, n)]
     obs: list[Obstacle] = [
         Sphere(_v(*c[i]), float(half[i, 0]))
         if is_sphere[i]
