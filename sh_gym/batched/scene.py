@@ -111,21 +111,24 @@ class Scene:
     def set_world(self, i: int, spec: ScenarioSpec) -> None:
         """Load world i's obstacles from `spec` (poses at t = 0)."""
         obs = spec.obstacles
-        if len(obs) > self.capacity:
-            self._alloc(len(obs))
-        self.n_obs[i] = len(obs)
+        n = len(obs)
+        if n > self.capacity:
+            self._alloc(n)
+        self.n_obs[i] = n
         self.okind[i] = -1
+        if n == 0:
+            return
+        # one slice assignment per array (not one per obstacle and field)
+        packed = [pack_obstacle(o) for o in obs]
+        self.okind[i, :n] = [p[0] for p in packed]
+        self.orot[i, :n] = [p[1] for p in packed]
+        self.osz[i, :n] = [p[2] for p in packed]
+        self.oc0[i, :n] = [o.center for o in obs]
+        self.oc[i, :n] = self.oc0[i, :n]
+        self.obr[i, :n] = [o.bounding_radius() for o in obs]
+        self.omk[i, :n] = STATIC
         for m, o in enumerate(obs):
-            kind, rot, size = pack_obstacle(o)
-            self.okind[i, m] = kind
-            self.oc0[i, m] = o.center
-            self.oc[i, m] = o.center
-            self.orot[i, m] = rot
-            self.osz[i, m] = size
-            self.obr[i, m] = o.bounding_radius()
-            if o.motion is None:
-                self.omk[i, m] = STATIC
-            else:
+            if o.motion is not None:
                 self.omk[i, m] = _MOTION[o.motion.kind]
                 self.omv[i, m] = o.motion.velocity
                 self.omext[i, m] = o.motion.extent

@@ -85,6 +85,12 @@ def _jitter(rng: np.random.Generator, j: float, n: int = 3) -> np.ndarray:
     return rng.uniform(-j, j, size=n) if j > 0 else np.zeros(n)
 
 
+def _sign(rng: np.random.Generator) -> float:
+    """-1.0 or 1.0 with equal odds: `rng.choice([-1.0, 1.0])`'s draw (one `integers(0, 2)`)
+    and value, without its 18 us of argument handling."""
+    return (-1.0, 1.0)[int(rng.integers(0, 2))]
+
+
 def _finish(
     name, params, start, goal, obstacles, bounds_min, bounds_max, *, z_overhang=False, **meta
 ) -> ScenarioSpec:
@@ -118,9 +124,10 @@ def _guarantees_hold(obstacles, pts, b_lo, b_hi, checked) -> bool:
     would pass.
 
     The bounding boxes are the same expressions (centre -+ half extents) on arrays. The
-    clearance check is skipped for a static obstacle whose bounding box is at least
-    CLEARANCE + 1e-6 from start and goal (a lower bound on its distance, with a margin far
-    above rounding); the others get the exact swept signed distance, as before.
+    clearance check is skipped for an obstacle whose bounding box, grown by the box of its
+    path (`geometry.path_box`, the path the swept check samples), is at least
+    CLEARANCE + 1e-6 from start and goal: a lower bound on its swept distance, with a
+    margin far above rounding. The others get the exact swept signed distance, as before.
     """
     if not obstacles:
         return True
@@ -133,10 +140,17 @@ def _guarantees_hold(obstacles, pts, b_lo, b_hi, checked) -> bool:
         return False
     if not np.all((lo[:, 2] < b_hi[2]) & (hi[:, 2] > b_lo[2])):
         return False
-    outside = np.maximum(np.maximum(lo[None] - pts[:, None], pts[:, None] - hi[None]), 0.0)
+    sweep_lo, sweep_hi = lo.copy(), hi.copy()
+    for i, ob in enumerate(obstacles):
+        if ob.motion is not None:
+            off_lo, off_hi = geometry.path_box(ob)
+            sweep_lo[i] += off_lo
+            sweep_hi[i] += off_hi
+    outside = np.maximum(
+        np.maximum(sweep_lo[None] - pts[:, None], pts[:, None] - sweep_hi[None]), 0.0
+    )
     box_dist = np.sqrt(np.sum(outside * outside, axis=2)).min(axis=0)  # (n,)
-    moving = np.array([ob.motion is not None for ob in obstacles])
-    for i in np.flatnonzero(moving | (box_dist < CLEARANCE + 1e-6)):
+    for i in np.flatnonzero(box_dist < CLEARANCE + 1e-6):
         if geometry.swept_signed_distance(obstacles[i], pts).min() < CLEARANCE - 1e-9:
             return False
     return True
@@ -200,7 +214,7 @@ def corridor(rng: np.random.Generator, p: CorridorParams) -> ScenarioSpec:
     xs = np.linspace(0.0, p.length, n_pts)
     ys = [0.0, 0.0]
     for _ in range(p.n_bends):
-        off = rng.uniform(p.min_offset, p.max_offset) * rng.choice([-1.0, 1.0])
+        off = rng.uniform(p.min_offset, p.max_offset) * _sign(rng)
         ys += [ys[-1] + off] * 2
     centre = np.stack([xs, np.array(ys)], axis=1)
     t = p.wall_thickness
@@ -374,7 +388,7 @@ def dynamic(rng: np.random.Generator, p: DynamicParams) -> ScenarioSpec:
         size = float(rng.uniform(p.size_min, p.size_max))
         x = float(rng.uniform(p.region_start, p.region_end))
         speed = float(rng.uniform(v_lo, v_hi))
-        sign = float(rng.choice([-1.0, 1.0]))
+        sign = _sign(rng)
         bounce = bool(rng.random() < p.bounce_fraction)
         lateral = size * math.sqrt(2.0) if kind == 1 else size  # max |y| half-size (any yaw)
         room = p.half_width - lateral
@@ -417,7 +431,7 @@ def crowd(rng: np.random.Generator, p: CrowdParams) -> ScenarioSpec:
         h = float(rng.uniform(p.height_min, p.height_max))
         x = float(rng.uniform(p.region_start, p.region_end))
         speed = float(rng.uniform(p.speed_min, p.speed_max))
-        sign = float(rng.choice([-1.0, 1.0]))
+        sign = _sign(rng)
         room = p.half_width - r
         extent = float(rng.uniform(p.min_extent, room))
         y = float(rng.uniform(-(room - extent), room - extent))

@@ -78,6 +78,24 @@ def path_offsets(obstacle: Obstacle, horizon: float = 60.0, n: int = 201) -> np.
     return s[:, None] * (v / speed)
 
 
+def path_box(obstacle: Obstacle, horizon: float = 60.0) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box (lo, hi), each (3,) in m, of the displacements `path_offsets` covers
+    (its end points, without sampling the path); zeros for a static obstacle."""
+    m = obstacle.motion
+    zero = np.zeros(3)
+    if m is None:
+        return zero, zero
+    v = np.asarray(m.velocity, dtype=float)
+    speed = float(np.linalg.norm(v))
+    if speed == 0.0:
+        return zero, zero
+    u = v / speed
+    a, b = (
+        (-m.extent * u, m.extent * u) if m.kind is PathKind.BOUNCE else (zero, speed * horizon * u)
+    )
+    return np.minimum(a, b), np.maximum(a, b)
+
+
 def swept_signed_distance(obstacle: Obstacle, points, horizon: float = 60.0) -> np.ndarray:
     """Smallest signed distance (n,) from each point to the obstacle over its motion
     (see `path_offsets`; sampled every <= 2 extent / 200 m along the path)."""

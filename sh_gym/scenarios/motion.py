@@ -25,6 +25,17 @@ class PathKind(str, enum.Enum):
 
 def vec3(value, name: str) -> tuple[float, float, float]:
     """`value` as 3 finite floats; `ScenarioError` naming `name` otherwise."""
+    if type(value) is tuple and len(value) == 3:  # the generators' case, without numpy
+        x, y, z = value
+        if (
+            type(x) is float
+            and type(y) is float
+            and type(z) is float
+            and math.isfinite(x)
+            and math.isfinite(y)
+            and math.isfinite(z)
+        ):
+            return value
     arr = np.asarray(value, dtype=float)
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise ScenarioError(f"{name} must be 3 finite numbers, got {value!r}")

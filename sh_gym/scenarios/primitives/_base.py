@@ -148,6 +148,8 @@ class Primitive(Protocol):
 
 def positive(value, name: str) -> float:
     """`value` as a float > 0; `ScenarioError` naming `name` otherwise."""
+    if type(value) is float and 0.0 < value < math.inf:  # the common case, without numpy
+        return value
     if not (
         isinstance(value, (int, float))
         and not isinstance(value, bool)
@@ -160,6 +162,8 @@ def positive(value, name: str) -> float:
 
 def finite(value, name: str) -> float:
     """`value` if it is a finite number; `ScenarioError` naming `name` otherwise."""
+    if type(value) is float and math.isfinite(value):  # the common case, without numpy
+        return value
     if not np.isfinite(value):
         raise ScenarioError(f"{name} must be finite, got {value!r}")
     return value
