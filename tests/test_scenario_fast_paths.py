@@ -15,6 +15,7 @@ from sh_gym.scenarios.builtin import (
     _guarantees_hold,
     _raise_first_violation,
     _Retry,
+    _row_norm,
 )
 from sh_gym.scenarios.types import Box, Cylinder, Motion, PathKind, Sphere
 
@@ -46,6 +47,12 @@ def test_spacing_kernel_agrees_at_exact_ties():
     for x in (1.0, np.nextafter(1.0, 0.0), np.nextafter(1.0, 2.0), 1.0 - (d - gap)):
         c = np.array([[0.0, 0.0], [x, 0.0]])
         assert sequential_accept(c, r, gap, 5).tolist() == sequential_accept_numpy(c, r, gap, 5)
+
+
+@pytest.mark.parametrize("d", [1, 2, 3, 7])
+def test_row_norm_is_linalg_norm_bit_for_bit(d):
+    a = np.random.default_rng(d).normal(size=(5000, d)) * 10.0 ** np.arange(-3, 4, 7 / d)[:d]
+    assert np.array_equal(_row_norm(a), np.linalg.norm(a, axis=1))
 
 
 def test_spacing_rejects_malformed_input():

@@ -85,6 +85,15 @@ def _jitter(rng: np.random.Generator, j: float, n: int = 3) -> np.ndarray:
     return rng.uniform(-j, j, size=n) if j > 0 else np.zeros(n)
 
 
+def _row_norm(a: np.ndarray) -> np.ndarray:
+    """`np.linalg.norm(a, axis=1)` for (n, d) `a`, bit for bit (the squares summed in axis
+    order, then `sqrt`), without numpy's slow reduction along a short axis."""
+    s = a[:, 0] * a[:, 0]
+    for j in range(1, a.shape[1]):
+        s = s + a[:, j] * a[:, j]
+    return np.sqrt(s)
+
+
 def _sign(rng: np.random.Generator) -> float:
     """-1.0 or 1.0 with equal odds: `rng.choice([-1.0, 1.0])`'s draw (one `integers(0, 2)`)
     and value, without its 18 us of argument handling."""
@@ -293,14 +302,14 @@ def forest(rng: np.random.Generator, p: ForestParams) -> ScenarioSpec:
         axis=1,
     )
     r = rng.uniform(p.radius_min, p.radius_max, n_cand)
-    clear = (
-        np.minimum(np.linalg.norm(xy - start[:2], axis=1), np.linalg.norm(xy - goal[:2], axis=1))
-        - r
-        >= CLEARANCE + 1e-6
-    )
+    clear = np.minimum(_row_norm(xy - start[:2]), _row_norm(xy - goal[:2])) - r >= CLEARANCE + 1e-6
     idx = np.flatnonzero(clear)
     keep = idx[sequential_accept(xy[idx], r[idx], p.min_gap, n)]
-    trees = [Cylinder(_v(xy[i, 0], xy[i, 1], p.ceiling / 2), float(r[i]), p.ceiling) for i in keep]
+    zc = p.ceiling / 2
+    trees = [
+        Cylinder((x, y, zc), ri, p.ceiling)
+        for (x, y), ri in zip(xy[keep].tolist(), r[keep].tolist(), strict=True)
+    ]
     hw = p.half_width + 1.0
     return _finish(
         "Forest",
@@ -324,22 +333,23 @@ def clutter(rng: np.random.Generator, p: ClutterParams) -> ScenarioSpec:
     is_sphere = rng.random(n_cand) < p.sphere_fraction
     half = rng.uniform(p.size_min, p.size_max, (n_cand, 3))
     yaw = rng.uniform(-np.pi, np.pi, n_cand)
-    rho = np.where(is_sphere, half[:, 0], np.linalg.norm(half, axis=1))  # bounding radius
+    rho = np.where(is_sphere, half[:, 0], _row_norm(half))  # bounding radius
     u = rng.random((n_cand, 3))
     lo = np.array([p.clutter_start, -p.half_width, 0.0]) + rho[:, None]
     hi = np.array([p.clutter_start + p.clutter_length, p.half_width, p.ceiling]) - rho[:, None]
     c = lo + u * np.maximum(hi - lo, 0.0)
-    clear = (
-        np.minimum(np.linalg.norm(c - start, axis=1), np.linalg.norm(c - goal, axis=1)) - rho
-        >= CLEARANCE + 1e-6
-    )
+    clear = np.minimum(_row_norm(c - start), _row_norm(c - goal)) - rho >= CLEARANCE + 1e-6
     idx = np.flatnonzero(clear)
     keep = idx[sequential_accept(c[idx], rho[idx], p.min_gap, n)]
     obs: list[Obstacle] = [
-        Sphere(_v(*c[i]), float(half[i, 0]))
-        if is_sphere[i]
-        else Box(_v(*c[i]), _v(*half[i]), yaw=float(yaw[i]))
-        for i in keep
+        Sphere(tuple(ci), h[0]) if sph else Box(tuple(ci), tuple(h), yaw=yi)
+        for ci, h, yi, sph in zip(
+            c[keep].tolist(),
+            half[keep].tolist(),
+            yaw[keep].tolist(),
+            is_sphere[keep].tolist(),
+            strict=True,
+        )
     ]
     hw = p.half_width + 1.0
     return _finish(
