@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -32,6 +33,7 @@ from sh_gym.scenarios.types import Obstacle, ScenarioSpec
 STATIC, LINEAR, BOUNCE = 0, 1, 2
 _MOTION = {PathKind.LINEAR: LINEAR, PathKind.BOUNCE: BOUNCE}
 _IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+_IDENTITY_Q = (0.0, 0.0, 0.0, 1.0)
 
 
 class UnsupportedPrimitiveError(ValueError):
@@ -59,12 +61,14 @@ def _matrix(q) -> tuple[float, ...]:
 
 def pack_obstacle(o: Obstacle):
     """(kind, rotation (9,), size (3,)) of one obstacle for the batched kernels."""
-    try:
-        cls = check_primitive(o)
-    except TypeError as exc:
-        raise UnsupportedPrimitiveError(
-            f"{exc}; batched kernels exist for {sorted(BATCHED_KERNELS)}"
-        ) from None
+    cls = type(o)
+    if PRIMITIVES.get(getattr(cls, "TYPE", None)) is not cls:  # `check_primitive`, inlined
+        try:
+            check_primitive(o)
+        except TypeError as exc:
+            raise UnsupportedPrimitiveError(
+                f"{exc}; batched kernels exist for {sorted(BATCHED_KERNELS)}"
+            ) from None
     shape = o.body_shape()
     entry = BATCHED_KERNELS.get(shape.kind)
     if entry is None:
@@ -74,9 +78,30 @@ def pack_obstacle(o: Obstacle):
             f"{sorted(PRIMITIVES)})"
         )
     kind, size = entry
-    q = o.orientation()
-    rot = _IDENTITY if tuple(q) == (0.0, 0.0, 0.0, 1.0) else _matrix(q)
-    return kind, rot, tuple(float(v) for v in size(shape))
+    q = tuple(o.orientation())
+    rot = _IDENTITY if q == _IDENTITY_Q else _matrix(q)
+    return kind, rot, tuple(map(float, size(shape)))
+
+
+class PackedSpec(NamedTuple):
+    """A scenario's obstacles as `Scene` rows: `rows` (n, 17) float, per obstacle its kernel
+    code, rotation (9,), size (3,), centre at t = 0 (3,, m) and bounding radius (m); `moving`
+    (slot, motion code, velocity (m/s), bounce extent (m)) for each moving obstacle."""
+
+    rows: np.ndarray
+    moving: tuple[tuple[int, int, tuple[float, float, float], float], ...]
+
+
+def pack_spec(spec: ScenarioSpec) -> PackedSpec:
+    """`spec`'s obstacles packed for `Scene.set_world` (pure: reads only the spec, so it may
+    run beside kernels that step other worlds)."""
+    rows, moving = [], []
+    for m, o in enumerate(spec.obstacles):
+        kind, rot, size = pack_obstacle(o)
+        rows.append((kind, *rot, *size, *o.center, o.bounding_radius()))
+        if o.motion is not None:
+            moving.append((m, _MOTION[o.motion.kind], o.motion.velocity, o.motion.extent))
+    return PackedSpec(np.array(rows, dtype=float).reshape(len(rows), 17), tuple(moving))
 
 
 class Scene:
@@ -108,30 +133,29 @@ class Scene:
             setattr(self, name, arr)
         self.capacity = cap
 
-    def set_world(self, i: int, spec: ScenarioSpec) -> None:
-        """Load world i's obstacles from `spec` (poses at t = 0)."""
-        obs = spec.obstacles
-        n = len(obs)
+    def set_world(self, i: int, spec: ScenarioSpec, packed: PackedSpec | None = None) -> None:
+        """Load world i's obstacles from `spec` (poses at t = 0); `packed`: `pack_spec(spec)`
+        when the caller has it already."""
+        p = packed if packed is not None else pack_spec(spec)
+        n = len(p.rows)
         if n > self.capacity:
             self._alloc(n)
         self.n_obs[i] = n
         self.okind[i] = -1
         if n == 0:
             return
-        # one slice assignment per array (not one per obstacle and field)
-        packed = [pack_obstacle(o) for o in obs]
-        self.okind[i, :n] = [p[0] for p in packed]
-        self.orot[i, :n] = [p[1] for p in packed]
-        self.osz[i, :n] = [p[2] for p in packed]
-        self.oc0[i, :n] = [o.center for o in obs]
-        self.oc[i, :n] = self.oc0[i, :n]
-        self.obr[i, :n] = [o.bounding_radius() for o in obs]
+        rows = p.rows
+        self.okind[i, :n] = rows[:, 0]
+        self.orot[i, :n] = rows[:, 1:10]
+        self.osz[i, :n] = rows[:, 10:13]
+        self.oc0[i, :n] = rows[:, 13:16]
+        self.oc[i, :n] = rows[:, 13:16]
+        self.obr[i, :n] = rows[:, 16]
         self.omk[i, :n] = STATIC
-        for m, o in enumerate(obs):
-            if o.motion is not None:
-                self.omk[i, m] = _MOTION[o.motion.kind]
-                self.omv[i, m] = o.motion.velocity
-                self.omext[i, m] = o.motion.extent
+        for m, kind, velocity, extent in p.moving:
+            self.omk[i, m] = kind
+            self.omv[i, m] = velocity
+            self.omext[i, m] = extent
 
     def arrays(self) -> tuple:
         """(n_obs, okind, oc0, oc, orot, osz, obr, omk, omv, omext) for the kernels."""

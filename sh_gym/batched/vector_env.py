@@ -17,9 +17,10 @@ DISABLED (the caller resets with `reset(options={"reset_mask": mask})`). Infos a
 dicts of arrays, each key with its `_key` mask.
 
 Autoresets in NEXT_STEP mode draw the next scenarios (the Python generator, each from
-its world's own generator) in the calling thread while the numba kernels, which release
-the GIL, step and observe the other worlds in a worker thread; the answers are those of
-doing it in turn (rows of different worlds are disjoint).
+its world's own generator) and pack their obstacles into rows (`scene.pack_spec`) in the
+calling thread while the numba kernels, which release the GIL, step and observe the other
+worlds in a worker thread; the answers are those of doing it in turn (rows of different
+worlds are disjoint).
 
 Not supported (a ValueError names them): rendering, the PYBULLET lidar backend.
 Lidar noise and dropout are drawn per world from that world's generator, in a Python
@@ -44,7 +45,7 @@ from sh_gym.batched import params as P
 from sh_gym.batched.dynamics import THRUST_RATES, VELOCITY, step_worlds
 from sh_gym.batched.observe import observe_worlds
 from sh_gym.batched.raycast import ray_bins
-from sh_gym.batched.scene import Scene
+from sh_gym.batched.scene import PackedSpec, Scene, pack_spec
 from sh_gym.envs.config import ActionType, RewardConfig
 from sh_gym.envs.spaces import POS_LIMIT, action_space, observation_space, state_high
 from sh_gym.scenarios.types import ScenarioSpec
@@ -208,7 +209,7 @@ class DroneNavVectorEnv(VectorEnv):
         lidar = np.empty(self._ranges.shape, dtype=np.float32)
         self._clearance = np.full(n, np.inf)
         idx = np.flatnonzero(resetting) if resetting is not None else np.zeros(0, np.int64)
-        specs: dict[int, ScenarioSpec] = {}
+        specs: dict[int, tuple[ScenarioSpec, PackedSpec]] = {}
         if len(idx) and self._fixed is None and self._overlap_resets:
             # The next scenarios are drawn (Python, each from its world's own generator)
             # while the kernels, which release the GIL, step and observe the other worlds.
@@ -216,7 +217,7 @@ class DroneNavVectorEnv(VectorEnv):
             threads = numba.get_num_threads()
             job = self._pool().submit(self._advance, cmd, mode, active, lidar, threads)
             try:
-                specs = {i: self._draw_scenario(i) for i in idx}
+                specs = {i: self._next_world(i) for i in idx}
             finally:
                 job.result()
         else:
@@ -237,7 +238,7 @@ class DroneNavVectorEnv(VectorEnv):
         terminated = (success | collided | oob) & active
         truncated = ~terminated & (self._steps >= self._max_steps) & active
         for i in idx:
-            self._reset_world(i, specs.get(i))
+            self._reset_world(i, *specs.get(i, ()))
         if len(idx):
             self._observe(resetting, lidar)
         obs = self._get_obs(np.ones(n, dtype=bool), lidar=lidar)
@@ -330,10 +331,19 @@ class DroneNavVectorEnv(VectorEnv):
 
         return make_scenario(self._scenario, self._rngs[i], **self._scenario_params)
 
-    def _reset_world(self, i: int, spec: ScenarioSpec | None = None) -> None:
-        spec = spec if spec is not None else self._draw_scenario(i)
+    def _next_world(self, i: int) -> tuple[ScenarioSpec, PackedSpec]:
+        """World i's next scenario and its packed obstacles (reads only world i's generator
+        and the new spec: safe beside the kernels of the other worlds)."""
+        spec = self._draw_scenario(i)
+        return spec, pack_spec(spec)
+
+    def _reset_world(
+        self, i: int, spec: ScenarioSpec | None = None, packed: PackedSpec | None = None
+    ) -> None:
+        if spec is None:
+            spec, packed = self._next_world(i)
         self.specs[i] = spec
-        self.scene.set_world(i, spec)
+        self.scene.set_world(i, spec, packed)
         self._pos[i] = spec.start_position
         self._vel[i] = 0.0
         self._ang[i] = 0.0

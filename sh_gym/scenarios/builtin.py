@@ -28,9 +28,11 @@ ellipsoid planner a floor-level slit the scenario does not mean to offer.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import chain
 
 import numpy as np
 
@@ -45,6 +47,7 @@ from sh_gym.scenarios._params import (
     ForestParams,
     NarrowGapParams,
     WindowParams,
+    _Params,
 )
 from sh_gym.scenarios.maze import Layout, MazeParams, maze_layout
 from sh_gym.scenarios.primitives.box import ellipsoid_gap_width
@@ -124,8 +127,16 @@ def _finish(
         bounds_min=_v(*bounds_min),
         bounds_max=_v(*bounds_max),
         time_limit=params.time_limit,
-        metadata={"params": dataclasses.asdict(params), **meta},
+        metadata={"params": _params_dict(params), **meta},
     )
+
+
+def _params_dict(params) -> dict:
+    """`dataclasses.asdict(params)`, a fresh dict; cached for the built-in parameter classes,
+    whose fields are all numbers or None (`_params._Params`), so a shallow copy is a deep one."""
+    if isinstance(params, _Params):
+        return dict(_params_record(params))
+    return dataclasses.asdict(params)
 
 
 def _guarantees_hold(obstacles, pts, b_lo, b_hi, checked) -> bool:
@@ -140,26 +151,27 @@ def _guarantees_hold(obstacles, pts, b_lo, b_hi, checked) -> bool:
     """
     if not obstacles:
         return True
-    c = np.array([ob.center for ob in obstacles], dtype=float)
-    half = np.array([ob.aabb_half_extents() for ob in obstacles], dtype=float)
+    n = len(obstacles)
+    c = np.fromiter(chain.from_iterable(ob.center for ob in obstacles), float, 3 * n)
+    half = np.concatenate([ob.aabb_half_extents() for ob in obstacles]).astype(float, copy=False)
+    c, half = c.reshape(n, 3), half.reshape(n, 3)
     lo, hi = c - half, c + half
-    if np.any(lo[:, checked] < b_lo[checked] - 1e-6):
+    if (lo[:, checked] < b_lo[checked] - 1e-6).any() or (
+        hi[:, checked] > b_hi[checked] + 1e-6
+    ).any():
         return False
-    if np.any(hi[:, checked] > b_hi[checked] + 1e-6):
+    if not ((lo[:, 2] < b_hi[2]) & (hi[:, 2] > b_lo[2])).all():
         return False
-    if not np.all((lo[:, 2] < b_hi[2]) & (hi[:, 2] > b_lo[2])):
-        return False
-    sweep_lo, sweep_hi = lo.copy(), hi.copy()
-    for i, ob in enumerate(obstacles):
+    for i, ob in enumerate(obstacles):  # the bounds are checked: grow the boxes by the paths
         if ob.motion is not None:
             off_lo, off_hi = geometry.path_box(ob)
-            sweep_lo[i] += off_lo
-            sweep_hi[i] += off_hi
-    outside = np.maximum(
-        np.maximum(sweep_lo[None] - pts[:, None], pts[:, None] - sweep_hi[None]), 0.0
-    )
-    box_dist = np.sqrt(np.sum(outside * outside, axis=2)).min(axis=0)  # (n,)
-    for i in np.flatnonzero(box_dist < CLEARANCE + 1e-6):
+            lo[i] += off_lo
+            hi[i] += off_hi
+    near = np.zeros(n, dtype=bool)
+    for p in pts:
+        out = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        near |= (out * out).sum(axis=1) < (CLEARANCE + 1e-6) ** 2
+    for i in np.flatnonzero(near):
         if geometry.swept_signed_distance(obstacles[i], pts).min() < CLEARANCE - 1e-9:
             return False
     return True
@@ -497,6 +509,12 @@ class ScenarioGenerator:
             raise ScenarioError(
                 f"{self.name}: unknown parameter(s) {unknown}; valid: {self.param_names()}"
             )
+        if issubclass(self.params_cls, _Params):  # frozen, validated: built once per value
+            key = tuple((k, type(v), v) for k, v in sorted(params.items()))
+            try:
+                return _cached_params(self.params_cls, key)
+            except TypeError:  # an unhashable value: build it (its validation will speak)
+                pass
         return self.params_cls(**params)
 
     def __call__(self, rng: np.random.Generator | int, **params) -> ScenarioSpec:
@@ -513,6 +531,19 @@ class ScenarioGenerator:
         raise ScenarioError(
             f"{self.name}: no valid scene in {MAX_ATTEMPTS} draws with {p} (last: {reason})"
         )
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_params(params_cls: type, key: tuple):
+    """`params_cls(**params)` for the (name, type, value) triples `key` (every autoreset of
+    a scenario asks for the same frozen parameters)."""
+    return params_cls(**{k: v for k, _, v in key})
+
+
+@functools.lru_cache(maxsize=256)
+def _params_record(params) -> dict:
+    """`dataclasses.asdict(params)`, once per parameter value (callers copy it)."""
+    return dataclasses.asdict(params)
 
 
 def _gen(name, params_cls, build) -> ScenarioGenerator:
