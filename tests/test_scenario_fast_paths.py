@@ -120,3 +120,19 @@ def test_vectorised_guarantees_give_the_per_obstacle_verdict():
             assert fast == _verdict_slow(obs, pts, b_lo, b_hi, checked)
             verdicts.append(fast)
     assert 0.2 < np.mean(verdicts) < 0.8  # both outcomes well represented
+
+
+def test_cached_parameters_keep_validation_and_types():
+    from sh_gym.scenarios import make_scenario
+    from sh_gym.scenarios.types import ScenarioError
+
+    a = make_scenario("NarrowGap", 0, gap_width=1)
+    with pytest.raises(ScenarioError, match="gap_width"):
+        make_scenario("NarrowGap", 0, gap_width=True)  # == 1, but not a number here
+    with pytest.raises(ScenarioError, match="gap_width"):
+        make_scenario("NarrowGap", 0, gap_width=-1.0)
+    b = make_scenario("NarrowGap", 0, gap_width=1.0)
+    assert a == b and a.metadata == b.metadata
+    assert a.metadata["params"] is not b.metadata["params"]  # a fresh dict per spec
+    a.metadata["params"]["gap_width"] = 5.0
+    assert make_scenario("NarrowGap", 0, gap_width=1).metadata["params"]["gap_width"] == 1.0
