@@ -17,9 +17,10 @@ machine's load average is recorded: on a shared machine every wall rate is a low
 
 `--stages` instead profiles one thread's batched step by stage, in CPU time per env-step
 (us): physics (controller, motors, 24 substeps, contact), lidar (the cast, and its float32
-observation), clearance (GJK), autoreset (drawing the next scenario, then loading it),
-and the rest (Python: actions, rewards, infos, observation dict). Scenario drawing runs
-after the kernels here, not beside them as it does in a normal step.
+observation), clearance (GJK), autoreset (drawing the next scenario and packing its
+obstacles, then loading it; `autoreset_draw` is the draw alone), and the rest (Python:
+actions, rewards, infos, observation dict). Drawing and packing run after the kernels
+here, not beside them as they do in a normal step.
 """
 
 from __future__ import annotations
