@@ -58,8 +58,9 @@ def main(argv=None) -> None:
     meta = {"commit": commit, "load_before": os.getloadavg()}
     rows = []
     for name in args.scenarios.split(","):
-        rows.append(time_scenario(name, args.draws, args.repeats))
-        print(json.dumps({k: round(v, 1) if isinstance(v, float) else v for k, v in rows[-1].items()}))
+        row = time_scenario(name, args.draws, args.repeats)
+        rows.append(row)
+        print(json.dumps({k: round(v, 1) if isinstance(v, float) else v for k, v in row.items()}))
     meta["load_after"] = os.getloadavg()
     print(json.dumps(meta))
     if args.json:
