@@ -28,13 +28,16 @@ ellipsoid planner a floor-level slit the scenario does not mean to offer.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from itertools import chain
 
 import numpy as np
 
 from sh_gym.scenarios import geometry
+from sh_gym.scenarios._accept import sequential_accept
 from sh_gym.scenarios._params import (
     BugTrapParams,
     ClutterParams,
@@ -44,6 +47,7 @@ from sh_gym.scenarios._params import (
     ForestParams,
     NarrowGapParams,
     WindowParams,
+    _Params,
 )
 from sh_gym.scenarios.maze import Layout, MazeParams, maze_layout
 from sh_gym.scenarios.primitives.box import ellipsoid_gap_width
@@ -84,6 +88,21 @@ def _jitter(rng: np.random.Generator, j: float, n: int = 3) -> np.ndarray:
     return rng.uniform(-j, j, size=n) if j > 0 else np.zeros(n)
 
 
+def _row_norm(a: np.ndarray) -> np.ndarray:
+    """`np.linalg.norm(a, axis=1)` for (n, d) `a`, bit for bit (the squares summed in axis
+    order, then `sqrt`), without numpy's slow reduction along a short axis."""
+    s = a[:, 0] * a[:, 0]
+    for j in range(1, a.shape[1]):
+        s = s + a[:, j] * a[:, j]
+    return np.sqrt(s)
+
+
+def _sign(rng: np.random.Generator) -> float:
+    """-1.0 or 1.0 with equal odds: `rng.choice([-1.0, 1.0])`'s draw (one `integers(0, 2)`)
+    and value, without its 18 us of argument handling."""
+    return (-1.0, 1.0)[int(rng.integers(0, 2))]
+
+
 def _finish(
     name, params, start, goal, obstacles, bounds_min, bounds_max, *, z_overhang=False, **meta
 ) -> ScenarioSpec:
@@ -96,15 +115,8 @@ def _finish(
     pts = np.array([start, goal], dtype=float)
     b_lo, b_hi = np.asarray(bounds_min, dtype=float), np.asarray(bounds_max, dtype=float)
     checked = slice(0, 2) if z_overhang else slice(0, 3)
-    for i, ob in enumerate(obstacles):
-        d = geometry.swept_signed_distance(ob, pts)
-        if d.min() < CLEARANCE - 1e-9:
-            raise _Retry(f"obstacle {i} is {d.min():.3f} m from start/goal")
-        lo, hi = geometry.aabb(ob)
-        if np.any(lo[checked] < b_lo[checked] - 1e-6) or np.any(hi[checked] > b_hi[checked] + 1e-6):
-            raise _Retry(f"obstacle {i} is outside the bounds")
-        if not (lo[2] < b_hi[2] and hi[2] > b_lo[2]):
-            raise _Retry(f"obstacle {i} misses the bounds' z range")
+    if not _guarantees_hold(obstacles, pts, b_lo, b_hi, checked):
+        _raise_first_violation(obstacles, pts, b_lo, b_hi, checked)
     if z_overhang:
         meta["z_overhang"] = True
     return ScenarioSpec(
@@ -115,8 +127,68 @@ def _finish(
         bounds_min=_v(*bounds_min),
         bounds_max=_v(*bounds_max),
         time_limit=params.time_limit,
-        metadata={"params": dataclasses.asdict(params), **meta},
+        metadata={"params": _params_dict(params), **meta},
     )
+
+
+def _params_dict(params) -> dict:
+    """`dataclasses.asdict(params)`, a fresh dict; cached for the built-in parameter classes,
+    whose fields are all numbers or None (`_params._Params`), so a shallow copy is a deep one."""
+    if isinstance(params, _Params):
+        return dict(_params_record(params))
+    return dataclasses.asdict(params)
+
+
+def _guarantees_hold(obstacles, pts, b_lo, b_hi, checked) -> bool:
+    """`_raise_first_violation`'s checks, vectorised over the obstacles: True iff it
+    would pass.
+
+    The bounding boxes are the same expressions (centre -+ half extents) on arrays. The
+    clearance check is skipped for an obstacle whose bounding box, grown by the box of its
+    path (`geometry.path_box`, the path the swept check samples), is at least
+    CLEARANCE + 1e-6 from start and goal: a lower bound on its swept distance, with a
+    margin far above rounding. The others get the exact swept signed distance, as before.
+    """
+    if not obstacles:
+        return True
+    n = len(obstacles)
+    c = np.fromiter(chain.from_iterable(ob.center for ob in obstacles), float, 3 * n)
+    half = np.concatenate([ob.aabb_half_extents() for ob in obstacles]).astype(float, copy=False)
+    c, half = c.reshape(n, 3), half.reshape(n, 3)
+    lo, hi = c - half, c + half
+    if (lo[:, checked] < b_lo[checked] - 1e-6).any() or (
+        hi[:, checked] > b_hi[checked] + 1e-6
+    ).any():
+        return False
+    if not ((lo[:, 2] < b_hi[2]) & (hi[:, 2] > b_lo[2])).all():
+        return False
+    for i, ob in enumerate(obstacles):  # the bounds are checked: grow the boxes by the paths
+        if ob.motion is not None:
+            off_lo, off_hi = geometry.path_box(ob)
+            lo[i] += off_lo
+            hi[i] += off_hi
+    near = np.zeros(n, dtype=bool)
+    for p in pts:
+        out = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        near |= (out * out).sum(axis=1) < (CLEARANCE + 1e-6) ** 2
+    for i in np.flatnonzero(near):
+        if geometry.swept_signed_distance(obstacles[i], pts).min() < CLEARANCE - 1e-9:
+            return False
+    return True
+
+
+def _raise_first_violation(obstacles, pts, b_lo, b_hi, checked) -> None:
+    """Raise `_Retry` naming the first obstacle that breaks a guarantee (module docstring)."""
+    for i, ob in enumerate(obstacles):
+        d = geometry.swept_signed_distance(ob, pts)
+        if d.min() < CLEARANCE - 1e-9:
+            raise _Retry(f"obstacle {i} is {d.min():.3f} m from start/goal")
+        lo, hi = geometry.aabb(ob)
+        if np.any(lo[checked] < b_lo[checked] - 1e-6) or np.any(hi[checked] > b_hi[checked] + 1e-6):
+            raise _Retry(f"obstacle {i} is outside the bounds")
+        if not (lo[2] < b_hi[2] and hi[2] > b_lo[2]):
+            raise _Retry(f"obstacle {i} misses the bounds' z range")
+    raise AssertionError("_guarantees_hold and _raise_first_violation disagree")  # unreachable
 
 
 def narrow_gap(rng: np.random.Generator, p: NarrowGapParams) -> ScenarioSpec:
@@ -163,7 +235,7 @@ def corridor(rng: np.random.Generator, p: CorridorParams) -> ScenarioSpec:
     xs = np.linspace(0.0, p.length, n_pts)
     ys = [0.0, 0.0]
     for _ in range(p.n_bends):
-        off = rng.uniform(p.min_offset, p.max_offset) * rng.choice([-1.0, 1.0])
+        off = rng.uniform(p.min_offset, p.max_offset) * _sign(rng)
         ys += [ys[-1] + off] * 2
     centre = np.stack([xs, np.array(ys)], axis=1)
     t = p.wall_thickness
@@ -227,21 +299,6 @@ def window(rng: np.random.Generator, p: WindowParams) -> ScenarioSpec:
     )
 
 
-def _sequential_accept(cands: np.ndarray, radii: np.ndarray, gap: float, n_max: int) -> list[int]:
-    """Indices of candidates (centres, bounding radii) kept greedily `gap` apart."""
-    keep: list[int] = []
-    for i in range(len(cands)):
-        if len(keep) >= n_max:
-            break
-        if keep:
-            k = np.asarray(keep)
-            d = np.linalg.norm(cands[k] - cands[i], axis=1) - radii[k] - radii[i]
-            if d.min() < gap:
-                continue
-        keep.append(i)
-    return keep
-
-
 def forest(rng: np.random.Generator, p: ForestParams) -> ScenarioSpec:
     """Floor-to-ceiling trees drawn uniformly at `density` per m^2, kept `min_gap` apart."""
     area = p.forest_length * 2 * p.half_width
@@ -257,14 +314,14 @@ def forest(rng: np.random.Generator, p: ForestParams) -> ScenarioSpec:
         axis=1,
     )
     r = rng.uniform(p.radius_min, p.radius_max, n_cand)
-    clear = (
-        np.minimum(np.linalg.norm(xy - start[:2], axis=1), np.linalg.norm(xy - goal[:2], axis=1))
-        - r
-        >= CLEARANCE + 1e-6
-    )
+    clear = np.minimum(_row_norm(xy - start[:2]), _row_norm(xy - goal[:2])) - r >= CLEARANCE + 1e-6
     idx = np.flatnonzero(clear)
-    keep = idx[_sequential_accept(xy[idx], r[idx], p.min_gap, n)]
-    trees = [Cylinder(_v(xy[i, 0], xy[i, 1], p.ceiling / 2), float(r[i]), p.ceiling) for i in keep]
+    keep = idx[sequential_accept(xy[idx], r[idx], p.min_gap, n)]
+    zc = p.ceiling / 2
+    trees = [
+        Cylinder((x, y, zc), ri, p.ceiling)
+        for (x, y), ri in zip(xy[keep].tolist(), r[keep].tolist(), strict=True)
+    ]
     hw = p.half_width + 1.0
     return _finish(
         "Forest",
@@ -288,22 +345,23 @@ def clutter(rng: np.random.Generator, p: ClutterParams) -> ScenarioSpec:
     is_sphere = rng.random(n_cand) < p.sphere_fraction
     half = rng.uniform(p.size_min, p.size_max, (n_cand, 3))
     yaw = rng.uniform(-np.pi, np.pi, n_cand)
-    rho = np.where(is_sphere, half[:, 0], np.linalg.norm(half, axis=1))  # bounding radius
+    rho = np.where(is_sphere, half[:, 0], _row_norm(half))  # bounding radius
     u = rng.random((n_cand, 3))
     lo = np.array([p.clutter_start, -p.half_width, 0.0]) + rho[:, None]
     hi = np.array([p.clutter_start + p.clutter_length, p.half_width, p.ceiling]) - rho[:, None]
     c = lo + u * np.maximum(hi - lo, 0.0)
-    clear = (
-        np.minimum(np.linalg.norm(c - start, axis=1), np.linalg.norm(c - goal, axis=1)) - rho
-        >= CLEARANCE + 1e-6
-    )
+    clear = np.minimum(_row_norm(c - start), _row_norm(c - goal)) - rho >= CLEARANCE + 1e-6
     idx = np.flatnonzero(clear)
-    keep = idx[_sequential_accept(c[idx], rho[idx], p.min_gap, n)]
+    keep = idx[sequential_accept(c[idx], rho[idx], p.min_gap, n)]
     obs: list[Obstacle] = [
-        Sphere(_v(*c[i]), float(half[i, 0]))
-        if is_sphere[i]
-        else Box(_v(*c[i]), _v(*half[i]), yaw=float(yaw[i]))
-        for i in keep
+        Sphere(tuple(ci), h[0]) if sph else Box(tuple(ci), tuple(h), yaw=yi)
+        for ci, h, yi, sph in zip(
+            c[keep].tolist(),
+            half[keep].tolist(),
+            yaw[keep].tolist(),
+            is_sphere[keep].tolist(),
+            strict=True,
+        )
     ]
     hw = p.half_width + 1.0
     return _finish(
@@ -352,7 +410,7 @@ def dynamic(rng: np.random.Generator, p: DynamicParams) -> ScenarioSpec:
         size = float(rng.uniform(p.size_min, p.size_max))
         x = float(rng.uniform(p.region_start, p.region_end))
         speed = float(rng.uniform(v_lo, v_hi))
-        sign = float(rng.choice([-1.0, 1.0]))
+        sign = _sign(rng)
         bounce = bool(rng.random() < p.bounce_fraction)
         lateral = size * math.sqrt(2.0) if kind == 1 else size  # max |y| half-size (any yaw)
         room = p.half_width - lateral
@@ -395,7 +453,7 @@ def crowd(rng: np.random.Generator, p: CrowdParams) -> ScenarioSpec:
         h = float(rng.uniform(p.height_min, p.height_max))
         x = float(rng.uniform(p.region_start, p.region_end))
         speed = float(rng.uniform(p.speed_min, p.speed_max))
-        sign = float(rng.choice([-1.0, 1.0]))
+        sign = _sign(rng)
         room = p.half_width - r
         extent = float(rng.uniform(p.min_extent, room))
         y = float(rng.uniform(-(room - extent), room - extent))
@@ -451,6 +509,12 @@ class ScenarioGenerator:
             raise ScenarioError(
                 f"{self.name}: unknown parameter(s) {unknown}; valid: {self.param_names()}"
             )
+        if issubclass(self.params_cls, _Params):  # frozen, validated: built once per value
+            key = tuple((k, type(v), v) for k, v in sorted(params.items()))
+            try:
+                return _cached_params(self.params_cls, key)
+            except TypeError:  # an unhashable value: build it (its validation will speak)
+                pass
         return self.params_cls(**params)
 
     def __call__(self, rng: np.random.Generator | int, **params) -> ScenarioSpec:
@@ -467,6 +531,19 @@ class ScenarioGenerator:
         raise ScenarioError(
             f"{self.name}: no valid scene in {MAX_ATTEMPTS} draws with {p} (last: {reason})"
         )
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_params(params_cls: type, key: tuple):
+    """`params_cls(**params)` for the (name, type, value) triples `key` (every autoreset of
+    a scenario asks for the same frozen parameters)."""
+    return params_cls(**{k: v for k, _, v in key})
+
+
+@functools.lru_cache(maxsize=256)
+def _params_record(params) -> dict:
+    """`dataclasses.asdict(params)`, once per parameter value (callers copy it)."""
+    return dataclasses.asdict(params)
 
 
 def _gen(name, params_cls, build) -> ScenarioGenerator:
