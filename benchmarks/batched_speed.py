@@ -28,14 +28,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import subprocess
 import time
 
 import gymnasium as gym
 import numpy as np
 
 import sh_gym  # noqa: F401  (registers the ids)
+from evaluation.machine import cpu_model, git_commit
 
 
 def _policy(goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -184,14 +183,6 @@ def profile_stages(env_id: str, worlds: int, env_steps: int) -> dict:
     return row
 
 
-def _cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
-        return next(ln.split(":", 1)[1].strip() for ln in out.splitlines() if "Model name" in ln)
-    except Exception:
-        return platform.processor()
-
-
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenarios", default="NarrowGap,Forest,Dynamic")
@@ -215,9 +206,8 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     if args.threading_layer:
         os.environ["NUMBA_THREADING_LAYER"] = args.threading_layer
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()  # fmt: skip
-    meta = {"cpu": _cpu_model(), "cores": os.cpu_count(), "commit": commit,
+    commit = git_commit()
+    meta = {"cpu": cpu_model(), "cores": os.cpu_count(), "commit": commit,
             "load_before": os.getloadavg(), "serial_resets": args.serial_resets}  # fmt: skip
     rows = []
     if args.stages:

@@ -27,20 +27,16 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
+from evaluation.machine import git_commit
+
 SCALES = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5)
 DENSE_RAYS = 50_000
 CERT_DIRECTIONS = 10_000
-
-
-def _commit() -> str:
-    out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
-    return out.stdout.strip()
 
 
 def collect_clouds(seeds: int, every: int, first_seed: int = 0) -> list[dict]:
@@ -149,7 +145,7 @@ def main(argv=None) -> None:
         f"{len(clouds)} clouds from SH-MPC flights on {names} (seeds {args.first_seed}-"
         f"{args.first_seed + args.seeds - 1}, every {args.every}th step), 1024-ray env pattern, "
         f"{DENSE_RAYS} dense rays, certified on {CERT_DIRECTIONS} directions, tolerance 0; "
-        f"{time.perf_counter() - t0:.0f} s; commit {_commit()}, {cpu}",
+        f"{time.perf_counter() - t0:.0f} s; commit {git_commit()}, {cpu}",
         "",
         "| margin scale | worst violation vs r + 0.05 = 0.25 m (m) | clouds violating | "
         "worst vs r = 0.20 m (m) | clouds violating | mean volume (m^3) | "

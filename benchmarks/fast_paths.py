@@ -25,10 +25,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import platform  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+
+from evaluation.machine import cpu_model  # noqa: E402
 
 OLD = {
     "solver.compiled": "off",
@@ -36,16 +37,6 @@ OLD = {
 }
 NEW = {"solver.compiled": "blocking"}
 STAGES = ("preprocess", "fit", "solve", "total")
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
 
 
 def step_times(record, clock: str) -> dict:

@@ -23,12 +23,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import subprocess
 import sys
 import time
 
 import numpy as np
+
+from evaluation.machine import cpu_model, git_commit
 
 PEER_SNIPPET = r"""
 import json, sys, time, warnings
@@ -93,16 +94,6 @@ def _summary(seconds: list[float], steps: int, hz: float) -> dict[str, float]:
     }
 
 
-def _cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def main(argv: list[str] | None = None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--peer-python", required=True, help="python of a venv with pyflyt")
@@ -133,11 +124,9 @@ def main(argv: list[str] | None = None) -> dict:
             rows[e]["real_time_factor_median"] / rows[ref]["real_time_factor_median"]
         )
     result = {
-        "cpu": _cpu_model(),
+        "cpu": cpu_model(),
         "python": sys.version.split()[0],
-        "commit": subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
-        ).stdout.strip(),
+        "commit": git_commit(),
         "steps": args.steps,
         "repeats": args.repeats,
         "rows": rows,

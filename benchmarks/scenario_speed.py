@@ -15,11 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import time
 
 import numpy as np
 
+from evaluation.machine import git_commit
 from sh_gym.batched.scene import Scene
 from sh_gym.scenarios import make_scenario
 
@@ -53,8 +53,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()  # fmt: skip
+    commit = git_commit()
     meta = {"commit": commit, "load_before": os.getloadavg()}
     rows = []
     for name in args.scenarios.split(","):

@@ -16,36 +16,16 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import platform
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
+from evaluation.machine import cpu_model, git_commit
+
 PLANNERS = ("ppo", "ppo+shield", "sac", "sac+shield")
 SCENARIOS = ("Forest", "Clutter", "NarrowGap", "Window")
 SHIELD_COLUMNS = ("changed_fraction", "delta_mean", "delta_max", "shield_fallbacks")
-
-
-def _cpu_model() -> str:
-    try:
-        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
-        for line in out.splitlines():
-            if line.startswith("Model name"):
-                return line.split(":", 1)[1].strip()
-    except (OSError, subprocess.CalledProcessError):
-        pass
-    return platform.processor()
-
-
-def _commit() -> str:
-    try:
-        return subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def _done(csv_path: Path) -> set[tuple[str, str, int]]:
@@ -230,8 +210,8 @@ def main(argv: list[str] | None = None) -> None:
         args.out.mkdir(parents=True, exist_ok=True)
         meta = {
             "command": f"nice -n 10 python benchmarks/shield_sweep.py --seeds {args.seeds}",
-            "commit": _commit(),
-            "cpu": _cpu_model(),
+            "commit": (git_commit() or "unknown"),
+            "cpu": cpu_model(),
             "seeds": args.seeds,
         }
         (args.out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")

@@ -41,7 +41,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import subprocess  # noqa: E402
 import time  # noqa: E402
 import traceback  # noqa: E402
 from collections import Counter  # noqa: E402
@@ -49,6 +48,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import psutil  # noqa: E402
+
+from evaluation.machine import git_commit  # noqa: E402
 
 
 def connected_pybullet_clients(max_id: int = 256) -> int:
@@ -104,9 +105,7 @@ def main() -> int:
     cpu_ms: list[np.ndarray] = []
     start = mid = None
     t0 = time.perf_counter()
-    commit = subprocess.run(
-        ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=False
-    ).stdout.strip()
+    commit = git_commit()
     block = max(1, args.block)
     for i in range(args.first, args.first + args.episodes):
         scenario = args.scenarios[(i // block) % len(args.scenarios)]

@@ -194,7 +194,7 @@ def main(argv=None) -> int:
     if hasattr(os, "sched_setaffinity"):
         core = max(os.sched_getaffinity(0)) if args.core is None else args.core
         os.sched_setaffinity(0, {core})
-    from benchmarks.fast_paths import cpu_model
+    from evaluation.machine import cpu_model
 
     head = f"CPU: {cpu_model()}; load average {os.getloadavg()}\n"
     text = head + "\n" + "\n".join(profile(s, args.seeds) for s in args.scenarios)

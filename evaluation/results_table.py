@@ -81,22 +81,11 @@ def replace_block(text: str, block: str) -> str:
 def provenance(command: str) -> dict:
     """Commit (with "-dirty" when the tree has changes), CPU model, UTC date, command."""
     import datetime
-    import platform
-    import subprocess
 
-    def git(*a: str) -> str:
-        out = subprocess.run(["git", *a], capture_output=True, text=True, check=False)
-        return out.stdout.strip()
+    from evaluation.machine import cpu_model, git_commit
 
-    commit = git("rev-parse", "--short", "HEAD") or "unknown"
-    if git("status", "--porcelain", "--untracked-files=no"):
-        commit += "-dirty"
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            cpu = next(ln.split(":", 1)[1].strip() for ln in fh if ln.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
+    commit = git_commit(dirty=True) or "unknown"
+    cpu = cpu_model()
     date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
     return {
         "commit": commit,

@@ -14,10 +14,10 @@ import csv
 import io
 import math
 import os
-import platform
 from pathlib import Path
 from typing import Any
 
+from evaluation.machine import cpu_model
 from evaluation.results_io import atomic_write_text
 from evaluation.scaling.analysis import curves, env_fit_rows, fit_rows, level_rows, ratio_rows
 from evaluation.scaling.archive import THIS_RUN, archived_levels, merge
@@ -283,7 +283,7 @@ def write_report(
     figs = plots.plot_obstacles(groups, dest / "plots") + plots.plot_axes(groups, dest / "plots")
     env_png = plots.plot_env(env, dest / "plots")
     figs += [env_png] if env_png else []
-    md = ["# Scaling benchmark", "", f"Machine: {_cpu_model()}, {os.cpu_count()} CPUs.", ""]
+    md = ["# Scaling benchmark", "", f"Machine: {cpu_model()}, {os.cpu_count()} CPUs.", ""]
     md += _claim_section(groups, fits)
     md += _ratio_section(levels)
     md += _obstacle_section(groups, fits)
@@ -323,13 +323,3 @@ def _flat(r: dict[str, Any]) -> dict[str, Any]:
         else:
             out[k] = v
     return out
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()

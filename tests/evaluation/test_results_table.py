@@ -34,3 +34,23 @@ def test_replace_block_keeps_the_rest():
     assert out == f"intro\n{START}\nNEW\n{END}\noutro\n"
     with pytest.raises(ValueError, match="markers"):
         replace_block("no markers here", "NEW")
+
+
+def test_provenance_names_the_cpu_and_this_checkout_commit():
+    """evaluation.machine: the same CPU model and commit as /proc/cpuinfo and git say."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    from evaluation.machine import cpu_model, git_commit
+    from evaluation.results_table import provenance
+
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    assert git_commit() == head.stdout.strip() != ""
+    assert git_commit(cwd="/") == ""  # outside a checkout: empty, not an exception
+    meta = provenance("make results")
+    assert meta["commit"].split("-dirty")[0] == git_commit()
+    assert meta["cpu"] == f"{cpu_model()}, {os.cpu_count()} cores"
+    info = Path("/proc/cpuinfo")
+    if info.exists() and "model name" in info.read_text():
+        assert cpu_model() in info.read_text()
