@@ -3,6 +3,9 @@
 train: sh-gym train --algo sac --scenarios Forest,Clutter --timesteps 300000 --n-envs 2
            --seed 0 --out runs/sac
     Re-running the same command with a larger --timesteps resumes the run in --out.
+       sh-gym train --algo ppo --backend batched --n-envs 64
+           --scenarios Forest,Clutter,NarrowGap,Window,Corridor --weights 2,1,1,1,1 ...
+    trains on the batched backend: 64 worlds in this process, a per-world scenario mix.
 export: python -m planners.rl.cli export --run runs/sac [--which best|last]
     copies the run's model to planners/rl/checkpoints/<algo>.zip with its JSON.
 """
@@ -21,7 +24,15 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument("--algo", choices=("ppo", "sac"), required=True)
     p.add_argument("--scenarios", default="Forest,Clutter", help="comma-separated names or ids")
     p.add_argument("--timesteps", type=int, required=True, help="total env steps of the run")
-    p.add_argument("--n-envs", type=int, default=1)
+    p.add_argument("--n-envs", type=int, default=1, help="envs (pybullet) or worlds (batched)")
+    p.add_argument("--backend", choices=("pybullet", "batched"), default="pybullet")
+    p.add_argument("--weights", default=None, help="batched: comma-separated scenario weights")
+    p.add_argument(
+        "--curriculum",
+        default=None,
+        help='batched: JSON [[start_step, [weights...]], ...], e.g. [[0, [1,1,0]], [1e6, [1,1,1]]]',
+    )
+    p.add_argument("--num-threads", type=int, default=1, help="batched: numba threads")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True, help="run directory (resumed if it exists)")
     p.add_argument("--env-kwargs", default="{}", help='JSON, e.g. {"Forest": {"density": 0.1}}')
@@ -68,6 +79,10 @@ def train_main(argv: list[str] | None = None) -> int:
         checkpoint_freq=args.checkpoint_freq,
         tensorboard=args.tensorboard,
         progress=not args.no_progress,
+        backend=args.backend,
+        scenario_weights=None if args.weights is None else [float(w) for w in args.weights.split(",")],
+        curriculum=() if args.curriculum is None else json.loads(args.curriculum),
+        num_threads=args.num_threads,
     )
     return 0
 

@@ -7,8 +7,17 @@ A run lives in one directory `out/`:
     out/last_replay_buffer.pkl  SAC only: its replay buffer, beside the model
     out/checkpoints/model_<steps>.zip   periodic checkpoints
     out/best/best_model.zip   EvalCallback's best model on held-out seeds
+    out/checkpoints/model_<steps>.json  beside each checkpoint (and last_model.json,
+                              best/best_model.json): algorithm, config, steps, wall and
+                              CPU time, seeds, scenarios, backend, git commit
     out/curve.csv             one row per evaluation; appended across resumes
     out/tb/                   TensorBoard logs (optional)
+
+Backends (`RunSpec.backend`): "pybullet" trains on `n_envs` PyBullet envs (SubprocVecEnv)
+with `EvalCallback` on the PyBullet env; "batched" trains on one `DroneNavVectorEnv` of
+`n_envs` worlds drawing each episode's scenario from a `ScenarioMix` of `scenarios`
+(`scenario_weights`, optionally a `curriculum` of weight stages), in this process, and
+evaluates on the batched backend on the same held-out seeds (`planners.rl.batched`).
 
 `train(...)` with an `out` that already holds `last_model.zip` resumes: SB3 `load`, the
 replay buffer for SAC, and `learn(remaining, reset_num_timesteps=False)`, so `timesteps`
@@ -41,6 +50,8 @@ from planners.rl.config import AlgoConfig, PPOConfig, SACConfig, config_from_dic
 from planners.rl.policy import policy_kwargs
 from planners.rl.wrappers import (
     EVAL_SEED_BASE,
+    TRAIN_SEED_HIGH,
+    TRAIN_SEED_LOW,
     MixedScenarioEnv,
     ShapedReward,
     eval_pairs,
@@ -48,6 +59,7 @@ from planners.rl.wrappers import (
 )
 
 ALGOS = {"ppo": PPO, "sac": SAC}
+BACKENDS = ("pybullet", "batched")
 CURVE_FIELDS = (
     "timesteps", "wall_time_s", "eval_success_rate", "eval_collision_rate",
     "eval_mean_env_return", "eval_mean_shaped_return", "eval_mean_length",
@@ -57,7 +69,14 @@ CURVE_FIELDS = (
 
 @dataclass(frozen=True)
 class RunSpec:
-    """What a training run trains on. timesteps: total env steps (all envs together)."""
+    """What a training run trains on. timesteps: total env steps (all envs together).
+
+    backend: "pybullet" or "batched" (see the module docstring); n_envs: envs (pybullet)
+    or worlds (batched). scenario_weights: one weight per scenario (batched only; None:
+    equal). curriculum: ((start_step, weights), ...) stages in increasing start_step;
+    from each start_step on, new episodes draw with its weights (batched only).
+    num_threads: numba threads of the batched env (1 leaves the other core free).
+    """
 
     algo: str
     scenarios: tuple[str, ...]
@@ -71,13 +90,38 @@ class RunSpec:
     checkpoint_freq: int = 25_000  # env steps between checkpoints
     tensorboard: bool = False
     progress: bool = True
+    backend: str = "pybullet"
+    scenario_weights: tuple[float, ...] | None = None
+    curriculum: tuple[tuple[int, tuple[float, ...]], ...] = ()
+    num_threads: int = 1
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {sorted(ALGOS)}, got {self.algo!r}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
+        if self.backend != "batched" and (self.scenario_weights or self.curriculum):
+            raise ValueError("scenario_weights and curriculum need backend='batched'")
+        if self.scenario_weights is not None:
+            w = tuple(float(x) for x in self.scenario_weights)
+            if len(w) != len(self.scenarios):
+                raise ValueError(
+                    f"scenario_weights needs one weight per scenario {list(self.scenarios)}, "
+                    f"got {list(w)}"
+                )
+            object.__setattr__(self, "scenario_weights", w)
+        stages = tuple((int(t), tuple(float(x) for x in w)) for t, w in self.curriculum)
+        starts = [t for t, _ in stages]
+        if starts != sorted(set(starts)) or any(len(w) != len(self.scenarios) for _, w in stages):
+            raise ValueError(
+                "curriculum must be (start_step, weights) stages with increasing start_step "
+                f"and one weight per scenario {list(self.scenarios)}, got {self.curriculum!r}"
+            )
+        object.__setattr__(self, "curriculum", stages)
         if not self.scenarios:
             raise ValueError("scenarios must name at least one scenario")
-        for name in ("timesteps", "n_envs", "eval_freq", "n_eval_seeds", "checkpoint_freq"):
+        names = ("timesteps", "n_envs", "eval_freq", "n_eval_seeds", "checkpoint_freq")
+        for name in names + ("num_threads",):
             if int(getattr(self, name)) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         object.__setattr__(self, "out", Path(self.out))
@@ -93,7 +137,14 @@ def _env_factory(spec: RunSpec, cfg: AlgoConfig, pairs=None):
 
 
 def make_vec_env(spec: RunSpec, cfg: AlgoConfig) -> VecEnv:
-    """n_envs training envs: SubprocVecEnv for n_envs > 1, DummyVecEnv otherwise."""
+    """n_envs training envs: SubprocVecEnv for n_envs > 1, DummyVecEnv otherwise; with
+    backend "batched" one `BatchedLearningVecEnv` of n_envs worlds."""
+    if spec.backend == "batched":
+        from planners.rl.batched import make_batched_vec_env
+
+        weights = spec.curriculum[0][1] if spec.curriculum else spec.scenario_weights
+        return make_batched_vec_env(spec.scenarios, spec.n_envs, cfg.obs, cfg.reward,
+                                    spec.env_kwargs, weights, spec.num_threads)  # fmt: skip
     fns = [_env_factory(spec, cfg) for _ in range(spec.n_envs)]
     return SubprocVecEnv(fns) if spec.n_envs > 1 else DummyVecEnv(fns)
 
@@ -121,11 +172,11 @@ class TqdmProgress(BaseCallback):
 
 
 class TrainStats(BaseCallback):
-    """Rolling success rate and env return of the last 100 training episodes."""
+    """Rolling success rate and env return of the last `window` training episodes."""
 
-    def __init__(self) -> None:
+    def __init__(self, window: int = 100) -> None:
         super().__init__()
-        self.episodes: deque[dict[str, Any]] = deque(maxlen=100)
+        self.episodes: deque[dict[str, Any]] = deque(maxlen=window)
         self.count = 0
 
     def _on_step(self) -> bool:
@@ -211,14 +262,24 @@ class TrainingRun:
                 "env_kwargs": spec.env_kwargs,
                 "seed": spec.seed,
                 "n_envs": spec.n_envs,
+                "backend": spec.backend,
+                "scenario_weights": spec.scenario_weights,
+                "curriculum": [[t, list(w)] for t, w in spec.curriculum],
                 "config": config_to_dict(self.cfg),
                 "training_time_s": 0.0,
+                "cpu_time_s": 0.0,
                 "timesteps": 0,
                 "best_mean_reward": None,
                 "sessions": 0,
             }
-        self._t0 = time.monotonic()
+        if self.state.get("backend", "pybullet") != spec.backend:
+            raise ValueError(
+                f"{self.out} holds a {self.state.get('backend', 'pybullet')!r} run, "
+                f"not {spec.backend!r}; use a new --out"
+            )
+        self._t0, self._c0 = time.monotonic(), time.process_time()
         self._time_before = float(self.state["training_time_s"])
+        self._cpu_before = float(self.state.get("cpu_time_s", 0.0))
 
     @property
     def last_model(self) -> Path:
@@ -229,30 +290,77 @@ class TrainingRun:
         return self.out / "last_replay_buffer.pkl"
 
     def elapsed(self) -> float:
+        """Wall time of the run (s), all sessions together."""
         return self._time_before + time.monotonic() - self._t0
+
+    def cpu_elapsed(self) -> float:
+        """CPU time of the training process (s, all threads), all sessions together."""
+        return self._cpu_before + time.process_time() - self._c0
 
     def write_state(self, model=None) -> None:
         if model is not None:
             self.state["timesteps"] = int(model.num_timesteps)
         self.state["training_time_s"] = round(self.elapsed(), 1)
+        self.state["cpu_time_s"] = round(self.cpu_elapsed(), 1)
         self.out.mkdir(parents=True, exist_ok=True)
         tmp = self.out / "run.json.tmp"
         tmp.write_text(json.dumps(self.state, indent=2))
         os.replace(tmp, self.out / "run.json")
 
     def save_checkpoint(self, model) -> None:
-        (self.out / "checkpoints").mkdir(parents=True, exist_ok=True)
-        model.save(self.out / "checkpoints" / f"model_{model.num_timesteps}.zip")
-        model.save(self.last_model)
+        self.save_model(model, self.out / "checkpoints" / f"model_{model.num_timesteps}.zip")
+        self.save_model(model, self.last_model)
         if isinstance(model, SAC):
             model.save_replay_buffer(self.replay_buffer)
         self.write_state(model)
 
+    def save_model(self, model, path: Path, last_eval: dict[str, Any] | None = None) -> None:
+        """`model` to `path` (.zip) and its JSON beside it (`checkpoint_meta`)."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        model.save(path)
+        meta = self.checkpoint_meta(model)
+        if last_eval is not None:
+            meta["eval"] = {k: _plain(v) for k, v in last_eval.items()}
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(meta, indent=2) + "\n")
+        os.replace(tmp, path.with_suffix(".json"))
+
+    def checkpoint_meta(self, model) -> dict[str, Any]:
+        """What a checkpoint's JSON holds: algorithm, config, steps, wall and CPU time (s),
+        seeds (training seed, held-out evaluation seeds), scenarios, backend, code version."""
+        from planners.rl.export import git_commit
+
+        spec = self.spec
+        return {
+            "algorithm": spec.algo,
+            "config": self.state["config"],
+            "steps": int(model.num_timesteps),
+            "training_time_s": round(self.elapsed(), 1),
+            "cpu_time_s": round(self.cpu_elapsed(), 1),
+            "seed": spec.seed,
+            "train_seeds": f"per episode, drawn in [{TRAIN_SEED_LOW}, {TRAIN_SEED_HIGH})",
+            "eval_seeds": f"{EVAL_SEED_BASE}-{EVAL_SEED_BASE + spec.n_eval_seeds - 1}",
+            "scenarios": list(spec.scenarios),
+            "scenario_weights": spec.scenario_weights,
+            "curriculum": [[t, list(w)] for t, w in spec.curriculum],
+            "env_kwargs": spec.env_kwargs,
+            "backend": spec.backend,
+            "n_envs": spec.n_envs,
+            "sessions": self.state.get("sessions", 0),
+            "git_commit": git_commit(),
+        }
+
     def append_curve(self, row: dict[str, Any]) -> None:
+        """A row of curve.csv: CURVE_FIELDS (pybullet) or the batched evaluation's keys."""
         path = self.out / "curve.csv"
         new = not path.exists()
+        if new:
+            fields = list(row)
+        else:
+            with path.open() as f:
+                fields = next(csv.reader(f))
         with path.open("a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=CURVE_FIELDS)
+            w = csv.DictWriter(f, fieldnames=fields)
             if new:
                 w.writeheader()
             w.writerow({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in row.items()})
@@ -291,6 +399,8 @@ class TrainingRun:
         pairs = eval_pairs(
             spec.scenarios, range(EVAL_SEED_BASE, EVAL_SEED_BASE + spec.n_eval_seeds)
         )
+        if spec.backend == "batched":
+            return self._train_batched(env, pairs)
         eval_raw = _env_factory(spec, self.cfg, pairs)()
         eval_env = DummyVecEnv([lambda: eval_raw])
         model = self.build_model(env)
@@ -333,6 +443,36 @@ class TrainingRun:
             env.close()
             eval_env.close()
         return model
+
+
+    def _train_batched(self, env, pairs):
+        from planners.rl.batched import BatchedEval, Curriculum
+
+        spec = self.spec
+        model = self.build_model(env)
+        stats = TrainStats(window=max(100, 4 * spec.n_envs))
+        stats.count = int(self.state.get("train_episodes", 0))
+        callbacks = [stats, BatchedEval(self, pairs, stats, spec.eval_freq),
+                     Checkpointer(self, spec.checkpoint_freq)]  # fmt: skip
+        if spec.curriculum:
+            callbacks.append(Curriculum(env, spec.scenarios, spec.curriculum))
+        if spec.progress:
+            callbacks.append(TqdmProgress(spec.timesteps))
+        remaining = spec.timesteps - int(model.num_timesteps)
+        try:
+            if remaining > 0:
+                model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
+                            reset_num_timesteps=False, tb_log_name=spec.algo)  # fmt: skip
+            self.save_checkpoint(model)
+        finally:
+            env.close()
+        return model
+
+
+def _plain(v: Any) -> Any:
+    """A JSON-able scalar (numpy scalars as Python numbers, NaN as None)."""
+    v = v.item() if isinstance(v, np.generic) else v
+    return None if isinstance(v, float) and not np.isfinite(v) else v
 
 
 def _find(env, cls):

@@ -10,6 +10,7 @@ lidar ray-cast over worlds x rays x primitives. Nothing here imports PyBullet.
 - `collision`: GJK distance between the drone's collision shape and the primitives.
 - `raycast`: the batched lidar.
 - `observe`: the per-step observation pass (lidar, float32 lidar, clearance).
+- `mix`: `ScenarioMix`, a weighted mix of scenarios drawn per world and episode.
 - `vector_env`: `DroneNavVectorEnv`, a native `gymnasium.vector.VectorEnv`.
 - `sb3`: a thin stable-baselines3 `VecEnv` adapter.
 """

@@ -22,6 +22,11 @@ calling thread while the numba kernels, which release the GIL, step and observe 
 worlds in a worker thread; the answers are those of doing it in turn (rows of different
 worlds are disjoint).
 
+`scenario` may be a `ScenarioMix` (`sh_gym.batched.mix`): each world then draws each
+episode's scenario from the mix with its own generator; `scenario_index` (N,) holds the
+index into `scenario_names` of every world's current scenario (`set_scenario_mix` changes
+the weights of later draws, for a curriculum).
+
 Not supported (a ValueError names them): rendering, the PYBULLET lidar backend.
 Lidar noise and dropout are drawn per world from that world's generator, in a Python
 loop (slower than the noiseless default).
@@ -43,9 +48,11 @@ from gymnasium.vector.utils import batch_space
 
 from sh_gym.batched import params as P
 from sh_gym.batched.dynamics import THRUST_RATES, VELOCITY, step_worlds
+from sh_gym.batched.mix import ScenarioMix
 from sh_gym.batched.observe import observe_worlds
 from sh_gym.batched.raycast import ray_bins
 from sh_gym.batched.scene import PackedSpec, Scene, pack_spec
+from sh_gym.contract import LidarSpec
 from sh_gym.envs.config import ActionType, RewardConfig
 from sh_gym.envs.spaces import POS_LIMIT, action_space, observation_space, state_high
 from sh_gym.scenarios.types import ScenarioSpec
@@ -70,7 +77,7 @@ class DroneNavVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        scenario: str | os.PathLike | Mapping | ScenarioSpec = "NarrowGap",
+        scenario: str | os.PathLike | Mapping | ScenarioSpec | ScenarioMix = "NarrowGap",
         *,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         max_episode_steps: int | None = None,
@@ -109,7 +116,16 @@ class DroneNavVectorEnv(VectorEnv):
 
         self.substeps = check_rates(physics_hz, decision_hz, v_max, yaw_rate_max)
         self._scenario, self._scenario_params = scenario, dict(scenario_params)
-        self._fixed = resolve_fixed_scenario(scenario, self._scenario_params)
+        self._mix: ScenarioMix | None = None
+        if isinstance(scenario, ScenarioMix):
+            if scenario_params:
+                raise TypeError(
+                    f"scenario parameters {sorted(scenario_params)} do not apply to a "
+                    "ScenarioMix; give them as ScenarioMix.params"
+                )
+            self._mix, self._fixed = scenario, None
+        else:
+            self._fixed = resolve_fixed_scenario(scenario, self._scenario_params)
         self.num_envs = int(num_envs)
         self.render_mode = None
         self.autoreset_mode = mode
@@ -146,6 +162,7 @@ class DroneNavVectorEnv(VectorEnv):
         self._ranges = np.zeros((n, len(self._dirs)))
         self._clearance = np.full(n, np.inf)
         self.scene = Scene(n)
+        self.scenario_index = np.zeros(n, dtype=np.int64)
         self.specs: list[ScenarioSpec | None] = [None] * n
         self._rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(n)]
         self._done = np.zeros(n, dtype=bool)
@@ -277,6 +294,42 @@ class DroneNavVectorEnv(VectorEnv):
             self._executor.shutdown()
             self._executor = None
 
+    # ------------------------------------------------------------ plain data for callers
+    @property
+    def scenario_names(self) -> tuple[str, ...]:
+        """Names that `scenario_index` indexes: the mix's names, else the one scenario's."""
+        if self._mix is not None:
+            return self._mix.names
+        if self._fixed is not None:
+            return (self._fixed.name,)
+        return (str(self._scenario),)
+
+    @property
+    def scenario_mix(self) -> ScenarioMix | None:
+        """The mix later episodes are drawn from (None: one scenario)."""
+        return self._mix
+
+    def set_scenario_mix(self, mix: ScenarioMix) -> None:
+        """Draw later episodes from `mix` (same names, in the same order; new weights or
+        parameters); worlds in flight keep their scenario."""
+        if self._mix is None or tuple(mix.names) != self._mix.names:
+            raise ValueError(
+                f"set_scenario_mix needs a ScenarioMix over {self.scenario_names}, got "
+                f"{getattr(mix, 'names', mix)!r}"
+            )
+        self._mix = mix
+
+    @property
+    def lidar_spec(self) -> LidarSpec:
+        """The lidar's rays (body frame, unit vectors) and ranges (m), as `DroneNavEnv`'s."""
+        cfg = self.lidar_config
+        return LidarSpec(self._dirs.copy(), float(cfg.max_range), float(cfg.min_range))
+
+    def world_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(bounds_min, bounds_max), each (N, 3) in m, world frame: every world's flight
+        volume in its current episode (copies)."""
+        return self._bmin.copy(), self._bmax.copy()
+
     # ------------------------------------------------------------ internals
     def _pool(self) -> ThreadPoolExecutor:
         if self._executor is None:
@@ -327,6 +380,10 @@ class DroneNavVectorEnv(VectorEnv):
         """World i's next scenario, from its own generator."""
         if self._fixed is not None:
             return self._fixed
+        if self._mix is not None:
+            k, spec = self._mix.draw(self._rngs[i])
+            self.scenario_index[i] = k
+            return spec
         from sh_gym.scenarios import make_scenario
 
         return make_scenario(self._scenario, self._rngs[i], **self._scenario_params)
