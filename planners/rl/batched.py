@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from planners.rl.config import ObsConfig, RewardConfig
@@ -232,9 +231,7 @@ def make_batched_vec_env(
 
     mix = ScenarioMix(tuple(scenarios), None if weights is None else tuple(weights),
                       dict(env_kwargs or {}))  # fmt: skip
-    vec = DroneNavVectorEnv(
-        num_envs, mix, autoreset_mode="same_step", num_threads=num_threads
-    )
+    vec = DroneNavVectorEnv(num_envs, mix, autoreset_mode="same_step", num_threads=num_threads)
     return BatchedLearningVecEnv(SB3VecEnv(vec), obs_cfg, reward_cfg)
 
 
@@ -255,13 +252,15 @@ def evaluate_batched(
         by_name.setdefault(name, []).append(int(seed))
     out: list[dict[str, Any]] = []
     for name, seeds in by_name.items():
-        vec = DroneNavVectorEnv(len(seeds), name, autoreset_mode="next_step",
-                                num_threads=num_threads, **(env_kwargs or {}).get(name, {}))  # fmt: skip
+        kwargs = (env_kwargs or {}).get(name, {})
+        vec = DroneNavVectorEnv(
+            len(seeds), name, autoreset_mode="next_step", num_threads=num_threads, **kwargs
+        )
         try:
             out += _fly_once(vec, model, seeds, obs_cfg, deterministic)
         finally:
             vec.close()
-        for row in out[-len(seeds):]:
+        for row in out[-len(seeds) :]:
             row["scenario"] = name
     return out
 
@@ -287,89 +286,3 @@ def _fly_once(vec, model, seeds, obs_cfg, deterministic) -> list[dict[str, Any]]
             rows[i]["collision"] = bool(info["collision"][i])
         finished |= ended
     return rows
-
-
-class BatchedEval(BaseCallback):
-    """Every `freq` env steps: `evaluate_batched` on the held-out `pairs`, a row of the
-    run's curve.csv (overall and per-scenario success and collision rates, train-episode
-    rates, wall and CPU time) and, when success minus collision rate is at least the best
-    so far, best/best_model.zip with its JSON."""
-
-    def __init__(self, run, pairs, stats, freq: int) -> None:
-        super().__init__()
-        self.run, self.pairs, self.stats, self.freq = run, list(pairs), stats, int(freq)
-        self._next = 0
-
-    def _on_training_start(self) -> None:
-        self._next = (self.model.num_timesteps // self.freq + 1) * self.freq
-
-    def _on_step(self) -> bool:
-        if self.model.num_timesteps >= self._next:
-            self._next += self.freq
-            self.evaluate()
-        return True
-
-    def evaluate(self) -> dict[str, Any]:
-        run, spec = self.run, self.run.spec
-        rows = evaluate_batched(self.model, self.pairs, run.cfg.obs, spec.env_kwargs,
-                                spec.num_threads)  # fmt: skip
-        train = list(self.stats.episodes)
-        row: dict[str, Any] = {
-            "timesteps": int(self.model.num_timesteps),
-            "wall_time_s": round(run.elapsed(), 1),
-            "cpu_time_s": round(run.cpu_elapsed(), 1),
-            **_rates("eval", rows),
-            "eval_mean_env_return": _mean([r["env_return"] for r in rows]),
-            "eval_mean_length": _mean([r["length"] for r in rows]),
-            **_rates("train", train),
-            "train_mean_env_return": _mean([e["env_return"] for e in train]),
-            "train_episodes": self.stats.count,
-        }
-        for name in spec.scenarios:
-            row.update(_rates(f"eval_{name}", [r for r in rows if r["scenario"] == name]))
-            row.update(_rates(f"train_{name}", [e for e in train if e["scenario"] == name]))
-        run.state["train_episodes"] = self.stats.count
-        score = row["eval_success_rate"] - row["eval_collision_rate"]
-        best = run.state.get("best_score")
-        if best is None or score >= best:
-            run.state["best_score"] = float(score)
-            run.save_model(self.model, run.out / "best" / "best_model.zip", last_eval=row)
-        run.append_curve(row)
-        return row
-
-
-class Curriculum(BaseCallback):
-    """Switches the batched env's `ScenarioMix` weights at the curriculum's start steps."""
-
-    def __init__(self, vec_env, names, stages) -> None:
-        super().__init__()
-        self.vec_env, self.names, self.stages = vec_env, tuple(names), tuple(stages)
-        self._current: tuple[float, ...] | None = None
-
-    def _apply(self) -> None:
-        from sh_gym.batched.mix import ScenarioMix
-
-        t = self.model.num_timesteps
-        weights = [w for start, w in self.stages if start <= t]
-        if weights and weights[-1] != self._current:
-            self._current = weights[-1]
-            mix = self.vec_env.vec.scenario_mix.with_weights(self._current)
-            self.vec_env.vec.set_scenario_mix(mix)
-
-    def _on_training_start(self) -> None:
-        self._apply()
-
-    def _on_step(self) -> bool:
-        self._apply()
-        return True
-
-
-def _mean(values) -> float:
-    return float(np.mean(values)) if len(values) else float("nan")
-
-
-def _rates(prefix: str, episodes) -> dict[str, float]:
-    return {
-        f"{prefix}_success_rate": _mean([bool(e["is_success"]) for e in episodes]),
-        f"{prefix}_collision_rate": _mean([bool(e["collision"]) for e in episodes]),
-    }

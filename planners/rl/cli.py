@@ -30,7 +30,7 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--curriculum",
         default=None,
-        help='batched: JSON [[start_step, [weights...]], ...], e.g. [[0, [1,1,0]], [1e6, [1,1,1]]]',
+        help="batched: JSON [[start_step, [weights...]], ...], e.g. [[0, [1,1,0]], [1e6, [1,1,1]]]",
     )
     p.add_argument("--num-threads", type=int, default=1, help="batched: numba threads")
     p.add_argument("--seed", type=int, default=0)
@@ -80,7 +80,9 @@ def train_main(argv: list[str] | None = None) -> int:
         tensorboard=args.tensorboard,
         progress=not args.no_progress,
         backend=args.backend,
-        scenario_weights=None if args.weights is None else [float(w) for w in args.weights.split(",")],
+        scenario_weights=None
+        if args.weights is None
+        else [float(w) for w in args.weights.split(",")],
         curriculum=() if args.curriculum is None else json.loads(args.curriculum),
         num_threads=args.num_threads,
     )

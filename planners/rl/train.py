@@ -32,7 +32,6 @@ import json
 import os
 import time
 import warnings
-from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,11 +40,11 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3 import PPO, SAC
-from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
-from tqdm import tqdm
 
+from planners.rl.callbacks import Checkpointer, CurveWriter, TqdmProgress, TrainStats
 from planners.rl.config import AlgoConfig, PPOConfig, SACConfig, config_from_dict, config_to_dict
 from planners.rl.policy import policy_kwargs
 from planners.rl.wrappers import (
@@ -147,96 +146,6 @@ def make_vec_env(spec: RunSpec, cfg: AlgoConfig) -> VecEnv:
                                     spec.env_kwargs, weights, spec.num_threads)  # fmt: skip
     fns = [_env_factory(spec, cfg) for _ in range(spec.n_envs)]
     return SubprocVecEnv(fns) if spec.n_envs > 1 else DummyVecEnv(fns)
-
-
-class TqdmProgress(BaseCallback):
-    """A plain-tqdm progress bar (SB3's own needs `rich`, which the rl extra lacks)."""
-
-    def __init__(self, total: int) -> None:
-        super().__init__()
-        self.total = total
-        self.bar: tqdm | None = None
-
-    def _on_training_start(self) -> None:
-        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, mininterval=10.0)
-
-    def _on_step(self) -> bool:
-        assert self.bar is not None
-        self.bar.n = min(self.model.num_timesteps, self.total)
-        self.bar.refresh() if self.bar.n >= self.total else self.bar.update(0)
-        return True
-
-    def _on_training_end(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
-class TrainStats(BaseCallback):
-    """Rolling success rate and env return of the last `window` training episodes."""
-
-    def __init__(self, window: int = 100) -> None:
-        super().__init__()
-        self.episodes: deque[dict[str, Any]] = deque(maxlen=window)
-        self.count = 0
-
-    def _on_step(self) -> bool:
-        for info, done in zip(self.locals["infos"], self.locals["dones"], strict=True):
-            if done and "episode_stats" in info:
-                self.episodes.append(info["episode_stats"])
-                self.count += 1
-        return True
-
-
-class Checkpointer(BaseCallback):
-    """Every `freq` env steps: model_<steps>.zip, last_model.zip (+ SAC's replay buffer)."""
-
-    def __init__(self, run: TrainingRun, freq: int) -> None:
-        super().__init__()
-        self.run, self.freq, self._next = run, freq, 0
-
-    def _on_training_start(self) -> None:
-        self._next = (self.model.num_timesteps // self.freq + 1) * self.freq
-
-    def _on_step(self) -> bool:
-        if self.model.num_timesteps >= self._next:
-            self._next += self.freq
-            self.run.save_checkpoint(self.model)
-        return True
-
-
-class CurveWriter(BaseCallback):
-    """After each evaluation (EvalCallback's callback_after_eval): a row of curve.csv."""
-
-    def __init__(self, run: TrainingRun, eval_log: ShapedReward, restart, stats: TrainStats):
-        super().__init__()
-        self.run, self.eval_log, self.restart, self.stats = run, eval_log, restart, stats
-
-    def _on_step(self) -> bool:
-        eps = self.eval_log.episode_log
-        # evaluate_policy's final auto-reset starts an extra episode; the cycle restarts here
-        self.eval_log.clear_log()
-        self.restart()
-        train = list(self.stats.episodes)
-        row = {
-            "timesteps": self.model.num_timesteps,
-            "wall_time_s": round(self.run.elapsed(), 1),
-            "eval_success_rate": np.mean([e["is_success"] for e in eps]) if eps else np.nan,
-            "eval_collision_rate": np.mean([e["collision"] for e in eps]) if eps else np.nan,
-            "eval_mean_env_return": np.mean([e["env_return"] for e in eps]) if eps else np.nan,
-            "eval_mean_shaped_return": np.mean([e["shaped_return"] for e in eps])
-            if eps
-            else np.nan,
-            "eval_mean_length": np.mean([e["length"] for e in eps]) if eps else np.nan,
-            "train_success_rate": np.mean([e["is_success"] for e in train]) if train else np.nan,
-            "train_mean_env_return": np.mean([e["env_return"] for e in train]) if train else np.nan,
-            "train_episodes": self.stats.count,
-        }
-        self.run.state["train_episodes"] = self.stats.count
-        self.run.append_curve(row)
-        parent = self.parent
-        if parent is not None:
-            self.run.state["best_mean_reward"] = float(parent.best_mean_reward)
-        return True
 
 
 class TrainingRun:
@@ -400,7 +309,9 @@ class TrainingRun:
             spec.scenarios, range(EVAL_SEED_BASE, EVAL_SEED_BASE + spec.n_eval_seeds)
         )
         if spec.backend == "batched":
-            return self._train_batched(env, pairs)
+            from planners.rl.batched_train import train_batched
+
+            return train_batched(self, env, pairs)
         eval_raw = _env_factory(spec, self.cfg, pairs)()
         eval_env = DummyVecEnv([lambda: eval_raw])
         model = self.build_model(env)
@@ -442,30 +353,6 @@ class TrainingRun:
         finally:
             env.close()
             eval_env.close()
-        return model
-
-
-    def _train_batched(self, env, pairs):
-        from planners.rl.batched import BatchedEval, Curriculum
-
-        spec = self.spec
-        model = self.build_model(env)
-        stats = TrainStats(window=max(100, 4 * spec.n_envs))
-        stats.count = int(self.state.get("train_episodes", 0))
-        callbacks = [stats, BatchedEval(self, pairs, stats, spec.eval_freq),
-                     Checkpointer(self, spec.checkpoint_freq)]  # fmt: skip
-        if spec.curriculum:
-            callbacks.append(Curriculum(env, spec.scenarios, spec.curriculum))
-        if spec.progress:
-            callbacks.append(TqdmProgress(spec.timesteps))
-        remaining = spec.timesteps - int(model.num_timesteps)
-        try:
-            if remaining > 0:
-                model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
-                            reset_num_timesteps=False, tb_log_name=spec.algo)  # fmt: skip
-            self.save_checkpoint(model)
-        finally:
-            env.close()
         return model
 
 

@@ -1,0 +1,171 @@
+"""Training on the batched backend: the vectorised stack equals the per-env one, and the
+`sh-gym train --backend batched` recipe trains, checkpoints with JSONs, and resumes."""
+
+from __future__ import annotations
+
+import csv
+import json
+import types
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from planners.rl.batched import (  # noqa: E402
+    BatchedObservationEncoder,
+    decode_actions,
+    evaluate_batched,
+    make_batched_vec_env,
+)
+from planners.rl.cli import train_main  # noqa: E402
+from planners.rl.config import ObsConfig, PolicyConfig, PPOConfig, RewardConfig  # noqa: E402
+from planners.rl.train import train  # noqa: E402
+from planners.rl.wrappers import ActionDecoder, ObservationEncoder  # noqa: E402
+from sh_gym.batched.mix import ScenarioMix  # noqa: E402
+from sh_gym.batched.vector_env import DroneNavVectorEnv  # noqa: E402
+from sh_gym.contract import ActionScaling  # noqa: E402
+
+pytestmark = pytest.mark.rl
+MIX = ["Forest", "NarrowGap", "Window"]
+SHORT = {name: {"time_limit": 3.0} for name in MIX}  # s: short episodes keep the evals quick
+TINY = PPOConfig(n_steps=16, batch_size=64, n_epochs=1, policy=PolicyConfig(net_arch=(32, 32)))
+
+
+def flown_worlds(n=12, steps=30, seed=5):
+    env = DroneNavVectorEnv(n, ScenarioMix(("Forest", "Window", "Clutter")),
+                            autoreset_mode="same_step")  # fmt: skip
+    raw, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(0)
+    for _ in range(steps):
+        raw, *_ = env.step(rng.uniform(-1, 1, (n, 4)))
+    return env, raw
+
+
+@pytest.mark.parametrize("scaling", ["linear", "log"])
+def test_batched_encoder_and_decoder_equal_the_per_env_ones(scaling):
+    cfg = ObsConfig(lidar_scaling=scaling)
+    env, raw = flown_worlds()
+    spec = env.lidar_spec
+    lo, hi = env.world_bounds()
+    batch = BatchedObservationEncoder(spec.directions, spec.max_range, env.v_max, cfg)(raw, lo, hi)
+    actions = np.random.default_rng(1).uniform(-1, 1, (env.num_envs, 3))
+    decoded = decode_actions(actions, raw["state"][:, 6:10])
+    assert np.ptp(raw["state"][:, 6:10], axis=0).max() > 0.01  # attitudes differ
+    for i in range(env.num_envs):
+        iface = types.SimpleNamespace(lidar=spec, action_scaling=ActionScaling(env.v_max, 1.0),
+                                      bounds_min=lo[i], bounds_max=hi[i])  # fmt: skip
+        one = {k: v[i] for k, v in raw.items()}
+        np.testing.assert_allclose(batch[i], ObservationEncoder(iface, cfg)(one), atol=1e-6)
+        np.testing.assert_allclose(decoded[i], ActionDecoder()(actions[i], one), atol=1e-7)
+
+
+def test_learning_vec_env_reward_and_episode_stats():
+    """Shaped rewards sum to each episode's shaped_return; env rewards to its env_return;
+    the terminal observation is encoded; success, collision and the scenario name are the
+    finishing episode's."""
+    reward = RewardConfig()
+    venv = make_batched_vec_env(MIX, 8, ObsConfig(), reward, {"Forest": {"density": 0.3}})
+    venv.seed(0)
+    obs = venv.reset()
+    assert obs.shape == (8, venv.observation_space.shape[0]) and obs.dtype == np.float32
+    shaped, env_ret, episodes = np.zeros(8), np.zeros(8), []
+    act = np.tile(np.float32([1.0, 0.0, 0.0]), (8, 1))  # straight ahead in the heading frame
+    for _ in range(300):
+        obs, rew, dones, infos = venv.step(act)
+        assert venv.observation_space.contains(obs[0])
+        shaped += rew
+        env_ret += [info["env_reward"] for info in infos]
+        for i in np.flatnonzero(dones):
+            stats = infos[i]["episode_stats"]
+            assert stats["scenario"] in MIX
+            assert stats["shaped_return"] == pytest.approx(shaped[i], abs=1e-3)
+            assert stats["env_return"] == pytest.approx(env_ret[i], abs=1e-6)
+            assert infos[i]["terminal_observation"].shape == obs[i].shape
+            if not stats["is_success"] and not infos[i]["TimeLimit.truncated"]:
+                assert shaped[i] < -reward.failure_penalty + 10  # the failure penalty applied
+            episodes.append(stats)
+            shaped[i] = env_ret[i] = 0.0
+    venv.close()
+    assert len(episodes) >= 8 and any(e["collision"] for e in episodes)
+
+
+def test_batched_evaluation_flies_each_pair_once():
+    class Straight:
+        def predict(self, x, deterministic=True):
+            return np.tile(np.float32([1.0, 0.0, 0.0]), (len(x), 1)), None
+
+    pairs = [("Forest", 100), ("NarrowGap", 100), ("Forest", 101)]
+    rows = evaluate_batched(Straight(), pairs, ObsConfig())
+    assert sorted((r["scenario"], r["seed"]) for r in rows) == sorted(pairs)
+    assert all(r["length"] > 0 for r in rows)
+    again = evaluate_batched(Straight(), pairs, ObsConfig())
+    assert rows == again  # the same worlds for the same seeds
+
+
+def curve(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_batched_recipe_trains_checkpoints_and_resumes(tmp_path):
+    kw = dict(n_envs=8, backend="batched", eval_freq=128, n_eval_seeds=1, checkpoint_freq=128,
+              progress=False, env_kwargs=SHORT)  # fmt: skip
+    run = tmp_path / "killed"
+    model = train("ppo", MIX, 256, run, TINY, **kw)
+    assert model.num_timesteps == 256
+    for stem in ("last_model", "checkpoints/model_128", "checkpoints/model_256", "best/best_model"):
+        assert (run / f"{stem}.zip").exists(), stem
+        meta = json.loads((run / f"{stem}.json").read_text())
+        assert meta["algorithm"] == "ppo" and meta["backend"] == "batched"
+        assert {"config", "steps", "training_time_s", "cpu_time_s", "seed", "eval_seeds",
+                "git_commit", "scenarios"} <= set(meta)  # fmt: skip
+    assert json.loads((run / "last_model.json").read_text())["steps"] == 256
+    # resume from the command line, as a killed run is resumed: the same command again
+    argv = ["--algo", "ppo", "--backend", "batched", "--n-envs", "8", "--scenarios", ",".join(MIX),
+            "--timesteps", "512", "--out", str(run), "--eval-freq", "128", "--eval-seeds", "1",
+            "--checkpoint-freq", "128", "--no-progress", "--env-kwargs", json.dumps(SHORT),
+            "--config", json.dumps({"n_steps": 16, "batch_size": 64, "n_epochs": 1,
+                                    "policy": {"net_arch": [32, 32]}})]  # fmt: skip
+    assert train_main(argv) == 0
+    state = json.loads((run / "run.json").read_text())
+    assert state["timesteps"] == 512 and state["sessions"] == 2
+    rows = curve(run / "curve.csv")
+    assert [int(r["timesteps"]) for r in rows] == [128, 256, 384, 512]
+    assert {"eval_Forest_success_rate", "train_NarrowGap_collision_rate", "cpu_time_s"} <= set(
+        rows[0]
+    )
+    assert float(rows[-1]["wall_time_s"]) >= float(rows[1]["wall_time_s"])
+    # an uninterrupted run to the same total reaches the same step count
+    straight = train("ppo", MIX, 512, tmp_path / "straight", TINY, **kw)
+    assert straight.num_timesteps == state["timesteps"]
+    with pytest.raises(ValueError, match="pybullet"):
+        train("ppo", MIX, 600, run, TINY, n_envs=8, progress=False)
+
+
+def test_curriculum_switches_the_weights(tmp_path):
+    from planners.rl.batched_train import Curriculum
+
+    kw = dict(n_envs=8, backend="batched", eval_freq=10_000, n_eval_seeds=1,
+              checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
+    stages = ((0, (1.0, 0.0, 0.0)), (128, (0.0, 0.0, 1.0)))
+    run = tmp_path / "cur"
+    train("ppo", MIX, 256, run, TINY, curriculum=stages, **kw)
+    state = json.loads((run / "run.json").read_text())
+    assert state["curriculum"] == [[0, [1.0, 0.0, 0.0]], [128, [0.0, 0.0, 1.0]]]
+    venv = make_batched_vec_env(MIX, 4, ObsConfig(), RewardConfig(), SHORT)
+    cb = Curriculum(venv, MIX, stages)
+    cb.model = types.SimpleNamespace(num_timesteps=0)
+    cb._on_training_start()
+    assert venv.vec.scenario_mix.weights == (1.0, 0.0, 0.0)
+    venv.seed(0)
+    venv.reset()
+    assert {s.name for s in venv.vec.specs} == {"Forest"}
+    cb.model.num_timesteps = 130
+    cb._on_step()
+    assert venv.vec.scenario_mix.weights == (0.0, 0.0, 1.0)
+    venv.close()
+    with pytest.raises(ValueError, match="curriculum"):
+        train("ppo", MIX, 256, tmp_path / "bad", TINY, curriculum=((5, (1, 0)),), **kw)
+    with pytest.raises(ValueError, match="backend='batched'"):
+        train("ppo", MIX, 256, tmp_path / "bad2", TINY, scenario_weights=(1, 1, 1))
