@@ -1,0 +1,70 @@
+"""Learning curves of the batched-backend run beside the shipped PyBullet runs, against env
+steps and against wall time (issue 20: time to reach 90% on Forest).
+
+    python benchmarks/plot_batched_curve.py --curve docs/bench/batched_training/curve.csv \
+        --out docs/bench/batched_training/learning_curve.png
+
+Left: held-out success rate against env steps (log scale); right: against wall time (h).
+Batched run: per-scenario evaluation on the batched backend (seeds 100000+, the run's own
+model selection), and its Forest collision rate. Shipped PPO and SAC: their curve.csv
+(Forest and Clutter together, 8 seeds each, on PyBullet).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from planners.rl.loading import CHECKPOINT_DIR
+from planners.rl.plot import read_curve
+
+OUT = "docs/bench/batched_training/learning_curve.png"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser()
+    p.add_argument("--curve", type=Path, required=True)
+    p.add_argument(
+        "--out", type=Path, default=Path("docs/bench/batched_training/learning_curve.png")
+    )
+    args = p.parse_args(argv)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run = read_curve(args.curve)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+    names = [
+        k[len("eval_") : -len("_success_rate")]
+        for k in run
+        if k.startswith("eval_") and k.endswith("_success_rate") and k != "eval_success_rate"
+    ]
+    for ax, xkey, scale in ((axes[0], "timesteps", 1.0), (axes[1], "wall_time_s", 1 / 3600)):
+        for i, name in enumerate(names):
+            ax.plot(run[xkey] * scale, run[f"eval_{name}_success_rate"], "-", color=f"C{i}",
+                    lw=1.5, label=f"batched PPO: {name}")  # fmt: skip
+        ax.plot(run[xkey] * scale, run["eval_Forest_collision_rate"], ":", color="C0",
+                label="batched PPO: Forest collisions")  # fmt: skip
+        for algo, style in (("ppo", "k--"), ("sac", "k-.")):
+            path = CHECKPOINT_DIR / f"{algo}_curve.csv"
+            if path.exists():
+                c = read_curve(path)
+                ax.plot(c[xkey] * scale, c["eval_success_rate"], style, lw=1,
+                        label=f"shipped {algo.upper()} (PyBullet): Forest+Clutter")  # fmt: skip
+        ax.axhline(0.9, color="grey", lw=0.5)
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+    axes[0].set(xscale="log", xlabel="env steps", ylabel="held-out success rate")
+    axes[1].set(xlabel="wall time (h), shared 2-core machine", ylabel="held-out success rate")
+    axes[0].legend(fontsize=7, loc="lower right")
+    fig.suptitle("PPO on the batched backend (five-scenario mix) and the shipped PyBullet runs")
+    fig.tight_layout()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(args.out, dpi=100)
+    print(args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
