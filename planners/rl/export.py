@@ -1,7 +1,8 @@
 """Ship a run's model: planners/rl/checkpoints/<algo>.zip plus <algo>.json beside it.
 
 The JSON holds: algorithm, config (the full typed config), steps (env steps of the
-model), training_time_s, seed, scenarios, env_kwargs, n_envs, git_commit (of the code
+model), training_time_s, cpu_time_s, seed, scenarios, env_kwargs, n_envs, backend
+("pybullet" or "batched"), scenario_weights, curriculum, git_commit (of the code
 that exported it, with "+dirty" if the tree had changes), and the run's last evaluation.
 The run's curve.csv is copied to <algo>_curve.csv (for `planners.rl.plot`).
 Only the policy weights and what SB3 needs to load are kept (no replay buffer).
@@ -63,6 +64,10 @@ def export_checkpoint(run: str | Path, which: str = "best", dest: str | Path | N
         "scenarios": state["scenarios"],
         "env_kwargs": state["env_kwargs"],
         "n_envs": state["n_envs"],
+        "backend": state.get("backend", "pybullet"),
+        "cpu_time_s": state.get("cpu_time_s"),
+        "scenario_weights": state.get("scenario_weights"),
+        "curriculum": state.get("curriculum", []),
         "which": which,
         "git_commit": git_commit(),
         "last_eval": _last_eval(run),

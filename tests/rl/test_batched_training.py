@@ -7,11 +7,13 @@ import csv
 import json
 import types
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3")
 
+import sh_gym  # noqa: E402, F401
 from planners.rl.batched import (  # noqa: E402
     BatchedObservationEncoder,
     decode_actions,
@@ -20,8 +22,10 @@ from planners.rl.batched import (  # noqa: E402
 )
 from planners.rl.cli import train_main  # noqa: E402
 from planners.rl.config import ObsConfig, PolicyConfig, PPOConfig, RewardConfig  # noqa: E402
+from planners.rl.export import export_checkpoint  # noqa: E402
+from planners.rl.loading import load_policy  # noqa: E402
 from planners.rl.train import train  # noqa: E402
-from planners.rl.wrappers import ActionDecoder, ObservationEncoder  # noqa: E402
+from planners.rl.wrappers import ActionDecoder, ObservationEncoder, scenario_id  # noqa: E402
 from sh_gym.batched.mix import ScenarioMix  # noqa: E402
 from sh_gym.batched.vector_env import DroneNavVectorEnv  # noqa: E402
 from sh_gym.contract import ActionScaling  # noqa: E402
@@ -141,6 +145,16 @@ def test_batched_recipe_trains_checkpoints_and_resumes(tmp_path):
     assert straight.num_timesteps == state["timesteps"]
     with pytest.raises(ValueError, match="pybullet"):
         train("ppo", MIX, 600, run, TINY, n_envs=8, progress=False)
+    # shipped as today's checkpoints are, and loaded as a planner on the PyBullet env
+    path = export_checkpoint(run, which="last", dest=tmp_path / "ship")
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["backend"] == "batched" and meta["steps"] == 512
+    env = gym.make(scenario_id("Forest"))
+    obs, _ = env.reset(seed=0)
+    planner = load_policy("ppo", env, path)
+    action, _ = planner.predict(obs)
+    assert env.action_space.contains(action)
+    env.close()
 
 
 def test_curriculum_switches_the_weights(tmp_path):
