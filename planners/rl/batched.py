@@ -25,7 +25,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from planners.rl.config import ObsConfig, RewardConfig
-from planners.rl.wrappers import N_VEC, ActionDecoder, encoded_space
+from planners.rl.wrappers import N_VEC, TRAIN_SEED_LOW, ActionDecoder, encoded_space
 
 
 def quat_to_matrices(quat: np.ndarray) -> np.ndarray:
@@ -153,6 +153,11 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._dist = np.zeros(n)
         self._env_ret, self._shaped_ret = np.zeros(n), np.zeros(n)
         self._len = np.zeros(n, dtype=np.int64)
+
+    def seed(self, seed: int | None = None):
+        """Seeds world i with TRAIN_SEED_LOW + seed + i: training worlds come from seeds
+        disjoint from the evaluation seeds (below 2**20), as `MixedScenarioEnv`'s do."""
+        return self.venv.seed(None if seed is None else TRAIN_SEED_LOW + int(seed))
 
     def reset(self) -> np.ndarray:
         raw = self.venv.reset()

@@ -72,6 +72,10 @@ def test_learning_vec_env_reward_and_episode_stats():
     venv = make_batched_vec_env(MIX, 8, ObsConfig(), reward, {"Forest": {"density": 0.3}})
     venv.seed(0)
     obs = venv.reset()
+    # training worlds come from seeds >= 2**20, disjoint from the evaluation seeds
+    ref = DroneNavVectorEnv(8, ScenarioMix(tuple(MIX), params={"Forest": {"density": 0.3}}))
+    ref.reset(seed=2**20)
+    assert [s.obstacles for s in ref.specs] == [s.obstacles for s in venv.vec.specs]
     assert obs.shape == (8, venv.observation_space.shape[0]) and obs.dtype == np.float32
     shaped, env_ret, episodes = np.zeros(8), np.zeros(8), []
     act = np.tile(np.float32([1.0, 0.0, 0.0]), (8, 1))  # straight ahead in the heading frame
