@@ -77,12 +77,15 @@ class BatchedObservationEncoder:
     def lidar_images(self, ranges: np.ndarray, quat: np.ndarray) -> np.ndarray:
         """Min-range images (n, n_cells) in m, heading frame."""
         rot, rz = heading_rotations(quat)
-        m = np.transpose(rz, (0, 2, 1)) @ rot  # body -> heading
-        d = np.einsum("rk,njk->nrj", self.directions, m)
+        m = np.transpose(rz, (0, 2, 1)) @ rot  # body -> heading, (n, 3, 3)
+        x, y, z = (self.directions[None, :, k] for k in range(3))
+        # d = directions @ m.T world by world, as three (n, n_rays) sums (einsum is 10x slower)
+        d0, d1, d2 = (x * m[:, j, 0, None] + y * m[:, j, 1, None] + z * m[:, j, 2, None]
+                      for j in range(3))  # fmt: skip
         c = self.cfg
-        band = ((np.clip(d[..., 2], -1.0, 1.0) + 1.0) * 0.5 * c.n_elevation).astype(int)
+        band = ((np.clip(d2, -1.0, 1.0) + 1.0) * 0.5 * c.n_elevation).astype(int)
         band = np.minimum(band, c.n_elevation - 1)
-        az = np.arctan2(d[..., 1], d[..., 0])
+        az = np.arctan2(d1, d0)
         sector = ((az + np.pi) * (c.n_azimuth / (2 * np.pi))).astype(int) % c.n_azimuth
         n = len(quat)
         idx = band * c.n_azimuth + sector + (np.arange(n) * self.n_cells)[:, None]
@@ -197,8 +200,11 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._env_ret += env_reward
         self._shaped_ret += r
         self._len += 1
-        if len(done_idx):
-            enc_last = self.encoder(last, *self._bounds)
+        if len(done_idx):  # only the finished worlds' last observations
+            lo, hi = self._bounds
+            enc_last = np.zeros((self.num_envs, self.encoder.dim), dtype=np.float32)
+            sub = {k: v[done_idx] for k, v in last.items()}
+            enc_last[done_idx] = self.encoder(sub, lo[done_idx], hi[done_idx])
         for i, info in enumerate(infos):
             info["env_reward"] = float(env_reward[i])
         for i in done_idx:
