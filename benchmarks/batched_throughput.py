@@ -105,9 +105,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {r['lib']} | {r['algo']} | {r['n_envs']} | {r['wall_steps_per_s']:.0f} | "
               f"{r['cpu_steps_per_s']:.0f} | {r['grad_steps_per_env_step']:.4f} |")  # fmt: skip
     if args.json:
+        import sys
+
         from evaluation.machine import cpu_model, git_commit
 
-        meta = {"command": "python benchmarks/batched_throughput.py " + " ".join(argv or []),
+        used = sys.argv[1:] if argv is None else argv
+        meta = {"command": "python benchmarks/batched_throughput.py " + " ".join(used),
                 "cpu": cpu_model(), "commit": git_commit(), "load_avg": os.getloadavg(),
                 "rows": rows}  # fmt: skip
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
