@@ -13,6 +13,8 @@ with the closed-form steady state and with a brute-force least-squares fit.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -31,6 +33,16 @@ def cv_process_noise(dt: float, accel_std: float) -> np.ndarray:
     for i in range(3):
         q[np.ix_([i, i + 3], [i, i + 3])] = q1
     return q
+
+
+@functools.lru_cache(maxsize=32)
+def _model(dt: float, accel_std: float) -> tuple[np.ndarray, np.ndarray]:
+    """(F, Q) for dt (s), read-only and shared: every track of a scan predicts over the
+    same period, so they are built once instead of once per track."""
+    out = (cv_transition(dt), cv_process_noise(dt, accel_std))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 class ConstantVelocityKF:
@@ -64,9 +76,9 @@ class ConstantVelocityKF:
         """Propagate the state and covariance dt (s) ahead (dt >= 0)."""
         if not (np.isfinite(dt) and dt >= 0):
             raise ValueError(f"dt must be >= 0 s, got {dt!r}")
-        f = cv_transition(dt)
+        f, q = _model(float(dt), self.accel_std)
         self.x = f @ self.x
-        self.P = f @ self.P @ f.T + cv_process_noise(dt, self.accel_std)
+        self.P = f @ self.P @ f.T + q
 
     def innovation(self, z) -> tuple[np.ndarray, np.ndarray]:
         """(y = z - p (3,), S (3, 3) without the measurement noise) for gating."""

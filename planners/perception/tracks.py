@@ -52,7 +52,7 @@ PHASES = ("crop", "cluster", "associate", "update")
 class TrackerConfig:
     """Lidar tracks and the moving-obstacle constraint (a section of `SHMPCConfig`)."""
 
-    enabled: bool = knob(False, "-", "track obstacles and constrain plans by their predictions")
+    enabled: bool = knob(True, "-", "track obstacles and constrain plans by their predictions")
     source: str = knob("lidar", "-", "lidar (clusters, this tracker) or truth (env obstacles)")
     crop_radius: float = knob(6.0, "m", "cluster hits within this distance of the drone")
     floor_height: float = knob(0.1, "m", "drop hits below this height (the floor)")
@@ -195,16 +195,22 @@ class _TrackState:
         )
 
 
-def cluster_cloud(points: np.ndarray, eps: float, min_samples: int) -> list[np.ndarray]:
+def cluster_cloud(
+    points: np.ndarray, eps: float, min_samples: int, backend: str = "auto"
+) -> list[np.ndarray]:
     """DBSCAN clusters of an (n, 3) cloud (m): a list of (k, 3) arrays, noise dropped.
 
     With min_samples <= 2 every point with a neighbour within eps is a core point and
     there are no border points, so DBSCAN's clusters are exactly the connected components
-    of the eps-neighbour graph with more than one point: computed with scipy's KD-tree
-    and csgraph (about 2 ms for 400 points here, where scikit-learn's DBSCAN takes 8-10 ms,
-    mostly input validation and its thread pool); `tests/perception/test_tracks.py`
-    checks the partition equals scikit-learn's. Larger min_samples use scikit-learn.
+    of the eps-neighbour graph with more than one point, in the order of their lowest
+    point index: computed by the numba kernel of `planners.perception.cluster_kernels`
+    (backend "auto" where numba is installed, or "numba"), else with scipy's KD-tree and
+    csgraph ("scipy"; about 0.5 ms for 400 points here, where scikit-learn's DBSCAN takes
+    8-10 ms, mostly input validation and its thread pool). `tests/perception/test_tracks.py`
+    checks the partitions equal scikit-learn's. Larger min_samples use scikit-learn.
     """
+    if backend not in ("auto", "numba", "scipy"):
+        raise ValueError(f"backend must be 'auto', 'numba' or 'scipy', got {backend!r}")
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     n = p.shape[0]
     if n < max(min_samples, 2):
@@ -214,17 +220,28 @@ def cluster_cloud(points: np.ndarray, eps: float, min_samples: int) -> list[np.n
 
         labels = DBSCAN(eps=eps, min_samples=min_samples, algorithm="kd_tree").fit_predict(p)
         return [p[labels == k] for k in range(int(labels.max()) + 1)]
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
+    from planners.perception import cluster_kernels
 
-    pairs = cKDTree(p).query_pairs(eps, output_type="ndarray")
-    if pairs.shape[0] == 0:
-        return []
-    graph = coo_matrix((np.ones(pairs.shape[0]), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
+    if backend == "numba" or (backend == "auto" and cluster_kernels.KERNEL.available()):
+        labels = cluster_kernels.components(p, eps)
+    else:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(p).query_pairs(eps, output_type="ndarray")
+        if pairs.shape[0] == 0:
+            return []
+        graph = coo_matrix((np.ones(pairs.shape[0]), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        _, labels = connected_components(graph, directed=False)
     sizes = np.bincount(labels)
-    return [p[labels == k] for k in np.flatnonzero(sizes >= 2)]
+    keep = np.flatnonzero(sizes >= 2)
+    if keep.size == 0:
+        return []
+    # one stable sort instead of a mask per cluster: each cluster keeps index order
+    order = np.argsort(labels, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    return [p[order[starts[k] : starts[k + 1]]] for k in keep]
 
 
 class TrackerPart:

@@ -56,6 +56,24 @@ def test_clusters_are_scikit_learns_dbscan(min_samples):
         assert sorted(map(key, ours)) == sorted(map(key, theirs))
 
 
+def test_compiled_components_give_scipys_clusters_in_the_same_order():
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        blobs = [
+            rng.normal(c, 0.25, (int(rng.integers(1, 40)), 3)) for c in rng.uniform(-5, 5, (8, 3))
+        ]
+        pts = np.concatenate(blobs + [rng.uniform(-6, 6, (30, 3))])
+        pts = pts[rng.permutation(len(pts))]
+        fast = cluster_cloud(pts, 0.5, 2, backend="numba")
+        slow = cluster_cloud(pts, 0.5, 2, backend="scipy")
+        assert len(fast) == len(slow) > 0
+        for a, b in zip(fast, slow, strict=True):
+            np.testing.assert_array_equal(a, b)  # same points, same order: bit-identical
+    assert cluster_cloud(rng.uniform(-6, 6, (3, 3)) * 100, 0.5, 2, backend="numba") == []
+    with pytest.raises(ValueError, match="backend"):
+        cluster_cloud(pts, 0.5, 2, backend="sklearn")
+
+
 def _blob(centre, n=40, size=0.3, seed=0):
     g = np.random.default_rng(seed)
     return np.asarray(centre, dtype=float) + g.uniform(-size, size, (n, 3))

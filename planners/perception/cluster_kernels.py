@@ -1,0 +1,75 @@
+"""The eps-neighbour graph's connected components of a point cloud, compiled with numba.
+
+`components(points, eps)` labels each point of an (n, 3) cloud (m) with its component of
+the graph joining every pair closer than `eps` (m, distance <= eps): labels 0, 1, ... in
+the order of each component's lowest point index, the numbering scipy's
+`connected_components` gives, so the tracker's clusters (`cluster_cloud`) come out the same
+on both paths. A sweep along x (points sorted by x; a pair is tested only while the x
+distance is within eps) finds the pairs and a union-find joins them: for the few hundred
+points of a scan that is tens of microseconds, where the KD-tree, its pair list and the
+sparse graph cost about half a millisecond of Python and allocation.
+
+The kernel is built lazily (`KERNEL.available()`); without numba the caller keeps scipy.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sh_gym.lazy_kernel import LazyKernel
+
+
+def _build():
+    import numba
+
+    @numba.njit(cache=True)
+    def _root(parent, i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]  # path halving
+            i = parent[i]
+        return i
+
+    @numba.njit(cache=True)
+    def components(points, eps):
+        n = points.shape[0]
+        parent = np.arange(n)
+        order = np.argsort(points[:, 0], kind="mergesort")
+        eps2 = eps * eps
+        for a in range(n):
+            i = order[a]
+            xi, yi, zi = points[i, 0], points[i, 1], points[i, 2]
+            for b in range(a + 1, n):
+                j = order[b]
+                dx = points[j, 0] - xi
+                if dx > eps:
+                    break
+                dy = points[j, 1] - yi
+                dz = points[j, 2] - zi
+                if dx * dx + dy * dy + dz * dz <= eps2:
+                    ri, rj = _root(parent, i), _root(parent, j)
+                    if ri != rj:
+                        parent[max(ri, rj)] = min(ri, rj)
+        # number the components by their lowest index (scipy's order)
+        labels = np.empty(n, dtype=np.int64)
+        label_of_root = np.full(n, -1, dtype=np.int64)
+        count = 0
+        for i in range(n):
+            r = _root(parent, i)
+            if label_of_root[r] < 0:
+                label_of_root[r] = count
+                count += 1
+            labels[i] = label_of_root[r]
+        return labels
+
+    points = np.zeros((2, 3))
+    components(points, 0.5)  # compile now, not inside the first timed step
+    return components
+
+
+KERNEL = LazyKernel(_build, "the compiled eps-graph components")
+
+
+def components(points: np.ndarray, eps: float) -> np.ndarray:
+    """Component label (n,) int64 of each point of an (n, 3) float cloud (m) in the graph
+    of pairs at distance <= eps (m); labels numbered by each component's lowest index."""
+    return KERNEL(np.ascontiguousarray(points, dtype=np.float64), float(eps))
