@@ -243,6 +243,12 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         rec.info["escape_free"] = free
         return speed * direction
 
+    def _static_world(self) -> bool:
+        """False while a moving track is held: the previous plan's region and predictions
+        are stale, so a fallback plan must pass this step's constraints."""
+        ctx = self.last_percept
+        return ctx is None or not self._moving_tracks(ctx)
+
     def _fallback(self, mem, x0, p, t_now, rec):
         """The shared fallback (plan tail, else stop); with moving tracks near, a stop is
         not safe, so it becomes an escape along the direction whose predicted clearance

@@ -1,19 +1,21 @@
 #!/bin/bash
 # final sweep of issue 17, in priority order; each stage its own bench output dir
-# SNAP: a checkout of the commit to sweep (default: here); OUT: where the runs go; PYTHON: the interpreter.
+# SNAP: a checkout of the commit to sweep (default: here); OUT: where the runs go; PYTHON: the interpreter;
+# PLANNER: the planner swept (default sh-mpc, which tracks since issue 17; sh-mpc-tracking before).
 # Combine with benchmarks/tracks_summary.py OUT/* --out docs/bench/tracks.
 cd "${SNAP:-.}"
 run() { # label planner scenarios seeds
   PYTHONPATH="${SNAP:-.}" nice -n 10 "${PYTHON:-python}" -c "import sys; from evaluation.cli import main; sys.argv=['sh-gym','bench','--planners','$2','--scenarios','$3','--seeds','$4','--workers','1','--no-progress','--no-plots','--out','${OUT:-results/tracks_final}/$1']; sys.exit(main())" > ${OUT:-results/tracks_final}/$1.log 2>&1
 }
+P="${PLANNER:-sh-mpc}"
 mkdir -p ${OUT:-results/tracks_final}
-run a_dyn sh-mpc-tracking Dynamic 0-49
-run b_static sh-mpc-tracking NarrowGap,Window,Forest,Clutter 0-9
-run c_moving sh-mpc-tracking Crowd,Dynamic:speed=1.2 0-9
-run d_dyn sh-mpc-tracking Dynamic 50-149
-run e_static sh-mpc-tracking NarrowGap,Forest,Clutter 10-29
-run f_moving sh-mpc-tracking Crowd,Dynamic:speed=1.2 10-19
-run g_dyn sh-mpc-tracking Dynamic 150-299
-run h_static sh-mpc-tracking NarrowGap,Forest,Clutter 30-49
-run i_corr sh-mpc-tracking Corridor 0-9
+run a_dyn $P Dynamic 0-49
+run b_static $P NarrowGap,Window,Forest,Clutter 0-9
+run c_moving $P Crowd,Dynamic:speed=1.2 0-9
+run d_dyn $P Dynamic 50-149
+run e_static $P NarrowGap,Forest,Clutter 10-29
+run f_moving $P Crowd,Dynamic:speed=1.2 10-19
+run g_dyn $P Dynamic 150-299
+run h_static $P NarrowGap,Forest,Clutter 30-49
+run i_corr $P Corridor 0-9
 run j_truth sh-mpc-tracking-truth Dynamic 0-49

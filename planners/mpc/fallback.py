@@ -10,7 +10,8 @@ exact model (horizon samples, then the braking segment), and `choose` re-checks 
 
 1. against the newest region (this step's constraints), when there is one;
 2. else against the region it was accepted in (`Plan.params`): with static
-   obstacles that region is still free;
+   obstacles that region is still free (skipped when `static_world` is False: where
+   obstacles are seen moving, an older region and older predictions of them are stale);
 3. else braking now (input 0 from the current state), checked the same two ways;
 4. else braking now, unchecked (`checked` = "none" in the record).
 
@@ -144,9 +145,17 @@ class FallbackChoice:
 
 
 def choose(
-    plan: Plan | None, problem, x0: np.ndarray, t_now: float, new_params, tol: float
+    plan: Plan | None,
+    problem,
+    x0: np.ndarray,
+    t_now: float,
+    new_params,
+    tol: float,
+    static_world: bool = True,
 ) -> FallbackChoice:
-    """The fallback command at t_now from state x0 (see the module docstring)."""
+    """The fallback command at t_now from state x0 (see the module docstring).
+
+    static_world=False checks candidates against the newest region only (step 2 off)."""
     x0 = np.asarray(x0, dtype=float).reshape(STATE_DIM)
     candidates = []
     if plan is not None:
@@ -156,7 +165,10 @@ def choose(
     candidates.append((stop, Fallback.STOP))
     for cand, kind in candidates:
         pos = continuation(cand, problem, x0, t_now)
-        for name, params in (("newest", new_params), ("planning", cand.params)):
+        checks = [("newest", new_params)]
+        if static_world:
+            checks.append(("planning", cand.params))
+        for name, params in checks:
             v = violation(problem, pos, params)
             if v <= tol:
                 command = cand.input_at(t_now)

@@ -67,6 +67,9 @@ class TrackerConfig:
     min_speed: float = knob(0.15, "m/s", "slowest speed classified as moving")
     viewpoint_factor: float = knob(0.0, "", "x the apparent speed from the turning view")
     confirm_scans: int = knob(3, "", "passes in a row to become moving")
+    urgent_range: float = knob(
+        2.5, "m", "a pass within this range, closing faster than min_speed, is moving at once"
+    )
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
     max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
     view_offset: float = knob(
@@ -94,6 +97,7 @@ class TrackerConfig:
             "margin",
             "view_offset",
             "view_offset_max",
+            "urgent_range",
         )
         for name in nonneg:
             v = getattr(self, name)
@@ -378,14 +382,24 @@ class TrackerPart:
         viewpoint term alone would fail it)."""
         cfg = self.config
         if not tr.moving:
-            tr.streak = tr.streak + 1 if self._passes(tr, pts, p0, v0) else 0
-            if tr.streak >= cfg.confirm_scans:
+            passed = self._passes(tr, pts, p0, v0)
+            tr.streak = tr.streak + 1 if passed else 0
+            if tr.streak >= cfg.confirm_scans or (passed and self._closing(tr, p0)):
                 tr.moving, tr.streak = True, 0
             return
         slow = float(np.linalg.norm(tr.kf.velocity[0:2])) < cfg.min_speed
         tr.streak = tr.streak + 1 if slow else 0
         if tr.streak >= cfg.release_scans:
             tr.moving, tr.streak = False, 0
+
+    def _closing(self, tr: _TrackState, p0: np.ndarray) -> bool:
+        """Within `urgent_range` (horizontally) and moving towards the drone faster than
+        `min_speed` (m/s)."""
+        rel = p0[0:2] - tr.kf.position[0:2]
+        dist = float(np.hypot(rel[0], rel[1]))
+        if dist > self.config.urgent_range or dist < 1e-9:
+            return False
+        return float(tr.kf.velocity[0:2] @ rel) / dist > self.config.min_speed
 
     def _passes(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> bool:
         cfg = self.config

@@ -71,9 +71,14 @@ def hover_as_a_wall_closes_in(planner, wall_speed: float, steps: int = 60, x_wal
 
 def test_static_planner_is_caught_by_a_closing_wall_the_speed_margin_is_not():
     wall_speed = 0.6
-    static = hover_as_a_wall_closes_in(SHMPCPlanner(interface()), wall_speed)
+    # both without tracks (the default's): the static world against the speed margin alone
+    no_tracks = {"tracks.enabled": False}
+    static = hover_as_a_wall_closes_in(
+        SHMPCPlanner(interface(), build_config(SHMPCConfig, no_tracks)), wall_speed
+    )
     aware = hover_as_a_wall_closes_in(
-        SHMPCPlanner(interface(), build_config(SHMPCConfig, {"moving.speed": 0.8})), wall_speed
+        SHMPCPlanner(interface(), build_config(SHMPCConfig, {**no_tracks, "moving.speed": 0.8})),
+        wall_speed,
     )
     assert static.min() < BODY  # waits for the wall, then escapes at 0.3 m/s: too slow
     assert aware.min() > BODY + 0.05  # backs away in time, and keeps clear
@@ -85,5 +90,6 @@ def test_registered_moving_variant():
     env = SimpleNamespace(unwrapped=SimpleNamespace(planner_interface=interface))
     moving = planners.make("sh-mpc-moving", env)
     assert moving.config.moving.speed == 0.8 and moving.sh_constraint.growth == 0.8
+    assert moving.track_part is None  # an ablation: the margins without the tracks
     assert planners.make("sh-mpc-moving", env, **{"moving.speed": 0.5}).config.moving.speed == 0.5
     assert planners.make("sh-mpc", env).config.moving.speed == 0.0
