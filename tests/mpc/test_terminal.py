@@ -112,6 +112,20 @@ def test_fallback_flies_the_plan_while_it_fits_then_brakes_checked():
     assert choice.fallback == Fallback.STOP.value and choice.checked == "newest"
 
 
+def test_with_moving_obstacles_only_the_newest_region_certifies_a_fallback():
+    problem, _ = _problem(TerminalCondition.BRAKE)
+    x0 = np.array([0.0, 0, 0, 1.0, 0, 0])
+    U, p = _solve(problem, x0, np.array([20.0, 0, 0]))
+    plan = Plan(U, problem.config.dt, 0.0, p)
+    small = problem.parameters(x0, np.zeros(3), [np.array([0.0, 0.0, 0.0, 1.0])])
+    static = choose(plan, problem, x0, 0.0, small, tol=1e-6)
+    assert static.fallback == Fallback.PLAN_TAIL.value and static.checked == "planning"
+    # something moves: the plan's own (older) region no longer vouches for its tail, and
+    # braking now, which fits the newest region, is chosen instead
+    moving = choose(plan, problem, x0, 0.0, small, tol=1e-6, static_world=False)
+    assert moving.fallback == Fallback.STOP.value and moving.checked == "newest"
+
+
 def test_region_margin_of_a_sphere_region():
     from planners.mpc.monitor import region_margin
     from planners.mpc.sh_constraint import SHConstraint

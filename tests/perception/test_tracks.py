@@ -108,6 +108,25 @@ def test_tracker_finds_the_moving_blob_and_keeps_the_static_one_static():
     assert part(_percept(_blob([2.0, -2.0, 1.5]), drone, np.zeros(3), 0.0)).tracks[0].age == 1
 
 
+def _scans_until_moving(part, start, v, drone=(0.0, 0.0, 1.5)):
+    drone = np.asarray(drone, dtype=float)
+    for k in range(40):
+        blob = _blob(np.asarray(start, dtype=float) + np.asarray(v, dtype=float) * 0.1 * k, seed=k)
+        if part(_percept(blob, drone, np.zeros(3), 0.1 * k)).moving():
+            return k
+    return None
+
+
+def test_a_near_obstacle_closing_in_is_moving_sooner_than_a_receding_one():
+    # the same speed, 2 m from the drone: closing (urgent) against receding (3 passes)
+    closing = _scans_until_moving(TrackerPart(), [2.0, 0.0, 1.5], [-1.0, 0.0, 0.0])
+    receding = _scans_until_moving(TrackerPart(), [1.6, 0.0, 1.5], [1.0, 0.0, 0.0])
+    assert closing is not None and receding is not None
+    assert receding - closing == 2  # confirm_scans - 1 scans earlier
+    off = TrackerPart(TrackerConfig(urgent_range=0.0))
+    assert _scans_until_moving(off, [2.0, 0.0, 1.5], [-1.0, 0.0, 0.0]) == closing + 2
+
+
 def test_bad_tracker_settings_name_the_field():
     with pytest.raises(ValueError, match="tracks.source"):
         build_config(SHMPCConfig, {"tracks.source": "radar"})
