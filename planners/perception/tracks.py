@@ -71,7 +71,7 @@ class TrackerConfig:
         2.5, "m", "a pass within this range, closing faster than min_speed, is moving at once"
     )
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
-    max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
+    max_extent: float = knob(2.5, "m", "wider clusters are structure (never moving)")
     view_offset: float = knob(
         0.4, "", "x the seen width across the line of sight: centre behind the seen surface"
     )
