@@ -52,7 +52,7 @@ PHASES = ("crop", "cluster", "associate", "update")
 class TrackerConfig:
     """Lidar tracks and the moving-obstacle constraint (a section of `SHMPCConfig`)."""
 
-    enabled: bool = knob(False, "-", "track obstacles and constrain plans by their predictions")
+    enabled: bool = knob(True, "-", "track obstacles and constrain plans by their predictions")
     source: str = knob("lidar", "-", "lidar (clusters, this tracker) or truth (env obstacles)")
     crop_radius: float = knob(6.0, "m", "cluster hits within this distance of the drone")
     floor_height: float = knob(0.1, "m", "drop hits below this height (the floor)")
@@ -67,8 +67,11 @@ class TrackerConfig:
     min_speed: float = knob(0.15, "m/s", "slowest speed classified as moving")
     viewpoint_factor: float = knob(0.0, "", "x the apparent speed from the turning view")
     confirm_scans: int = knob(3, "", "passes in a row to become moving")
+    urgent_range: float = knob(
+        2.5, "m", "a pass within this range, closing faster than min_speed, is moving at once"
+    )
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
-    max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
+    max_extent: float = knob(2.5, "m", "wider clusters are structure (never moving)")
     view_offset: float = knob(
         0.4, "", "x the seen width across the line of sight: centre behind the seen surface"
     )
@@ -94,6 +97,7 @@ class TrackerConfig:
             "margin",
             "view_offset",
             "view_offset_max",
+            "urgent_range",
         )
         for name in nonneg:
             v = getattr(self, name)
@@ -195,16 +199,22 @@ class _TrackState:
         )
 
 
-def cluster_cloud(points: np.ndarray, eps: float, min_samples: int) -> list[np.ndarray]:
+def cluster_cloud(
+    points: np.ndarray, eps: float, min_samples: int, backend: str = "auto"
+) -> list[np.ndarray]:
     """DBSCAN clusters of an (n, 3) cloud (m): a list of (k, 3) arrays, noise dropped.
 
     With min_samples <= 2 every point with a neighbour within eps is a core point and
     there are no border points, so DBSCAN's clusters are exactly the connected components
-    of the eps-neighbour graph with more than one point: computed with scipy's KD-tree
-    and csgraph (about 2 ms for 400 points here, where scikit-learn's DBSCAN takes 8-10 ms,
-    mostly input validation and its thread pool); `tests/perception/test_tracks.py`
-    checks the partition equals scikit-learn's. Larger min_samples use scikit-learn.
+    of the eps-neighbour graph with more than one point, in the order of their lowest
+    point index: computed by the numba kernel of `planners.perception.cluster_kernels`
+    (backend "auto" where numba is installed, or "numba"), else with scipy's KD-tree and
+    csgraph ("scipy"; about 0.5 ms for 400 points here, where scikit-learn's DBSCAN takes
+    8-10 ms, mostly input validation and its thread pool). `tests/perception/test_tracks.py`
+    checks the partitions equal scikit-learn's. Larger min_samples use scikit-learn.
     """
+    if backend not in ("auto", "numba", "scipy"):
+        raise ValueError(f"backend must be 'auto', 'numba' or 'scipy', got {backend!r}")
     p = np.asarray(points, dtype=float).reshape(-1, 3)
     n = p.shape[0]
     if n < max(min_samples, 2):
@@ -214,17 +224,28 @@ def cluster_cloud(points: np.ndarray, eps: float, min_samples: int) -> list[np.n
 
         labels = DBSCAN(eps=eps, min_samples=min_samples, algorithm="kd_tree").fit_predict(p)
         return [p[labels == k] for k in range(int(labels.max()) + 1)]
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-    from scipy.spatial import cKDTree
+    from planners.perception import cluster_kernels
 
-    pairs = cKDTree(p).query_pairs(eps, output_type="ndarray")
-    if pairs.shape[0] == 0:
-        return []
-    graph = coo_matrix((np.ones(pairs.shape[0]), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    _, labels = connected_components(graph, directed=False)
+    if backend == "numba" or (backend == "auto" and cluster_kernels.KERNEL.available()):
+        labels = cluster_kernels.components(p, eps)
+    else:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        pairs = cKDTree(p).query_pairs(eps, output_type="ndarray")
+        if pairs.shape[0] == 0:
+            return []
+        graph = coo_matrix((np.ones(pairs.shape[0]), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+        _, labels = connected_components(graph, directed=False)
     sizes = np.bincount(labels)
-    return [p[labels == k] for k in np.flatnonzero(sizes >= 2)]
+    keep = np.flatnonzero(sizes >= 2)
+    if keep.size == 0:
+        return []
+    # one stable sort instead of a mask per cluster: each cluster keeps index order
+    order = np.argsort(labels, kind="stable")
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    return [p[order[starts[k] : starts[k + 1]]] for k in keep]
 
 
 class TrackerPart:
@@ -361,14 +382,24 @@ class TrackerPart:
         viewpoint term alone would fail it)."""
         cfg = self.config
         if not tr.moving:
-            tr.streak = tr.streak + 1 if self._passes(tr, pts, p0, v0) else 0
-            if tr.streak >= cfg.confirm_scans:
+            passed = self._passes(tr, pts, p0, v0)
+            tr.streak = tr.streak + 1 if passed else 0
+            if tr.streak >= cfg.confirm_scans or (passed and self._closing(tr, p0)):
                 tr.moving, tr.streak = True, 0
             return
         slow = float(np.linalg.norm(tr.kf.velocity[0:2])) < cfg.min_speed
         tr.streak = tr.streak + 1 if slow else 0
         if tr.streak >= cfg.release_scans:
             tr.moving, tr.streak = False, 0
+
+    def _closing(self, tr: _TrackState, p0: np.ndarray) -> bool:
+        """Within `urgent_range` (horizontally) and moving towards the drone faster than
+        `min_speed` (m/s)."""
+        rel = p0[0:2] - tr.kf.position[0:2]
+        dist = float(np.hypot(rel[0], rel[1]))
+        if dist > self.config.urgent_range or dist < 1e-9:
+            return False
+        return float(tr.kf.velocity[0:2] @ rel) / dist > self.config.min_speed
 
     def _passes(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> bool:
         cfg = self.config

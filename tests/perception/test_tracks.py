@@ -56,6 +56,24 @@ def test_clusters_are_scikit_learns_dbscan(min_samples):
         assert sorted(map(key, ours)) == sorted(map(key, theirs))
 
 
+def test_compiled_components_give_scipys_clusters_in_the_same_order():
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        blobs = [
+            rng.normal(c, 0.25, (int(rng.integers(1, 40)), 3)) for c in rng.uniform(-5, 5, (8, 3))
+        ]
+        pts = np.concatenate(blobs + [rng.uniform(-6, 6, (30, 3))])
+        pts = pts[rng.permutation(len(pts))]
+        fast = cluster_cloud(pts, 0.5, 2, backend="numba")
+        slow = cluster_cloud(pts, 0.5, 2, backend="scipy")
+        assert len(fast) == len(slow) > 0
+        for a, b in zip(fast, slow, strict=True):
+            np.testing.assert_array_equal(a, b)  # same points, same order: bit-identical
+    assert cluster_cloud(rng.uniform(-6, 6, (3, 3)) * 100, 0.5, 2, backend="numba") == []
+    with pytest.raises(ValueError, match="backend"):
+        cluster_cloud(pts, 0.5, 2, backend="sklearn")
+
+
 def _blob(centre, n=40, size=0.3, seed=0):
     g = np.random.default_rng(seed)
     return np.asarray(centre, dtype=float) + g.uniform(-size, size, (n, 3))
@@ -88,6 +106,25 @@ def test_tracker_finds_the_moving_blob_and_keeps_the_static_one_static():
     assert mov[0].age == 30
     part.reset()
     assert part(_percept(_blob([2.0, -2.0, 1.5]), drone, np.zeros(3), 0.0)).tracks[0].age == 1
+
+
+def _scans_until_moving(part, start, v, drone=(0.0, 0.0, 1.5)):
+    drone = np.asarray(drone, dtype=float)
+    for k in range(40):
+        blob = _blob(np.asarray(start, dtype=float) + np.asarray(v, dtype=float) * 0.1 * k, seed=k)
+        if part(_percept(blob, drone, np.zeros(3), 0.1 * k)).moving():
+            return k
+    return None
+
+
+def test_a_near_obstacle_closing_in_is_moving_sooner_than_a_receding_one():
+    # the same speed, 2 m from the drone: closing (urgent) against receding (3 passes)
+    closing = _scans_until_moving(TrackerPart(), [2.0, 0.0, 1.5], [-1.0, 0.0, 0.0])
+    receding = _scans_until_moving(TrackerPart(), [1.6, 0.0, 1.5], [1.0, 0.0, 0.0])
+    assert closing is not None and receding is not None
+    assert receding - closing == 2  # confirm_scans - 1 scans earlier
+    off = TrackerPart(TrackerConfig(urgent_range=0.0))
+    assert _scans_until_moving(off, [2.0, 0.0, 1.5], [-1.0, 0.0, 0.0]) == closing + 2
 
 
 def test_bad_tracker_settings_name_the_field():
