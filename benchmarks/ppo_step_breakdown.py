@@ -37,23 +37,26 @@ def main() -> None:
                     **cfg.sb3_kwargs())  # fmt: skip
         spent = {"collect": 0.0, "train": 0.0}
 
-        def timed(name, fn):
-            def wrapper(*a, **k):
-                t0 = time.process_time()
-                out = fn(*a, **k)
-                spent[name] += time.process_time() - t0
-                return out
-
-            return wrapper
-
-        model.collect_rollouts = timed("collect", model.collect_rollouts)
-        model.train = timed("train", model.train)
+        model.collect_rollouts = _timed(spent, "collect", model.collect_rollouts)
+        model.train = _timed(spent, "train", model.train)
         model.learn(8192)
         spent.update(collect=0.0, train=0.0)
         model.learn(3 * 8192, reset_num_timesteps=False)
         per_step = {k: round(v / (3 * 8192) * 1e6, 1) for k, v in spent.items()}
         print(f"epochs {epochs}, net {arch}: {per_step} µs CPU per env step", flush=True)
         env.close()
+
+
+def _timed(spent: dict[str, float], name: str, fn):
+    """`fn`, adding its CPU time (s) to spent[name]."""
+
+    def wrapper(*args, **kwargs):
+        t0 = time.process_time()
+        out = fn(*args, **kwargs)
+        spent[name] += time.process_time() - t0
+        return out
+
+    return wrapper
 
 
 if __name__ == "__main__":
