@@ -1,0 +1,70 @@
+"""Rank a batched run's checkpoints on more held-out seeds than its training-time evaluation,
+on the batched backend, to choose the one to evaluate on PyBullet (and perhaps ship).
+
+    nice -n 10 python benchmarks/select_checkpoint.py --run runs/ppo_mix --seeds 50 \
+        [--every 2] [--json docs/bench/batched_training/selection.json]
+
+Seeds 100000 + i (i < --seeds) of every scenario of the run: the model-selection seeds
+(`wrappers.EVAL_SEED_BASE`), never the test seeds 0-49 of the reported evaluation, nor the
+training seeds (2**20 and up). Score: success rate minus collision rate over all scenarios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def main(argv: list[str] | None = None) -> int:
+    import torch
+    from stable_baselines3 import PPO, SAC
+
+    from planners.rl.batched import evaluate_batched
+    from planners.rl.config import config_from_dict
+    from planners.rl.wrappers import EVAL_SEED_BASE, eval_pairs
+
+    p = argparse.ArgumentParser()
+    p.add_argument("--run", type=Path, required=True)
+    p.add_argument("--seeds", type=int, default=50)
+    p.add_argument("--every", type=int, default=1, help="every k-th checkpoint (and the last)")
+    p.add_argument("--json", type=Path, default=None)
+    args = p.parse_args(argv)
+    torch.set_num_threads(1)
+    state = json.loads((args.run / "run.json").read_text())
+    cfg = config_from_dict(state["algo"], state["config"])
+    cls = {"ppo": PPO, "sac": SAC}[state["algo"]]
+    ckpts = sorted((args.run / "checkpoints").glob("model_*.zip"),
+                   key=lambda q: int(q.stem.split("_")[1]))  # fmt: skip
+    chosen = ckpts[:: args.every] + ([ckpts[-1]] if (len(ckpts) - 1) % args.every else [])
+    pairs = eval_pairs(state["scenarios"], range(EVAL_SEED_BASE, EVAL_SEED_BASE + args.seeds))
+    rows = []
+    for path in chosen:
+        model = cls.load(path, device="cpu")
+        eps = evaluate_batched(model, pairs, cfg.obs, state.get("env_kwargs"))
+        row = {"checkpoint": path.name, "steps": int(path.stem.split("_")[1])}
+        for name in state["scenarios"]:
+            sel = [e for e in eps if e["scenario"] == name]
+            row[f"{name}_success"] = float(np.mean([e["is_success"] for e in sel]))
+            row[f"{name}_collision"] = float(np.mean([e["collision"] for e in sel]))
+        row["success"] = float(np.mean([e["is_success"] for e in eps]))
+        row["collision"] = float(np.mean([e["collision"] for e in eps]))
+        row["score"] = row["success"] - row["collision"]
+        rows.append(row)
+        cells = " ".join(f"{n[:6]} {row[f'{n}_success']:.2f}/{row[f'{n}_collision']:.2f}"
+                         for n in state["scenarios"])  # fmt: skip
+        print(f"{row['steps']:>9d} score {row['score']:.3f}  {cells}", flush=True)
+    best = max(rows, key=lambda r: (r["score"], r["steps"]))
+    print("best:", best["checkpoint"])
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        seeds = f"{EVAL_SEED_BASE}-{EVAL_SEED_BASE + args.seeds - 1}"
+        meta = {"run": str(args.run), "seeds": seeds, "best": best["checkpoint"], "rows": rows}
+        args.json.write_text(json.dumps(meta, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
