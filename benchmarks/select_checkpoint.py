@@ -30,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--run", type=Path, required=True)
     p.add_argument("--seeds", type=int, default=50)
     p.add_argument("--every", type=int, default=1, help="every k-th checkpoint (and the last)")
+    p.add_argument("--min-steps", type=int, default=0, help="only checkpoints from here on")
     p.add_argument("--json", type=Path, default=None)
     args = p.parse_args(argv)
     torch.set_num_threads(1)
@@ -38,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     cls = {"ppo": PPO, "sac": SAC}[state["algo"]]
     ckpts = sorted((args.run / "checkpoints").glob("model_*.zip"),
                    key=lambda q: int(q.stem.split("_")[1]))  # fmt: skip
+    ckpts = [q for q in ckpts if int(q.stem.split("_")[1]) >= args.min_steps]
     chosen = ckpts[:: args.every] + ([ckpts[-1]] if (len(ckpts) - 1) % args.every else [])
     pairs = eval_pairs(state["scenarios"], range(EVAL_SEED_BASE, EVAL_SEED_BASE + args.seeds))
     rows = []
