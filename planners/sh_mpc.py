@@ -243,20 +243,26 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         rec.info["escape_free"] = free
         return speed * direction
 
-    def _static_world(self) -> bool:
-        """False while a moving track is held: the previous plan's region and predictions
-        are stale, so a fallback plan must pass this step's constraints."""
+    def _fresh_factories(self) -> tuple[str, ...]:
+        """The track constraint while a moving track is held: a fallback plan's clearance
+        from moving tracks is checked against this step's predictions (the static SH
+        region it was planned in still vouches for the static part)."""
         ctx = self.last_percept
-        return ctx is None or not self._moving_tracks(ctx)
+        if self.track_constraint is None or ctx is None or not self._moving_tracks(ctx):
+            return ()
+        return (self.track_constraint.name,)
 
     def _fallback(self, mem, x0, p, t_now, rec):
-        """The shared fallback (plan tail, else stop); with moving tracks near, a stop is
-        not safe, so it becomes an escape along the direction whose predicted clearance
-        from them stays best (with free static space and room in the bounds)."""
+        """The shared fallback (plan tail, else stop); with moving tracks near and braking
+        now not checked safe against this step's constraints (their predictions included),
+        a stop is not safe, so it becomes an escape along the direction whose predicted
+        clearance from them stays best (with free static space and room in the bounds)."""
         u = super()._fallback(mem, x0, p, t_now, rec)
         ctx = self.last_percept
         if rec.fallback != Fallback.STOP.value or ctx is None or not self.config.escape.enabled:
             return u
+        if rec.info.get("fallback_checked") != "none":
+            return u  # braking now is checked against this step's predictions: keep it
         tracks = self._moving_tracks(ctx)
         region = ctx.parts[self.sh_part.name]
         if not tracks or region.scan is None or region.scan.directions.shape[0] == 0:
@@ -270,7 +276,11 @@ class SHMPCPlanner(RecedingHorizonPlanner):
             room = box_exit_distance(x0[:3], dirs, lo, hi) - speed * float(
                 self.interface.closed_loop.tau
             )
-        direction = best_direction(scores, dirs, region.scan.free, room, min_free=0.3)
+        # room to fly one decision period at this speed and then brake (the closed loop's
+        # first-order lag runs on about speed x tau) inside the eroded free distance
+        tau = float(self.interface.closed_loop.tau)
+        stop = max(0.3, speed * (tau + float(self.interface.decision_dt)))
+        direction = best_direction(scores, dirs, region.scan.free, room, min_free=stop)
         if direction is None:
             return u
         rec.fallback, rec.plan = Fallback.ESCAPE.value, None

@@ -10,8 +10,10 @@ exact model (horizon samples, then the braking segment), and `choose` re-checks 
 
 1. against the newest region (this step's constraints), when there is one;
 2. else against the region it was accepted in (`Plan.params`): with static
-   obstacles that region is still free (skipped when `static_world` is False: where
-   obstacles are seen moving, an older region and older predictions of them are stale);
+   obstacles that region is still free. The constraint blocks named in `fresh` (those of
+   moving obstacles: where they are predicted to be is not a static fact) are taken
+   from this step's parameters instead, so only the static part of the older region
+   vouches for the plan;
 3. else braking now (input 0 from the current state), checked the same two ways;
 4. else braking now, unchecked (`checked` = "none" in the record).
 
@@ -144,6 +146,20 @@ class FallbackChoice:
     positions: np.ndarray | None
 
 
+def _refreshed(problem, old, new, fresh: tuple[str, ...]):
+    """`old` with the parameter blocks of the factories named in `fresh` from `new`
+    (None when a block is needed and either vector is missing)."""
+    if not fresh or old is None:
+        return old
+    if new is None:
+        return None
+    out = np.array(old, dtype=float, copy=True)
+    for f, sl in zip(problem.factories, problem.factory_slices, strict=True):
+        if f.name in fresh:
+            out[sl] = np.asarray(new, dtype=float)[sl]
+    return out
+
+
 def choose(
     plan: Plan | None,
     problem,
@@ -151,11 +167,12 @@ def choose(
     t_now: float,
     new_params,
     tol: float,
-    static_world: bool = True,
+    fresh: tuple[str, ...] = (),
 ) -> FallbackChoice:
     """The fallback command at t_now from state x0 (see the module docstring).
 
-    static_world=False checks candidates against the newest region only (step 2 off)."""
+    fresh: names of constraint factories whose parameter blocks must be this step's
+    (`new_params`) in check 2; without `new_params` check 2 is then skipped."""
     x0 = np.asarray(x0, dtype=float).reshape(STATE_DIM)
     candidates = []
     if plan is not None:
@@ -165,9 +182,10 @@ def choose(
     candidates.append((stop, Fallback.STOP))
     for cand, kind in candidates:
         pos = continuation(cand, problem, x0, t_now)
-        checks = [("newest", new_params)]
-        if static_world:
-            checks.append(("planning", cand.params))
+        checks = [
+            ("newest", new_params),
+            ("planning", _refreshed(problem, cand.params, new_params, fresh)),
+        ]
         for name, params in checks:
             v = violation(problem, pos, params)
             if v <= tol:

@@ -427,18 +427,19 @@ class RecedingHorizonPlanner:
         """No solution this step: the last checked plan, re-checked (`fallback.choose`).
         p: this step's parameter vector (the newest region), or None if there is none."""
         tol = self.config.solver.tol + self.config.margins.fallback
-        static = self._static_world()
-        choice = fallbacks.choose(mem.plan, self.problem, x0, t_now, p, tol, static)
+        fresh = self._fresh_factories()
+        choice = fallbacks.choose(mem.plan, self.problem, x0, t_now, p, tol, fresh)
         rec.fallback, rec.violation = choice.fallback, choice.violation
         rec.plan = choice.positions
         rec.info["fallback_checked"] = choice.checked
         mem.plan, mem.certified = choice.plan, choice.params
         return choice.command
 
-    def _static_world(self) -> bool:
-        """Whether nothing is seen moving this step, so that a plan checked in an older
-        region may still be flown (`fallback.choose`'s static_world). Default: True."""
-        return True
+    def _fresh_factories(self) -> tuple[str, ...]:
+        """Names of the constraint factories whose parameters describe moving things this
+        step: a fallback plan is checked against them as of now, never as of when it was
+        planned (`fallback.choose`'s fresh). Default: none (a static world)."""
+        return ()
 
     def _escape(self, ctx: StepContext, rec: StepRecord) -> np.ndarray | None:
         """A command (3,) m/s that replaces the solve this step, or None (solve as usual).

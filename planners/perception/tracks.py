@@ -71,7 +71,13 @@ class TrackerConfig:
         2.5, "m", "a pass within this range, closing faster than min_speed, is moving at once"
     )
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
-    max_extent: float = knob(2.5, "m", "wider clusters are structure (never moving)")
+    max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
+    aperture_length: float = knob(
+        1.5, "m", "longer, flat clusters: only the velocity across their long axis is tested"
+    )
+    aperture_ratio: float = knob(
+        3.0, "", "flat: long-axis spread over short-axis spread above this"
+    )
     view_offset: float = knob(
         0.4, "", "x the seen width across the line of sight: centre behind the seen surface"
     )
@@ -98,6 +104,7 @@ class TrackerConfig:
             "view_offset",
             "view_offset_max",
             "urgent_range",
+            "aperture_length",
         )
         for name in nonneg:
             v = getattr(self, name)
@@ -105,6 +112,8 @@ class TrackerConfig:
                 raise ValueError(f"tracks.{name} must be >= 0, got {v!r}")
         if not (np.isfinite(self.floor_height)):
             raise ValueError(f"tracks.floor_height must be finite, got {self.floor_height!r}")
+        if not (np.isfinite(self.aperture_ratio) and self.aperture_ratio >= 1.0):
+            raise ValueError(f"tracks.aperture_ratio must be >= 1, got {self.aperture_ratio!r}")
         if not 0.5 < self.confidence < 1.0:
             raise ValueError(f"tracks.confidence must be in (0.5, 1), got {self.confidence!r}")
         for name in ("min_samples", "max_missed", "confirm_scans", "release_scans", "slots"):
@@ -260,6 +269,7 @@ class TrackerPart:
         self.name = name
         self.config = TrackerConfig() if config is None else config
         self._threshold = float(chi2.ppf(self.config.confidence, 2))
+        self._threshold_1 = float(chi2.ppf(self.config.confidence, 1))
         self.reset()
 
     def reset(self) -> None:
@@ -401,6 +411,24 @@ class TrackerPart:
             return False
         return float(tr.kf.velocity[0:2] @ rel) / dist > self.config.min_speed
 
+    def _aperture_axis(self, pts: np.ndarray) -> np.ndarray | None:
+        """The horizontal unit vector (2,) across a long flat cluster (k, 3), or None: a
+        cluster is long and flat when its extent along its principal horizontal axis
+        exceeds `aperture_length` and its spread along that axis is `aperture_ratio` times
+        its spread across it."""
+        cfg = self.config
+        xy = pts[:, 0:2]
+        if xy.shape[0] < 3:
+            return None
+        evals, evecs = np.linalg.eigh(np.cov(xy, rowvar=False))
+        major = evecs[:, 1]
+        length = float(np.ptp(xy @ major))
+        if length <= cfg.aperture_length:
+            return None
+        if evals[1] < cfg.aperture_ratio**2 * max(evals[0], 0.0):
+            return None
+        return evecs[:, 0]
+
     def _passes(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> bool:
         cfg = self.config
         ext_h = float(np.hypot(tr.extent[0], tr.extent[1]))
@@ -410,9 +438,18 @@ class TrackerPart:
             return False  # cut off by the crop: its centroid slides with the drone
         v = tr.kf.velocity[0:2]
         pv = tr.kf.P[3:5, 3:5]
-        stat = float(v @ np.linalg.solve(pv, v))
-        if stat <= self._threshold:
-            return False
+        across = self._aperture_axis(pts)
+        if across is not None:
+            # a long flat surface (a wall): as the view of it changes, its centroid slides
+            # along it whether or not it moves, so only the velocity across it is evidence
+            v = (across @ v) * across
+            var = float(across @ pv @ across)
+            if not (v @ v > self._threshold_1 * var):
+                return False
+        else:
+            stat = float(v @ np.linalg.solve(pv, v))
+            if stat <= self._threshold:
+                return False
         rng = max(float(np.linalg.norm(tr.kf.position[0:2] - p0[0:2])), 0.5)
         # the drone's whole horizontal speed, not only across the line of sight: moving
         # towards or away from a box also turns which of its faces are in view

@@ -112,7 +112,7 @@ def test_fallback_flies_the_plan_while_it_fits_then_brakes_checked():
     assert choice.fallback == Fallback.STOP.value and choice.checked == "newest"
 
 
-def test_with_moving_obstacles_only_the_newest_region_certifies_a_fallback():
+def test_a_fresh_factory_is_checked_as_of_now_not_as_planned():
     problem, _ = _problem(TerminalCondition.BRAKE)
     x0 = np.array([0.0, 0, 0, 1.0, 0, 0])
     U, p = _solve(problem, x0, np.array([20.0, 0, 0]))
@@ -120,10 +120,17 @@ def test_with_moving_obstacles_only_the_newest_region_certifies_a_fallback():
     small = problem.parameters(x0, np.zeros(3), [np.array([0.0, 0.0, 0.0, 1.0])])
     static = choose(plan, problem, x0, 0.0, small, tol=1e-6)
     assert static.fallback == Fallback.PLAN_TAIL.value and static.checked == "planning"
-    # something moves: the plan's own (older) region no longer vouches for its tail, and
-    # braking now, which fits the newest region, is chosen instead
-    moving = choose(plan, problem, x0, 0.0, small, tol=1e-6, static_world=False)
+    # the ball stands for something that moves: its block in the planning check is this
+    # step's (the small ball), so the plan's own region no longer vouches for its tail,
+    # and braking now, which fits the newest ball, is chosen instead
+    moving = choose(plan, problem, x0, 0.0, small, tol=1e-6, fresh=("ball",))
     assert moving.fallback == Fallback.STOP.value and moving.checked == "newest"
+    # a fresh block that is not there (no newest parameters): nothing old vouches either
+    none = choose(plan, problem, x0, 0.0, None, tol=1e-6, fresh=("ball",))
+    assert none.checked == "none"
+    # a name no factory has changes nothing
+    other = choose(plan, problem, x0, 0.0, small, tol=1e-6, fresh=("tracks",))
+    assert other.checked == "planning"
 
 
 def test_region_margin_of_a_sphere_region():

@@ -36,7 +36,15 @@ def _spy(name: str, factory):
     return name
 
 
+# The checked-braking guarantee is the static-world planner's (`sh-mpc-static`, the
+# configuration of the issue-15 soak). The default `sh-mpc` also tracks moving obstacles:
+# while it holds a moving track and braking now is not checked against that track's
+# predictions, it escapes instead (not a checked command); `test_..._tracking_default`.
 SOLVER_OFF = _spy(
+    "test-sh-mpc-static+solver-off",
+    faulty_factory("sh-mpc-static", FaultSpec(FaultKind.SOLVER_OFF)),
+)
+SOLVER_OFF_TRACKING = _spy(
     "test-sh-mpc+solver-off", faulty_factory("sh-mpc", FaultSpec(FaultKind.SOLVER_OFF))
 )
 CONFIG = RolloutConfig(time_limit_s=9.0, stuck=StuckRule(window_s=3.0), reuse=False)
@@ -71,6 +79,23 @@ def test_solver_disabled_at_speed_brakes_to_rest_on_checked_plans(scenario, seed
     assert set(checked) <= CHECKED, checked
     assert np.linalg.norm(r.trajectory["vel"][-1]) < 0.05  # at rest
     assert r.region_violations == 0  # it flew inside the regions its commands were planned in
+
+
+@pytest.mark.parametrize("scenario, seed", [("Corridor", 0), ("Forest", 1)])
+def test_solver_disabled_at_speed_tracking_default(scenario, seed):
+    r = run_episode(scenario, SOLVER_OFF_TRACKING, seed=seed, config=CONFIG)
+    planner = BUILT[SOLVER_OFF_TRACKING]
+    k = planner.active_from
+    assert k is not None and np.linalg.norm(r.trajectory["vel"][k]) >= 1.0
+    assert not r.collision and r.error == "" and r.min_clearance_m > 0.0
+    records = planner.records[k:]
+    assert records and all(not rec.success for rec in records)
+    for rec in records:
+        if rec.fallback == Fallback.ESCAPE.value:  # only for a held moving track
+            assert rec.info.get("escape_reason") == "tracks"
+        else:
+            assert rec.fallback in (Fallback.PLAN_TAIL.value, Fallback.STOP.value)
+            assert rec.info.get("fallback_checked") in CHECKED
 
 
 class _Boom(RuntimeError):
