@@ -17,5 +17,5 @@ run e_static $P NarrowGap,Forest,Clutter 10-29
 run f_moving $P Crowd,Dynamic:speed=1.2 10-19
 run g_dyn $P Dynamic 150-299
 run h_static $P NarrowGap,Forest,Clutter 30-49
-run i_corr $P Corridor 0-9
+run i_corr $P Corridor,Window 0-49
 run j_truth sh-mpc-tracking-truth Dynamic 0-49
