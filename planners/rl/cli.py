@@ -93,7 +93,7 @@ def export_main(argv: list[str] | None = None) -> int:
     """Copy a run's best (or last) model into planners/rl/checkpoints/ with its JSON."""
     p = argparse.ArgumentParser(prog="python -m planners.rl.cli export")
     p.add_argument("--run", required=True)
-    p.add_argument("--which", choices=("best", "last"), default="best")
+    p.add_argument("--which", default="best", help="best, last, or a checkpoint's env steps")
     p.add_argument("--dest", default=None, help="directory (default planners/rl/checkpoints)")
     args = p.parse_args(argv)
     from planners.rl.export import export_checkpoint

@@ -38,13 +38,23 @@ def git_commit() -> str:
     return sha + ("+dirty" if dirty else "")
 
 
-def export_checkpoint(run: str | Path, which: str = "best", dest: str | Path | None = None) -> Path:
-    """Export `run`'s best or last model; returns the zip path written."""
+def export_checkpoint(
+    run: str | Path, which: str | int = "best", dest: str | Path | None = None
+) -> Path:
+    """Export `run`'s best or last model, or its checkpoint at `which` env steps (an int, or
+    its digits: checkpoints/model_<which>.zip); returns the zip path written."""
     sb3 = _sb3()
     run = Path(run)
     state = json.loads((run / "run.json").read_text())
     algo = state["algo"]
-    src = run / "best" / "best_model.zip" if which == "best" else run / "last_model.zip"
+    if which == "best":
+        src = run / "best" / "best_model.zip"
+    elif which == "last":
+        src = run / "last_model.zip"
+    elif str(which).isdigit():
+        src = run / "checkpoints" / f"model_{int(which)}.zip"
+    else:
+        raise ValueError(f"which must be 'best', 'last' or a checkpoint's steps, got {which!r}")
     if not src.exists():
         raise FileNotFoundError(f"no {which} model at {src}")
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
@@ -68,7 +78,7 @@ def export_checkpoint(run: str | Path, which: str = "best", dest: str | Path | N
         "cpu_time_s": state.get("cpu_time_s"),
         "scenario_weights": state.get("scenario_weights"),
         "curriculum": state.get("curriculum", []),
-        "which": which,
+        "which": str(which),
         "git_commit": git_commit(),
         "last_eval": _last_eval(run),
     }

@@ -153,6 +153,10 @@ def test_batched_recipe_trains_checkpoints_and_resumes(tmp_path):
     path = export_checkpoint(run, which="last", dest=tmp_path / "ship")
     meta = json.loads(path.with_suffix(".json").read_text())
     assert meta["backend"] == "batched" and meta["steps"] == 512
+    mid = export_checkpoint(run, which=256, dest=tmp_path / "ship256")
+    assert json.loads(mid.with_suffix(".json").read_text())["steps"] == 256
+    with pytest.raises(ValueError, match="which"):
+        export_checkpoint(run, which="newest", dest=tmp_path / "bad")
     env = gym.make(scenario_id("Forest"))
     obs, _ = env.reset(seed=0)
     planner = load_policy("ppo", env, path)
