@@ -7,7 +7,8 @@ steps and against wall time (issue 20: time to reach 90% on Forest).
 Left: held-out success rate against env steps (log scale); right: against wall time (h).
 Batched run: per-scenario evaluation on the batched backend (seeds 100000+, the run's own
 model selection), and its Forest collision rate. Shipped PPO and SAC: their curve.csv
-(Forest and Clutter together, 8 seeds each, on PyBullet).
+(Forest and Clutter together, 8 seeds each, on PyBullet); the PyBullet PPO's curve is kept
+in docs/bench/batched_training/previous_ppo/ since this run replaced it.
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from planners.rl.loading import CHECKPOINT_DIR
 from planners.rl.plot import read_curve
 
 OUT = "docs/bench/batched_training/learning_curve.png"
+PREVIOUS_PPO = (
+    Path(__file__).resolve().parents[1] / "docs/bench/batched_training/previous_ppo/ppo_curve.csv"
+)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,12 +50,14 @@ def main(argv: list[str] | None = None) -> int:
                     lw=1.5, label=f"batched PPO: {name}")  # fmt: skip
         ax.plot(run[xkey] * scale, run["eval_Forest_collision_rate"], ":", color="C0",
                 label="batched PPO: Forest collisions")  # fmt: skip
+        # the PyBullet runs shipped before this one (PPO's curve kept beside this run's files)
+        previous = {"ppo": PREVIOUS_PPO, "sac": CHECKPOINT_DIR / "sac_curve.csv"}
         for algo, style in (("ppo", "k--"), ("sac", "k-.")):
-            path = CHECKPOINT_DIR / f"{algo}_curve.csv"
+            path = previous[algo]
             if path.exists():
                 c = read_curve(path)
                 ax.plot(c[xkey] * scale, c["eval_success_rate"], style, lw=1,
-                        label=f"shipped {algo.upper()} (PyBullet): Forest+Clutter")  # fmt: skip
+                        label=f"previous {algo.upper()} (PyBullet): Forest+Clutter")  # fmt: skip
         ax.axhline(0.9, color="grey", lw=0.5)
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
