@@ -3,7 +3,8 @@
     .venv/bin/python benchmarks/tracks_summary.py RUN_DIR [RUN_DIR ...] --out docs/bench/tracks
 
 Each RUN_DIR is an `sh-gym bench` output directory; their `episodes.csv` rows are
-concatenated into OUT/episodes.csv and summarised per planner and scenario in
+concatenated into OUT/episodes.csv (an episode, planner x scenario x seed, held by two runs
+is kept once, from the first) and summarised per planner and scenario in
 OUT/summary.md: episodes, successes, collisions, stuck, timeouts, other (left the flight
 volume), median time to goal (s), median of the per-episode minimum clearance (m) and the
 median of the per-episode median planning time (ms, wall clock). With --reference CSV (an
@@ -67,12 +68,15 @@ def main() -> None:
     ap.add_argument("--reference", type=Path, action="append", default=[])
     ap.add_argument("--note", action="append", default=[], help="a paragraph under the title")
     args = ap.parse_args()
-    rows = [
-        r
-        for run in args.runs
-        if (run / "episodes.csv").exists()
-        for r in read(run / "episodes.csv")
-    ]
+    rows, seen = [], set()
+    for run in args.runs:
+        if not (run / "episodes.csv").exists():
+            continue
+        for r in read(run / "episodes.csv"):
+            key = (r["planner"], r["scenario"], r["seed"])
+            if key not in seen:  # an episode two runs both hold counts once (the first)
+                seen.add(key)
+                rows.append(r)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "episodes.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
