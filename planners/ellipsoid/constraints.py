@@ -63,6 +63,7 @@ class _EllipsoidFactory:
 
     name = "ellipsoid"
     per_obstacle = 0  # parameters per slot, excluding the active flag
+    reads_previous_positions = True  # the tangent planes linearise at the last plan's samples
 
     def __init__(self, source: EllipsoidSource, clearance: float = 0.0) -> None:
         if not (np.isfinite(clearance) and clearance >= 0):

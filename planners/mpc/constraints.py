@@ -28,6 +28,8 @@ from typing import Any, Protocol, runtime_checkable
 import casadi as ca
 import numpy as np
 
+from planners.mpc import step_kernels
+
 
 @dataclass(frozen=True)
 class ConstraintBlock:
@@ -66,7 +68,9 @@ class StepContext:
     hits: (n,) bool, True where the ray hit something.
     interface: the env's `sh_gym.contract.PlannerInterface` (obstacles for oracles).
     previous_positions: (M, 3) world positions of the last feasible plan's samples,
-        shifted to start now (for linearising constraints), or None.
+        shifted to start now (for linearising constraints), or None. Computed only for
+        planners with a factory or perception part that declares the class attribute
+        `reads_previous_positions = True` (else None: nothing would read it).
     time: seconds since episode start.
     ranges: (n,) lidar ranges (m) along `interface.lidar.directions` (body frame), or None.
     rotation: (3, 3) body -> world rotation at measurement time, or None; with `ranges`
@@ -181,7 +185,10 @@ def box_exit_distance(
 ) -> np.ndarray:
     """How far (m) from ``position`` each unit direction ``(n, 3)`` runs before it leaves the
     box ``[lo, hi]``; 0 for a direction that moves further out of a side the position is
-    already beyond."""
+    already beyond. Runs the numba loop of `planners.mpc.step_kernels` where it is
+    available (the same numbers)."""
+    if step_kernels.available():
+        return step_kernels.box_exit_kernel(position, directions, lo, hi)
     p = np.asarray(position, dtype=float)[None, :]
     u = np.asarray(directions, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):

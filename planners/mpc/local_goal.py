@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planners.config import knob
+from planners.mpc import step_kernels
 from planners.sh.preprocess import DirectionIndex, angular_margin, erode_geometric
 from planners.sh.sampling import angular_spacing
 from sh_gym.contract import ray_known
@@ -105,8 +106,11 @@ def local_goal(
         goal_free = float(f[int(np.argmax(u @ (rel / dist)))])
     if dist <= goal_free - margin:
         return g.copy()
-    cand = (scale * f)[:, None] * u
-    best = int(np.argmin(np.sum((cand - rel) ** 2, axis=1)))
+    if step_kernels.available():  # the same search as below, compiled
+        best = step_kernels.nearest_candidate_kernel(u, f, scale, rel)
+    else:
+        cand = (scale * f)[:, None] * u
+        best = int(np.argmin(np.sum((cand - rel) ** 2, axis=1)))
     return p0 + dist * u[best]
 
 

@@ -53,6 +53,11 @@ from planners.protocol import StepRecord as BaseStepRecord
 from sh_gym.contract import POS, VEL
 
 
+# False: compute the previous plan's samples every step, read or not (the path before issue 21,
+# for benchmarks/fast_paths.py's "old"); the values planned with are the same either way.
+_SKIP_UNREAD_SAMPLES = True
+
+
 @dataclass(frozen=True)
 class MarginsConfig:
     """Clearances (m) shared by a planner's parts: one knob each (a config section).
@@ -246,6 +251,11 @@ class RecedingHorizonPlanner:
         self.v_max = float(interface.action_scaling.v_max)
         self.problem = build_problem(self.model, mpc, self.factories, self.v_max, cl.limits)
         self.solver = MPCSolver(self.problem, config.solver_config())
+        # The last plan's samples (StepContext.previous_positions) only where something reads
+        # them: a small numpy rollout per step that SH-MPC's parts and factories never use.
+        self._reads_previous = any(
+            getattr(x, "reads_previous_positions", False) for x in (*self.factories, *parts)
+        )
         self.records: list[StepRecord] = []
         self.last_record: StepRecord | None = None
         self._memories: dict[int, _Memory] = {}
@@ -355,7 +365,9 @@ class RecedingHorizonPlanner:
         x0 = np.concatenate([s[POS], s[VEL]])
         goal = np.asarray(obs["goal"], dtype=float) + x0[:3]
         guess = self._guess(mem, x0, goal, t_now)
-        prev = self.problem.sample_positions(x0, guess)
+        prev = None
+        if self._reads_previous or not _SKIP_UNREAD_SAMPLES:
+            prev = self.problem.sample_positions(x0, guess)
         ctx = self.perception.perceive(obs, self.interface, prev, t_now)
         self.last_percept = ctx
         # Unknown (NaN/inf) rays, counted for every planner's record (sh_gym.contract).
@@ -418,7 +430,10 @@ class RecedingHorizonPlanner:
                 mem.lam_x = mem.lam_g = None
                 rec.fallback = Fallback.IPOPT.value
             rec.success, rec.violation = True, used.violation
-            rec.plan = np.asarray(pr.positions_of(used.w, p)).T
+            if used.positions is not None:  # from the fused check (the same numbers)
+                rec.plan = used.positions
+            else:
+                rec.plan = np.asarray(pr.positions_of(used.w, p)).T
             return U[0]
         mem.lam_x = mem.lam_g = None
         return self._fallback(mem, x0, p, t_now, rec)

@@ -70,6 +70,11 @@ class SolverConfig:
     the middle of an episode; 'blocking' builds first (benchmarks); 'off' is the
     interpreted path. Without a C compiler: one RuntimeWarning, interpreted.
     `SH_GYM_BACKGROUND_COMPILE=0` turns 'background' into 'off' (the test suite sets it).
+    fused_check: the violation check of a returned point (independent of the solver's own
+    report: the largest bound or constraint violation of [w, g(w, p)], inf if any entry is
+    not finite) and the plan's sample positions in one CasADi call (`plan_check`, compiled
+    with the others) instead of a g call, numpy reductions and a positions call: the same
+    numbers, about 0.1 ms less per step. False: the separate path.
     """
 
     kind: SolverKind = knob(
@@ -88,6 +93,12 @@ class SolverConfig:
     retry_max_iter: int = knob(20, "", "iteration cap of the cold retry")
     rebuild_after: int = knob(
         3, "", "rebuild the primary solver after this many consecutive failures (0 = never)"
+    )
+    fused_check: bool = knob(
+        True,
+        "-",
+        "the independent check of a returned plan (violation, sample positions) as one "
+        "compiled call (False: a g call and numpy reductions, the path before issue 21)",
     )
     compiled: Compile = knob(
         Compile.BACKGROUND,
@@ -168,6 +179,31 @@ def _stdout_silenced():
             os.close(devnull)
 
 
+def plan_check_function(problem: MPCProblem) -> ca.Function:
+    """CasADi Function (w, p) -> (violation, n_finite, positions (3, M)).
+
+    violation: max(0, max(lo - z), max(z - hi)) over z = [w, g(w, p)] and the problem's
+    bounds lo = [lbx, lbg], hi = [ubx, ubg] (only finite bounds can be violated, so only
+    they are compared); n_finite: how many entries of z are finite (fewer than len(z): the
+    violation is to be read as inf); positions: `positions_of(w, p)`."""
+    x, p = problem.nlp["x"], problem.nlp["p"]
+    z = ca.vertcat(x, problem.nlp["g"])
+    lo = np.concatenate([problem.lbx, problem.lbg]).astype(float)
+    hi = np.concatenate([problem.ubx, problem.ubg]).astype(float)
+    ilo, ihi = np.flatnonzero(np.isfinite(lo)), np.flatnonzero(np.isfinite(hi))
+    parts = [ca.SX.zeros(1, 1)]  # 0: the violation is never negative
+    if ilo.size:
+        parts.append(ca.DM(lo[ilo]) - z[ilo.tolist()])
+    if ihi.size:
+        parts.append(z[ihi.tolist()] - ca.DM(hi[ihi]))
+    viol = ca.mmax(ca.vertcat(*parts))
+    n_finite = ca.sum1(ca.fabs(z) < np.inf) if z.shape[0] else ca.SX.zeros(1, 1)
+    positions = problem.positions_of(x, p)
+    return ca.Function(
+        "plan_check", [x, p], [viol, n_finite, positions], ["w", "p"], ["v", "n_finite", "pos"]
+    )
+
+
 def make_nlpsol(
     problem: MPCProblem,
     kind: SolverKind,
@@ -240,7 +276,9 @@ def _nlpsol(problem: MPCProblem, nlp, kind: SolverKind, max_iter: int, max_iter_
 
 @dataclass
 class SolveResult:
-    """One solve: w (n_w,), duals, status text, success (converged and feasible), iterations."""
+    """One solve: w (n_w,), duals, status text, success (converged and feasible), iterations,
+    violation (m or m^2, the independent check), time (ms); positions: the plan's sample
+    positions (M, 3) world (m) where the fused check computed them, else None."""
 
     w: np.ndarray
     lam_x: np.ndarray
@@ -251,6 +289,7 @@ class SolveResult:
     violation: float
     solver: str
     time_ms: float
+    positions: np.ndarray | None = None
 
 
 class MPCSolver:
@@ -280,6 +319,8 @@ class MPCSolver:
         if config.fallback_ipopt:
             self.fallback = make_nlpsol(problem, SolverKind.IPOPT, config.fallback_max_iter)
         self._g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
+        self._check = plan_check_function(problem) if config.fused_check else None
+        self._n_z = problem.n_w + problem.lbg.size
         self.n_builds = 1  # primary builds; more only after `rebuild_after` failures in a row
         self._failures = 0
         self._bounds = {k: ca.DM(getattr(problem, k)) for k in ("lbx", "ubx", "lbg", "ubg")}
@@ -302,6 +343,10 @@ class MPCSolver:
 
             g = self._g
             self._pending.append(("g", request("mpc_g", [g.serialize()], lambda: [g], mode)))
+            if self._check is not None:
+                chk = self._check
+                lib = request("mpc_check", [chk.serialize()], lambda: [chk], mode)
+                self._pending.append(("check", lib))
             self._pending = [(role, lib) for role, lib in self._pending if lib is not None]
             self._swap_compiled()
 
@@ -323,6 +368,8 @@ class MPCSolver:
             try:
                 if role == "g":
                     self._g = ca.external("g", path)
+                elif role == "check":
+                    self._check = ca.external("plan_check", path)
                 elif role == "fallback":
                     oracle = ca.external("nlp", path)
                     self.fallback = make_nlpsol(
@@ -381,9 +428,22 @@ class MPCSolver:
             w, lam_x, lam_g = np.full(pr.n_w, np.nan), None, None
             status, ok, iters = f"exception: {type(exc).__name__}: {exc}", False, -1
         ms = 1e3 * (time.perf_counter() - t0)
-        viol = self._violation(w, p)
+        positions = None
+        if self._check is None:
+            viol = self._violation(w, p)
+        else:
+            viol, positions = self._fused_check(w, p)
         success = ok and viol <= self.config.tol
-        return SolveResult(w, lam_x, lam_g, status, success, iters, viol, name, ms)
+        return SolveResult(w, lam_x, lam_g, status, success, iters, viol, name, ms, positions)
+
+    def _fused_check(self, w: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray | None]:
+        """`_violation` and the sample positions (M, 3) in one call of `plan_check`."""
+        if not np.all(np.isfinite(w)):
+            return np.inf, None
+        viol, n_finite, pos = self._check.call([w, p])
+        if float(n_finite) != self._n_z:
+            return np.inf, None
+        return float(viol), pos.full().T
 
     def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
         """Primary solve; if it failed, a cold retry (when it had duals), then the Ipopt
