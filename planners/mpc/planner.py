@@ -52,7 +52,6 @@ from planners.perception import Perception, PerceptionPart
 from planners.protocol import StepRecord as BaseStepRecord
 from sh_gym.contract import POS, VEL
 
-
 # False: compute the previous plan's samples every step, read or not (the path before issue 21,
 # for benchmarks/fast_paths.py's "old"); the values planned with are the same either way.
 _SKIP_UNREAD_SAMPLES = True
