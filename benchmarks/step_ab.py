@@ -6,7 +6,7 @@
 Records the observations of `--seeds` closed-loop episodes per scenario (the planner's
 defaults with the compiled MPC built first, lidar noise 0.02 m), then replays them, episode
 by episode alternately, through two fresh planners: "before" (this pass's switches off:
-`solver.fused_check=False`, the numpy local-goal loops, the previous plan's samples
+`solver.prepared_calls=False`, the numpy local-goal loops, the previous plan's samples
 computed every step) and "after" (the defaults). The replay feeds both the same inputs, so
 where the changes are exact the two send bit-identical commands: the script counts the
 steps whose actions differ. Per-step thread CPU time (`StepRecord.cpu_ms["total"]`,
@@ -35,7 +35,7 @@ from fast_paths import OLD  # noqa: E402
 from step_profile import record  # noqa: E402
 
 NEW = {"solver.compiled": "blocking"}
-BEFORE = {**NEW, "solver.fused_check": False}
+BEFORE = {**NEW, "solver.prepared_calls": False}
 
 
 @contextlib.contextmanager

@@ -36,7 +36,7 @@ CONFIG = {"solver.compiled": "blocking"}
 def targets():
     """(label, depth, owner, attribute) of every timed function, in step order."""
     from planners.mpc import planner, problem, solvers
-    from planners.perception import stage
+    from planners.perception import stage, tracks
     from planners.sh import estimator, fit, hot_qp
     from planners.sh_mpc import SHMPCPlanner
     from sh_gym.contract import ActionScaling
@@ -48,6 +48,7 @@ def targets():
         ("previous plan's samples (`sample_positions`)", 1, problem.MPCProblem, "sample_positions"),
         ("perception (`Perception.perceive`)", 1, stage.Perception, "perceive"),
         ("cloud to world frame (`perceive_scan`)", 2, stage, "perceive_scan"),
+        ("lidar tracks (`TrackerPart.__call__`)", 2, tracks.TrackerPart, "__call__"),
         ("SH fit (`SHFreeSpace._fit`)", 2, estimator.SHFreeSpace, "_fit"),
         (
             "preprocess: validity, erosion, margins (`_preprocess`)",
@@ -135,7 +136,7 @@ def replay(planner, episodes) -> list[float]:
     return cpu
 
 
-def profile(scen: str, seeds: int) -> str:
+def profile(scen: str, seeds: int, name: str = "sh-mpc") -> str:
     import gymnasium as gym
 
     import planners
@@ -144,7 +145,7 @@ def profile(scen: str, seeds: int) -> str:
 
     env = gym.make(f"ShGym/{scen}-v1", lidar=LidarConfig(noise_std=0.02))
     env.reset(seed=0)
-    planner = planners.make("sh-mpc", env, **CONFIG)
+    planner = planners.make(name, env, **CONFIG)
     episodes = record(env, planner, seeds)
     env.close()
     n = sum(len(e) for e in episodes)
@@ -159,7 +160,7 @@ def profile(scen: str, seeds: int) -> str:
     prof.enable()
     replay(planner, episodes)
     prof.disable()
-    out = [f"### {scen} ({seeds} episodes, {n} steps)", ""]
+    out = [f"### {name}, {scen} ({seeds} episodes, {n} steps)", ""]
     out.append(
         f"Untimed replay: step CPU ms p50 / p95 / mean {np.median(plain):.3f} / "
         f"{np.percentile(plain, 95):.3f} / {np.mean(plain):.3f}."
@@ -188,6 +189,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--scenarios", nargs="+", default=["NarrowGap", "Clutter"])
     ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--planner", nargs="+", default=["sh-mpc"], help="e.g. sh-mpc-tracking")
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--core", type=int, default=None, help="pin to this core (default: last)")
     args = ap.parse_args(argv)
@@ -197,7 +199,8 @@ def main(argv=None) -> int:
     from evaluation.machine import cpu_model
 
     head = f"CPU: {cpu_model()}; load average {os.getloadavg()}\n"
-    text = head + "\n" + "\n".join(profile(s, args.seeds) for s in args.scenarios)
+    runs = [profile(s, args.seeds, p) for p in args.planner for s in args.scenarios]
+    text = head + "\n" + "\n".join(runs)
     print(text)
     if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)

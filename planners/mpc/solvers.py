@@ -29,6 +29,7 @@ import numpy as np
 from planners.clib import libc
 from planners.config import knob
 from planners.mpc.compiled import Compile, solver_library
+from planners.mpc.prepared import PreparedCall, plan_check_function
 from planners.mpc.problem import Formulation, MPCProblem
 
 
@@ -70,11 +71,13 @@ class SolverConfig:
     the middle of an episode; 'blocking' builds first (benchmarks); 'off' is the
     interpreted path. Without a C compiler: one RuntimeWarning, interpreted.
     `SH_GYM_BACKGROUND_COMPILE=0` turns 'background' into 'off' (the test suite sets it).
-    fused_check: the violation check of a returned point (independent of the solver's own
-    report: the largest bound or constraint violation of [w, g(w, p)], inf if any entry is
-    not finite) and the plan's sample positions in one CasADi call (`plan_check`, compiled
-    with the others) instead of a g call, numpy reductions and a positions call: the same
-    numbers, about 0.1 ms less per step. False: the separate path.
+    prepared_calls: the solvers called on numpy buffers allocated once
+    (`planners.mpc.prepared.PreparedCall`, no DM conversions per call), and the check of a
+    returned point (independent of the solver's own report: the largest bound or
+    constraint violation of [w, g(w, p)], inf if any entry is not finite) fused with the
+    plan's sample positions into one compiled call (`plan_check`): the same numbers, about
+    0.2 ms less per step. False: dict calls, a g call and numpy reductions (the path
+    before issue 21's third pass).
     """
 
     kind: SolverKind = knob(
@@ -94,11 +97,11 @@ class SolverConfig:
     rebuild_after: int = knob(
         3, "", "rebuild the primary solver after this many consecutive failures (0 = never)"
     )
-    fused_check: bool = knob(
+    prepared_calls: bool = knob(
         True,
         "-",
-        "the independent check of a returned plan (violation, sample positions) as one "
-        "compiled call (False: a g call and numpy reductions, the path before issue 21)",
+        "solvers on prepared numpy buffers and the plan check as one compiled call "
+        "(False: dict calls, a g call and numpy reductions)",
     )
     compiled: Compile = knob(
         Compile.BACKGROUND,
@@ -177,31 +180,6 @@ def _stdout_silenced():
             os.dup2(saved, 1)
             os.close(saved)
             os.close(devnull)
-
-
-def plan_check_function(problem: MPCProblem) -> ca.Function:
-    """CasADi Function (w, p) -> (violation, n_finite, positions (3, M)).
-
-    violation: max(0, max(lo - z), max(z - hi)) over z = [w, g(w, p)] and the problem's
-    bounds lo = [lbx, lbg], hi = [ubx, ubg] (only finite bounds can be violated, so only
-    they are compared); n_finite: how many entries of z are finite (fewer than len(z): the
-    violation is to be read as inf); positions: `positions_of(w, p)`."""
-    x, p = problem.nlp["x"], problem.nlp["p"]
-    z = ca.vertcat(x, problem.nlp["g"])
-    lo = np.concatenate([problem.lbx, problem.lbg]).astype(float)
-    hi = np.concatenate([problem.ubx, problem.ubg]).astype(float)
-    ilo, ihi = np.flatnonzero(np.isfinite(lo)), np.flatnonzero(np.isfinite(hi))
-    parts = [ca.SX.zeros(1, 1)]  # 0: the violation is never negative
-    if ilo.size:
-        parts.append(ca.DM(lo[ilo]) - z[ilo.tolist()])
-    if ihi.size:
-        parts.append(z[ihi.tolist()] - ca.DM(hi[ihi]))
-    viol = ca.mmax(ca.vertcat(*parts))
-    n_finite = ca.sum1(ca.fabs(z) < np.inf) if z.shape[0] else ca.SX.zeros(1, 1)
-    positions = problem.positions_of(x, p)
-    return ca.Function(
-        "plan_check", [x, p], [viol, n_finite, positions], ["w", "p"], ["v", "n_finite", "pos"]
-    )
 
 
 def make_nlpsol(
@@ -319,7 +297,7 @@ class MPCSolver:
         if config.fallback_ipopt:
             self.fallback = make_nlpsol(problem, SolverKind.IPOPT, config.fallback_max_iter)
         self._g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
-        self._check = plan_check_function(problem) if config.fused_check else None
+        self._check = plan_check_function(problem) if config.prepared_calls else None
         self._n_z = problem.n_w + problem.lbg.size
         self.n_builds = 1  # primary builds; more only after `rebuild_after` failures in a row
         self._failures = 0
@@ -370,11 +348,13 @@ class MPCSolver:
                     self._g = ca.external("g", path)
                 elif role == "check":
                     self._check = ca.external("plan_check", path)
+                    self._prepared.clear()
                 elif role == "fallback":
                     oracle = ca.external("nlp", path)
                     self.fallback = make_nlpsol(
                         self.problem, SolverKind.IPOPT, self.config.fallback_max_iter, oracle=oracle
                     )
+                    self._prepared.clear()
                 else:
                     oracle = ca.external("nlp", path)
                     self._oracle["primary"] = oracle
@@ -390,6 +370,8 @@ class MPCSolver:
 
     def _build_primary(self) -> None:
         config, problem = self.config, self.problem
+        # PreparedCalls by id(function), dropped with the functions they were made for
+        self._prepared: dict[int, tuple[ca.Function, PreparedCall]] = {}
         oracle = self._oracle.get("primary")
         self.primary = make_nlpsol(
             problem, config.kind, config.max_iter, config.max_iter_ls, oracle=oracle
@@ -410,17 +392,30 @@ class MPCSolver:
             return np.inf
         return max(float(np.max(self._lo - z)), float(np.max(z - self._hi)), 0.0)
 
-    def _run(self, solver: ca.Function, name: str, p, w0, lam_x0, lam_g0) -> SolveResult:
-        pr = self.problem
-        t0 = time.perf_counter()
-        try:
+    def _call(self, solver: ca.Function, p, w0, lam_x0, lam_g0):
+        """(w, lam_x, lam_g, stats) of one solver call, as fresh arrays."""
+        if not self.config.prepared_calls:
             args = {"x0": w0, "p": p, **self._bounds}
             if lam_x0 is not None:
                 args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
             sol = solver(**args)
-            stats = solver.stats()
-            w = np.asarray(sol["x"]).ravel()
-            lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+            out = [np.asarray(sol[k]).ravel() for k in ("x", "lam_x", "lam_g")]
+            return (*out, solver.stats())
+        entry = self._prepared.get(id(solver))
+        if entry is None or entry[0] is not solver:
+            with _stdout_silenced():  # a fresh memory: qpOASES prints its banner once more
+                entry = (solver, PreparedCall(solver))
+            self._prepared[id(solver)] = entry
+        call = entry[1]
+        pr = self.problem
+        res = call(w0, p, pr.lbx, pr.ubx, pr.lbg, pr.ubg, lam_x0, lam_g0)
+        return res[0].copy(), res[3].copy(), res[4].copy(), call.stats()
+
+    def _run(self, solver: ca.Function, name: str, p, w0, lam_x0, lam_g0) -> SolveResult:
+        pr = self.problem
+        t0 = time.perf_counter()
+        try:
+            w, lam_x, lam_g, stats = self._call(solver, p, w0, lam_x0, lam_g0)
             status = str(stats.get("return_status", "unknown"))
             ok = bool(stats.get("success", False))
             iters = int(stats.get("iter_count", -1))
@@ -440,10 +435,14 @@ class MPCSolver:
         """`_violation` and the sample positions (M, 3) in one call of `plan_check`."""
         if not np.all(np.isfinite(w)):
             return np.inf, None
-        viol, n_finite, pos = self._check.call([w, p])
-        if float(n_finite) != self._n_z:
+        entry = self._prepared.get(id(self._check))
+        if entry is None or entry[0] is not self._check:
+            entry = (self._check, PreparedCall(self._check))
+            self._prepared[id(self._check)] = entry
+        viol, n_finite, pos = entry[1](w, p)
+        if n_finite[0] != self._n_z:
             return np.inf, None
-        return float(viol), pos.full().T
+        return float(viol[0]), pos.reshape(-1, 3).copy()
 
     def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
         """Primary solve; if it failed, a cold retry (when it had duals), then the Ipopt
