@@ -49,9 +49,14 @@ def test_compiled_solver_gives_the_interpreted_numbers_and_caches(cache):
     pr = small_problem()
     off = MPCSolver(pr, SolverConfig(compiled="off"))
     on = MPCSolver(pr, SolverConfig(compiled="blocking"))
-    assert off.compiled_roles == [] and set(on.compiled_roles) == {"primary", "fallback", "g"}
+    assert off.compiled_roles == [] and set(on.compiled_roles) == {
+        "primary",
+        "fallback",
+        "g",
+        "check",
+    }
     libs = sorted(p.name for p in cache.glob("*.so"))
-    assert len(libs) == 3, libs
+    assert len(libs) == 4, libs
     p, w0 = solve_args(pr)
     a, b = off.solve(p, w0)[0], on.solve(p, w0)[0]
     assert a.success and b.success
@@ -67,12 +72,12 @@ def test_compiled_solver_gives_the_interpreted_numbers_and_caches(cache):
     mtimes = {p.name: os.stat(p).st_mtime_ns for p in cache.glob("*.so")}
     compiled._HANDLES.clear()
     again = MPCSolver(pr, SolverConfig(compiled="background"))
-    assert set(again.compiled_roles) == {"primary", "fallback", "g"}  # ready at once
+    assert set(again.compiled_roles) == {"primary", "fallback", "g", "check"}  # ready at once
     assert {p.name: os.stat(p).st_mtime_ns for p in cache.glob("*.so")} == mtimes
     assert not list(cache.glob(".build-*"))  # no temporary folder left behind
     # A different problem is a different library.
     MPCSolver(small_problem(horizon=1.5), SolverConfig(compiled="blocking", fallback_ipopt=False))
-    assert len(list(cache.glob("*.so"))) == 5
+    assert len(list(cache.glob("*.so"))) == 7
 
 
 @needs_cc
@@ -88,7 +93,7 @@ def test_background_compile_swaps_in_between_solves(cache):
     assert s.compiled_roles == roles
     s.refresh()  # the episode boundary: a fresh (compiled) qpOASES, as `first` had
     second = s.solve(p, w0)[0]
-    assert set(s.compiled_roles) == {"primary", "g"}
+    assert set(s.compiled_roles) == {"primary", "g", "check"}
     np.testing.assert_array_equal(second.w, first.w)
 
 

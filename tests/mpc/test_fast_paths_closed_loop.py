@@ -24,7 +24,7 @@ def test_fast_paths_give_todays_actions_and_outcome():
     env.reset(seed=1)
     new = planners.make("sh-mpc", env, **{"solver.compiled": "blocking"})
     old = planners.make("sh-mpc", env, **OLD)
-    assert set(new.solver.compiled_roles) == {"primary", "fallback", "g"}
+    assert set(new.solver.compiled_roles) == {"primary", "fallback", "g", "check"}
     assert old.solver.compiled_roles == [] and old.free_space.method.value == "working_set"
     obs, _ = env.reset(seed=1)
     diffs, done, info = [], False, {}
