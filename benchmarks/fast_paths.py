@@ -2,18 +2,23 @@
 
     .venv/bin/python benchmarks/fast_paths.py --scenarios NarrowGap Forest Clutter --seeds 20
     .venv/bin/python benchmarks/fast_paths.py --rates 10 20 50 --scenarios NarrowGap Dynamic
+    .venv/bin/python benchmarks/fast_paths.py --planner sh-mpc-tracking --scenarios Dynamic
 
 "old" is the path before issue 21 (`solver.compiled="off"`, fit `method="working_set"`,
 `erosion_backend="numpy"`, the SH basis on numpy: `planners.sh.basis._COMPILED = False`
-during its episodes), "new" the defaults with the compiled MPC built first
-(`solver.compiled="blocking"`; the default "background" swaps the same libraries in at the
-first episode start after gcc has built them). For every seed the two run back to back in
-this process, pinned to one core (one BLAS thread), so machine load hits both alike; per-
-step times are the planner thread's CPU time (`StepRecord.cpu_ms`, `time.thread_time`),
-robust to other processes. Prints per-scenario outcomes (success / collision / stuck-or-
-timeout, time to goal), whether the two paths gave the same outcome on every seed, and the
-stage table (median / p95 ms), with the load average before and after. `--rates` instead
-runs only the new path at each `decision_hz`. JSON with --out.
+during its episodes; the third pass's switches off too: dict solver calls and a separate g
+check, `solver.prepared_calls=False`, the local goal's numpy loops,
+`planners.mpc.step_kernels._COMPILED = False`, the previous plan's samples every step,
+`planners.mpc.planner._SKIP_UNREAD_SAMPLES = False`), "new" the defaults with the compiled
+MPC built first (`solver.compiled="blocking"`; the default "background" swaps the same
+libraries in at the first episode start after gcc has built them). For every seed the two
+run back to back in this process, pinned to one core (one BLAS thread), so machine load
+hits both alike; per-step times are the planner thread's CPU time (`StepRecord.cpu_ms`,
+`time.thread_time`), robust to other processes. Prints per-scenario outcomes (success /
+collision / stuck-or-timeout, time to goal), whether the two paths gave the same outcome on
+every seed, and the stage table (median / p95 ms), with the load average before and after.
+`--rates` instead runs only the new path at each `decision_hz`. `--planner` picks the
+registered planner (default sh-mpc). JSON with --out.
 """
 
 from __future__ import annotations
@@ -29,10 +34,11 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from evaluation.machine import cpu_model  # noqa: E402
+from evaluation.machine import cpu_model, git_commit  # noqa: E402
 
 OLD = {
     "solver.compiled": "off",
+    "solver.prepared_calls": False,
     "sh.fit_options": {"method": "working_set", "erosion_backend": "numpy"},
 }
 NEW = {"solver.compiled": "blocking"}
@@ -97,6 +103,7 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=0, help="seeds first .. first + seeds - 1")
     ap.add_argument("--rates", nargs="*", type=int, default=None, help="decision_hz values")
     ap.add_argument("--core", type=int, default=None)
+    ap.add_argument("--planner", default="sh-mpc", help="registered name, e.g. sh-mpc-tracking")
     ap.add_argument(
         "--clock", choices=("cpu", "wall"), default="cpu", help="stage times: thread CPU or wall"
     )
@@ -109,11 +116,20 @@ def main(argv=None) -> int:
 
     import planners
     import sh_gym  # noqa: F401
+    from planners.mpc import planner as rhc
+    from planners.mpc import step_kernels
     from planners.sh import basis
     from sh_gym.sim.lidar import LidarConfig
 
     load0 = os.getloadavg()
-    result = {"cpu": cpu_model(), "clock": args.clock, "load_before": load0, "rows": []}
+    result = {
+        "cpu": cpu_model(),
+        "commit": git_commit(),
+        "planner": args.planner,
+        "clock": args.clock,
+        "load_before": load0,
+        "rows": [],
+    }
     lines = []
     for scen in args.scenarios:
         rates = args.rates or [None]
@@ -121,14 +137,15 @@ def main(argv=None) -> int:
             kw = {} if hz is None else {"decision_hz": hz}
             env = gym.make(f"ShGym/{scen}-v1", lidar=LidarConfig(noise_std=0.02), **kw)
             env.reset(seed=0)
-            paths = {"new": planners.make("sh-mpc", env, **NEW)}
+            paths = {"new": planners.make(args.planner, env, **NEW)}
             if hz is None:
-                paths["old"] = planners.make("sh-mpc", env, **OLD)
+                paths["old"] = planners.make(args.planner, env, **OLD)
             outs = {k: [] for k in paths}
             cpu = {k: [] for k in paths}
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 for name, planner in paths.items():  # alternated, same process and core
-                    basis._COMPILED = name != "old"  # the numba SH basis (same values)
+                    fast = name != "old"  # the numba SH basis and local goal (same values)
+                    basis._COMPILED = step_kernels._COMPILED = rhc._SKIP_UNREAD_SAMPLES = fast
                     o, c = episode(env, planner, seed, args.clock)
                     outs[name].append(o)
                     cpu[name] += c
@@ -157,7 +174,10 @@ def main(argv=None) -> int:
                 )
                 result["rows"][-1]["total_p50_ratio_old_over_new"] = float(ratio)
     result["load_after"] = os.getloadavg()
-    lines.append(f"CPU: {result['cpu']}; load average before {load0}, after {result['load_after']}")
+    lines.append(
+        f"{args.planner} at {result['commit']}; CPU: {result['cpu']}; load average before "
+        f"{load0}, after {result['load_after']}"
+    )
     lines.append("")
     lines.append(
         "| scenario | Hz | path | success | collision | other | time to goal (s) "
