@@ -70,6 +70,7 @@ def targets():
         ("solve (`MPCSolver.solve`)", 1, solvers.MPCSolver, "solve"),
         ("solver call, stats, outputs (`_run`)", 2, solvers.MPCSolver, "_run"),
         ("violation check (`_violation`)", 3, solvers.MPCSolver, "_violation"),
+        ("fused plan check (`_fused_check`)", 3, solvers.MPCSolver, "_fused_check"),
         ("command to action (`ActionScaling.to_action`)", 1, ActionScaling, "to_action"),
     ]
 
