@@ -29,9 +29,10 @@ class PreparedCall:
 
     `__call__(*inputs)` copies each input into its buffer (None: zeros, CasADi's default
     for an omitted input) and evaluates; it returns the output buffers (views reused by
-    the next call: copy what must outlive it). Raises ValueError if an input or output
-    of `f` is not dense. `ret()` is the last evaluation's return code (0: success);
-    `stats()` its statistics (for an nlpsol: "success", "iter_count", ...).
+    the next call: copy what must outlive it), and raises RuntimeError where the
+    evaluation fails (CasADi's own error, or a nonzero return code). Raises ValueError if
+    an input or output of `f` is not dense. `ret()` is the last evaluation's return code
+    (0: success); `stats()` its statistics (for an nlpsol: "success", "iter_count", ...).
     """
 
     def __init__(self, f: ca.Function) -> None:
@@ -59,7 +60,10 @@ class PreparedCall:
                 buf.fill(0.0)
             else:
                 buf[:] = np.asarray(value, dtype=float).reshape(-1, order="F")
-        self._eval()
+        self._eval()  # CasADi's errors raise RuntimeError, as a dict call's do
+        ret = int(self._buf.ret())
+        if ret != 0:  # a dict call raises on a failed evaluation; so does this one
+            raise RuntimeError(f"{self.function.name()}: evaluation failed (return code {ret})")
         return self.res
 
     def ret(self) -> int:

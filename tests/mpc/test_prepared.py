@@ -86,3 +86,17 @@ def test_sh_mpc_sends_the_same_commands_with_prepared_calls():
             break
     assert sum(r.fallback == "none" for r in new.records) >= 20
     env.close()
+
+
+def test_prepared_call_raises_where_the_evaluation_fails():
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    nlp = {"x": x, "f": x**2, "g": x}
+    opts = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+    solver = ca.nlpsol("s", "ipopt", nlp, opts)
+    call = PreparedCall(solver)
+    out = call(1.0, None, -1.0, 1.0, 0.5, 2.0, None, None)  # x in [0.5, 1]: x* = 0.5
+    assert out[0][0] == pytest.approx(0.5, abs=1e-6) and call.stats()["success"]
+    with pytest.raises(RuntimeError):  # lbg > ubg: CasADi refuses the problem
+        call(1.0, None, -1.0, 1.0, 2.0, 1.0, None, None)
