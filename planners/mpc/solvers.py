@@ -29,6 +29,7 @@ import numpy as np
 from planners.clib import libc
 from planners.config import knob
 from planners.mpc.compiled import Compile, solver_library
+from planners.mpc.prepared import PreparedCall, plan_check_function
 from planners.mpc.problem import Formulation, MPCProblem
 
 
@@ -70,6 +71,13 @@ class SolverConfig:
     the middle of an episode; 'blocking' builds first (benchmarks); 'off' is the
     interpreted path. Without a C compiler: one RuntimeWarning, interpreted.
     `SH_GYM_BACKGROUND_COMPILE=0` turns 'background' into 'off' (the test suite sets it).
+    prepared_calls: the solvers called on numpy buffers allocated once
+    (`planners.mpc.prepared.PreparedCall`, no DM conversions per call), and the check of a
+    returned point (independent of the solver's own report: the largest bound or
+    constraint violation of [w, g(w, p)], inf if any entry is not finite) fused with the
+    plan's sample positions into one compiled call (`plan_check`): the same numbers, about
+    0.2 ms less per step. False: dict calls, a g call and numpy reductions (the path
+    before issue 21's third pass).
     """
 
     kind: SolverKind = knob(
@@ -88,6 +96,12 @@ class SolverConfig:
     retry_max_iter: int = knob(20, "", "iteration cap of the cold retry")
     rebuild_after: int = knob(
         3, "", "rebuild the primary solver after this many consecutive failures (0 = never)"
+    )
+    prepared_calls: bool = knob(
+        True,
+        "-",
+        "solvers on prepared numpy buffers and the plan check as one compiled call "
+        "(False: dict calls, a g call and numpy reductions)",
     )
     compiled: Compile = knob(
         Compile.BACKGROUND,
@@ -240,7 +254,9 @@ def _nlpsol(problem: MPCProblem, nlp, kind: SolverKind, max_iter: int, max_iter_
 
 @dataclass
 class SolveResult:
-    """One solve: w (n_w,), duals, status text, success (converged and feasible), iterations."""
+    """One solve: w (n_w,), duals, status text, success (converged and feasible), iterations,
+    violation (m or m^2, the independent check), time (ms); positions: the plan's sample
+    positions (M, 3) world (m) where the fused check computed them, else None."""
 
     w: np.ndarray
     lam_x: np.ndarray
@@ -251,6 +267,7 @@ class SolveResult:
     violation: float
     solver: str
     time_ms: float
+    positions: np.ndarray | None = None
 
 
 class MPCSolver:
@@ -280,6 +297,8 @@ class MPCSolver:
         if config.fallback_ipopt:
             self.fallback = make_nlpsol(problem, SolverKind.IPOPT, config.fallback_max_iter)
         self._g = ca.Function("g", [problem.nlp["x"], problem.nlp["p"]], [problem.nlp["g"]])
+        self._check = plan_check_function(problem) if config.prepared_calls else None
+        self._n_z = problem.n_w + problem.lbg.size
         self.n_builds = 1  # primary builds; more only after `rebuild_after` failures in a row
         self._failures = 0
         self._bounds = {k: ca.DM(getattr(problem, k)) for k in ("lbx", "ubx", "lbg", "ubg")}
@@ -302,6 +321,10 @@ class MPCSolver:
 
             g = self._g
             self._pending.append(("g", request("mpc_g", [g.serialize()], lambda: [g], mode)))
+            if self._check is not None:
+                chk = self._check
+                lib = request("mpc_check", [chk.serialize()], lambda: [chk], mode)
+                self._pending.append(("check", lib))
             self._pending = [(role, lib) for role, lib in self._pending if lib is not None]
             self._swap_compiled()
 
@@ -323,11 +346,15 @@ class MPCSolver:
             try:
                 if role == "g":
                     self._g = ca.external("g", path)
+                elif role == "check":
+                    self._check = ca.external("plan_check", path)
+                    self._prepared.clear()
                 elif role == "fallback":
                     oracle = ca.external("nlp", path)
                     self.fallback = make_nlpsol(
                         self.problem, SolverKind.IPOPT, self.config.fallback_max_iter, oracle=oracle
                     )
+                    self._prepared.clear()
                 else:
                     oracle = ca.external("nlp", path)
                     self._oracle["primary"] = oracle
@@ -343,6 +370,8 @@ class MPCSolver:
 
     def _build_primary(self) -> None:
         config, problem = self.config, self.problem
+        # PreparedCalls by id(function), dropped with the functions they were made for
+        self._prepared: dict[int, tuple[ca.Function, PreparedCall]] = {}
         oracle = self._oracle.get("primary")
         self.primary = make_nlpsol(
             problem, config.kind, config.max_iter, config.max_iter_ls, oracle=oracle
@@ -363,17 +392,30 @@ class MPCSolver:
             return np.inf
         return max(float(np.max(self._lo - z)), float(np.max(z - self._hi)), 0.0)
 
-    def _run(self, solver: ca.Function, name: str, p, w0, lam_x0, lam_g0) -> SolveResult:
-        pr = self.problem
-        t0 = time.perf_counter()
-        try:
+    def _call(self, solver: ca.Function, p, w0, lam_x0, lam_g0):
+        """(w, lam_x, lam_g, stats) of one solver call, as fresh arrays."""
+        if not self.config.prepared_calls:
             args = {"x0": w0, "p": p, **self._bounds}
             if lam_x0 is not None:
                 args["lam_x0"], args["lam_g0"] = lam_x0, lam_g0
             sol = solver(**args)
-            stats = solver.stats()
-            w = np.asarray(sol["x"]).ravel()
-            lam_x, lam_g = np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+            out = [np.asarray(sol[k]).ravel() for k in ("x", "lam_x", "lam_g")]
+            return (*out, solver.stats())
+        entry = self._prepared.get(id(solver))
+        if entry is None or entry[0] is not solver:
+            with _stdout_silenced():  # a fresh memory: qpOASES prints its banner once more
+                entry = (solver, PreparedCall(solver))
+            self._prepared[id(solver)] = entry
+        call = entry[1]
+        pr = self.problem
+        res = call(w0, p, pr.lbx, pr.ubx, pr.lbg, pr.ubg, lam_x0, lam_g0)
+        return res[0].copy(), res[3].copy(), res[4].copy(), call.stats()
+
+    def _run(self, solver: ca.Function, name: str, p, w0, lam_x0, lam_g0) -> SolveResult:
+        pr = self.problem
+        t0 = time.perf_counter()
+        try:
+            w, lam_x, lam_g, stats = self._call(solver, p, w0, lam_x0, lam_g0)
             status = str(stats.get("return_status", "unknown"))
             ok = bool(stats.get("success", False))
             iters = int(stats.get("iter_count", -1))
@@ -381,9 +423,26 @@ class MPCSolver:
             w, lam_x, lam_g = np.full(pr.n_w, np.nan), None, None
             status, ok, iters = f"exception: {type(exc).__name__}: {exc}", False, -1
         ms = 1e3 * (time.perf_counter() - t0)
-        viol = self._violation(w, p)
+        positions = None
+        if self._check is None:
+            viol = self._violation(w, p)
+        else:
+            viol, positions = self._fused_check(w, p)
         success = ok and viol <= self.config.tol
-        return SolveResult(w, lam_x, lam_g, status, success, iters, viol, name, ms)
+        return SolveResult(w, lam_x, lam_g, status, success, iters, viol, name, ms, positions)
+
+    def _fused_check(self, w: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray | None]:
+        """`_violation` and the sample positions (M, 3) in one call of `plan_check`."""
+        if not np.all(np.isfinite(w)):
+            return np.inf, None
+        entry = self._prepared.get(id(self._check))
+        if entry is None or entry[0] is not self._check:
+            entry = (self._check, PreparedCall(self._check))
+            self._prepared[id(self._check)] = entry
+        viol, n_finite, pos = entry[1](w, p)
+        if n_finite[0] != self._n_z:
+            return np.inf, None
+        return float(viol[0]), pos.reshape(-1, 3).copy()
 
     def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
         """Primary solve; if it failed, a cold retry (when it had duals), then the Ipopt
