@@ -64,7 +64,10 @@ def main(argv: list[str] | None = None) -> int:
     axes[0].set(xscale="log", xlabel="env steps", ylabel="held-out success rate")
     axes[1].set(xlabel="wall time (h), shared 2-core machine", ylabel="held-out success rate")
     axes[0].legend(fontsize=7, loc="lower right")
-    fig.suptitle("PPO on the batched backend (five-scenario mix) and the shipped PyBullet runs")
+    fig.suptitle(
+        "PPO on the batched backend (five-scenario mix; NarrowGap lies under Corridor at 100%)"
+        " and the PyBullet runs"
+    )
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)
