@@ -49,7 +49,7 @@ demo-env: install
 # must be of the same commit). About 20 min per 10 seeds on 2 idle cores.
 RESULTS_SEEDS ?= 0-49
 RESULTS_PLANNERS ?= sh-mpc,sfc-mpc,ellipsoid-mpc,ppo,sac
-RESULTS_SCENARIOS ?= NarrowGap,Window,Forest,Clutter,Dynamic
+RESULTS_SCENARIOS ?= NarrowGap,Window,Forest,Clutter
 RESULTS_CMD = sh-gym bench --planners $(RESULTS_PLANNERS) --scenarios $(RESULTS_SCENARIOS) --seeds $(RESULTS_SEEDS) --workers 2 --out docs/results
 results: install
 	$(if $(RESUME),,rm -rf docs/results)
