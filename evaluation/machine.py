@@ -24,15 +24,19 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine() or "unknown"
 
 
-def git_commit(dirty: bool = False, cwd: str | Path | None = None) -> str:
+def git_commit(
+    dirty: bool = False, cwd: str | Path | None = None, exclude: tuple[str, ...] = ()
+) -> str:
     """The short hash of HEAD ("" outside a git checkout); with `dirty`, "-dirty" appended
-    when tracked files differ from it."""
+    when tracked files differ from it, apart from the paths in `exclude` (a command's own
+    outputs: a sweep that rewrites its committed results is not a change of the code)."""
 
     def git(*args: str) -> str:
         out = subprocess.run(["git", *args], capture_output=True, text=True, check=False, cwd=cwd)
         return out.stdout.strip()
 
     commit = git("rev-parse", "--short", "HEAD")
-    if commit and dirty and git("status", "--porcelain", "--untracked-files=no"):
+    skip = [f":(exclude){p}" for p in exclude]
+    if commit and dirty and git("status", "--porcelain", "--untracked-files=no", "--", ".", *skip):
         commit += "-dirty"
     return commit

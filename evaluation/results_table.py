@@ -78,13 +78,14 @@ def replace_block(text: str, block: str) -> str:
     return text[: i + len(START)] + "\n" + block + text[j:]
 
 
-def provenance(command: str) -> dict:
-    """Commit (with "-dirty" when the tree has changes), CPU model, UTC date, command."""
+def provenance(command: str, outputs: tuple[str, ...] = ()) -> dict:
+    """Commit (with "-dirty" when the tree has changes other than `outputs`, the sweep's
+    own results and the table's target), CPU model, UTC date, command."""
     import datetime
 
     from evaluation.machine import cpu_model, git_commit
 
-    commit = git_commit(dirty=True) or "unknown"
+    commit = git_commit(dirty=True, exclude=outputs) or "unknown"
     cpu = cpu_model()
     date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
     return {
@@ -107,7 +108,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = ap.parse_args(argv)
     if args.record:
-        meta = provenance(args.record)
+        meta = provenance(args.record, (str(args.results), str(args.target)))
         (args.results / "sweep_meta.json").write_text(json.dumps(meta, indent=2) + "\n")
     with open(args.results / "summary.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))

@@ -54,3 +54,26 @@ def test_provenance_names_the_cpu_and_this_checkout_commit():
     info = Path("/proc/cpuinfo")
     if info.exists() and "model name" in info.read_text():
         assert cpu_model() in info.read_text()
+
+
+def test_dirty_ignores_the_commands_own_outputs(tmp_path):
+    import subprocess
+
+    from evaluation.machine import git_commit
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "a.csv").write_text("1\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", "-A")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "init")
+    clean = git_commit(dirty=True, cwd=tmp_path)
+    assert clean and not clean.endswith("-dirty")
+    (tmp_path / "results" / "a.csv").write_text("2\n")  # the sweep rewrote its results
+    assert git_commit(dirty=True, cwd=tmp_path, exclude=("results",)) == clean
+    assert git_commit(dirty=True, cwd=tmp_path).endswith("-dirty")
+    (tmp_path / "code.py").write_text("x = 2\n")  # a change of the code is still dirty
+    assert git_commit(dirty=True, cwd=tmp_path, exclude=("results",)).endswith("-dirty")
