@@ -137,8 +137,10 @@ def summary(out: Path, seeds: list[int] | None = None) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     table = []
+    # the default planners first, then any other label in the CSV (e.g. an older checkpoint)
+    labels = [*PLANNERS, *sorted({r["label"] for r in rows} - set(PLANNERS))]
     for scenario in SCENARIOS:
-        for name in PLANNERS:
+        for name in labels:
             sel = [r for r in rows if r["scenario"] == scenario and r["label"] == name]
             if not sel:
                 continue
