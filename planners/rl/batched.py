@@ -17,7 +17,6 @@ Units: metres, seconds; frames as in `wrappers` (heading frame: world z up, x al
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -25,7 +24,13 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from planners.rl.config import ObsConfig, RewardConfig
-from planners.rl.wrappers import N_VEC, TRAIN_SEED_LOW, ActionDecoder, encoded_space
+from planners.rl.wrappers import (
+    N_VEC,
+    TRAIN_SEED_LOW,
+    ActionDecoder,
+    encoded_space,
+    scale_ranges,
+)
 
 
 def quat_to_matrices(quat: np.ndarray) -> np.ndarray:
@@ -94,11 +99,7 @@ class BatchedObservationEncoder:
         return img.reshape(n, self.n_cells)
 
     def scale(self, ranges_m: np.ndarray) -> np.ndarray:
-        r = np.clip(ranges_m, 0.0, self.max_range)
-        if self.cfg.lidar_scaling == "linear":
-            return r / self.max_range
-        k = self.cfg.log_scale
-        return np.log1p(r / k) / math.log1p(self.max_range / k)
+        return scale_ranges(ranges_m, self.max_range, self.cfg)
 
     def __call__(
         self, obs: dict[str, np.ndarray], bounds_min: np.ndarray, bounds_max: np.ndarray

@@ -55,6 +55,17 @@ def encoded_space(cfg: ObsConfig) -> spaces.Box:
     return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
+def scale_ranges(ranges_m: np.ndarray, max_range: float, cfg: ObsConfig) -> np.ndarray:
+    """Ranges (m, any shape) clipped to [0, max_range] and scaled to [0, 1]: linear, or
+    log1p(r / cfg.log_scale) normalised (`cfg.lidar_scaling`). The per-env and the batched
+    encoders both use it, so their observations agree."""
+    r = np.clip(ranges_m, 0.0, max_range)
+    if cfg.lidar_scaling == "linear":
+        return r / max_range
+    k = cfg.log_scale
+    return np.log1p(r / k) / math.log1p(max_range / k)
+
+
 class ObservationEncoder:
     """Raw env observation dict -> flat float32 vector [lidar image | 13 vector features].
 
@@ -100,11 +111,7 @@ class ObservationEncoder:
         return img
 
     def scale(self, ranges_m: np.ndarray) -> np.ndarray:
-        r = np.clip(ranges_m, 0.0, self.max_range)
-        if self.cfg.lidar_scaling == "linear":
-            return r / self.max_range
-        k = self.cfg.log_scale
-        return np.log1p(r / k) / math.log1p(self.max_range / k)
+        return scale_ranges(ranges_m, self.max_range, self.cfg)
 
     def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray:
         state = np.asarray(obs["state"], dtype=float)
