@@ -191,3 +191,36 @@ def test_curriculum_switches_the_weights(tmp_path):
         train("ppo", MIX, 256, tmp_path / "bad", TINY, curriculum=((5, (1, 0)),), **kw)
     with pytest.raises(ValueError, match="backend='batched'"):
         train("ppo", MIX, 256, tmp_path / "bad2", TINY, scenario_weights=(1, 1, 1))
+
+
+def test_batched_sac_trains_saves_its_replay_buffer_and_resumes(tmp_path):
+    """SAC on the batched vec env: several transitions per vec step into the replay buffer,
+    time-outs kept apart from terminations, and a resume that reloads the buffer."""
+    from stable_baselines3 import SAC
+
+    from planners.rl.config import SACConfig
+
+    cfg = SACConfig(learning_starts=64, batch_size=32, gradient_steps=2,
+                    policy=PolicyConfig(net_arch=(32, 32)))  # fmt: skip
+    kw = dict(n_envs=8, backend="batched", eval_freq=128, n_eval_seeds=1, checkpoint_freq=128,
+              progress=False, env_kwargs=SHORT)  # fmt: skip
+    run = tmp_path / "sac"
+    model = train("sac", MIX, 256, run, cfg, **kw)
+    assert model.num_timesteps == 256
+    # 8 worlds x 32 vec steps; gradient_steps per vec step after learning_starts (64 steps)
+    assert model.replay_buffer.size() == 32 and model.replay_buffer.n_envs == 8
+    assert model._n_updates == 2 * (32 - 64 // 8)
+    # 3 s episodes of 30 steps end by time-out inside these 32 vec steps; SB3 must see them
+    # as time-outs (it bootstraps through a transition with done and timeout both set)
+    done, timeout = model.replay_buffer.dones[:32] > 0, model.replay_buffer.timeouts[:32] > 0
+    assert timeout.any() and not (timeout & ~done).any()
+    assert (run / "last_replay_buffer.pkl").exists()
+    meta = json.loads((run / "last_model.json").read_text())
+    assert meta["algorithm"] == "sac" and meta["backend"] == "batched"
+    assert meta["config"]["gradient_steps"] == 2
+    resumed = train("sac", MIX, 512, run, cfg, **kw)
+    assert resumed.num_timesteps == 512 and resumed.replay_buffer.size() == 64
+    assert json.loads((run / "run.json").read_text())["sessions"] == 2
+    assert [int(r["timesteps"]) for r in curve(run / "curve.csv")] == [128, 256, 384, 512]
+    loaded = SAC.load(run / "last_model.zip", device="cpu")
+    assert loaded.gradient_steps == 2 and loaded.num_timesteps == 512
