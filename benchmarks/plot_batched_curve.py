@@ -8,7 +8,15 @@ Left: held-out success rate against env steps (log scale); right: against wall t
 Batched run: per-scenario evaluation on the batched backend (seeds 100000+, the run's own
 model selection), and its Forest collision rate. Shipped PPO and SAC: their curve.csv
 (Forest and Clutter together, 8 seeds each, on PyBullet); the PyBullet PPO's curve is kept
-in docs/bench/batched_training/previous_ppo/ since this run replaced it.
+in docs/bench/batched_training/previous_ppo/ since this run replaced it, and the PyBullet
+SAC's in docs/bench/batched_sac/previous_sac/ once the batched SAC replaced it.
+
+    python benchmarks/plot_batched_curve.py --curve docs/bench/batched_sac/curve.csv \
+        --algo sac --compare docs/bench/batched_training/curve.csv \
+        --out docs/bench/batched_sac/learning_curve.png
+
+--algo names the batched run in the legend; --compare adds another batched run's Forest
+success (the batched PPO beside the batched SAC).
 """
 
 from __future__ import annotations
@@ -20,9 +28,9 @@ from planners.rl.loading import CHECKPOINT_DIR
 from planners.rl.plot import read_curve
 
 OUT = "docs/bench/batched_training/learning_curve.png"
-PREVIOUS_PPO = (
-    Path(__file__).resolve().parents[1] / "docs/bench/batched_training/previous_ppo/ppo_curve.csv"
-)
+ROOT = Path(__file__).resolve().parents[1]
+PREVIOUS_PPO = ROOT / "docs/bench/batched_training/previous_ppo/ppo_curve.csv"
+PREVIOUS_SAC = ROOT / "docs/bench/batched_sac/previous_sac/sac_curve.csv"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -31,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--out", type=Path, default=Path("docs/bench/batched_training/learning_curve.png")
     )
+    p.add_argument("--algo", choices=("ppo", "sac"), default="ppo", help="the batched run's")
+    p.add_argument("--compare", type=Path, default=None, help="another batched run's curve.csv")
     args = p.parse_args(argv)
     import matplotlib
 
@@ -38,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib.pyplot as plt
 
     run = read_curve(args.curve)
+    algo = args.algo.upper()
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
     names = [
         k[len("eval_") : -len("_success_rate")]
@@ -47,11 +58,16 @@ def main(argv: list[str] | None = None) -> int:
     for ax, xkey, scale in ((axes[0], "timesteps", 1.0), (axes[1], "wall_time_s", 1 / 3600)):
         for i, name in enumerate(names):
             ax.plot(run[xkey] * scale, run[f"eval_{name}_success_rate"], "-", color=f"C{i}",
-                    lw=1.5, label=f"batched PPO: {name}")  # fmt: skip
+                    lw=1.5, label=f"batched {algo}: {name}")  # fmt: skip
         ax.plot(run[xkey] * scale, run["eval_Forest_collision_rate"], ":", color="C0",
-                label="batched PPO: Forest collisions")  # fmt: skip
+                label=f"batched {algo}: Forest collisions")  # fmt: skip
+        if args.compare is not None:
+            other = read_curve(args.compare)
+            ax.plot(other[xkey] * scale, other["eval_Forest_success_rate"], "-", color="grey",
+                    lw=1, label=f"{args.compare.parent.name}: Forest")  # fmt: skip
         # the PyBullet runs shipped before this one (PPO's curve kept beside this run's files)
-        previous = {"ppo": PREVIOUS_PPO, "sac": CHECKPOINT_DIR / "sac_curve.csv"}
+        sac = PREVIOUS_SAC if PREVIOUS_SAC.exists() else CHECKPOINT_DIR / "sac_curve.csv"
+        previous = {"ppo": PREVIOUS_PPO, "sac": sac}
         for algo, style in (("ppo", "k--"), ("sac", "k-.")):
             path = previous[algo]
             if path.exists():
@@ -64,10 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     axes[0].set(xscale="log", xlabel="env steps", ylabel="held-out success rate")
     axes[1].set(xlabel="wall time (h), shared 2-core machine", ylabel="held-out success rate")
     axes[0].legend(fontsize=7, loc="lower right")
-    fig.suptitle(
-        "PPO on the batched backend (five-scenario mix; NarrowGap lies under Corridor at 100%)"
-        " and the PyBullet runs"
-    )
+    fig.suptitle(f"{algo} on the batched backend (five-scenario mix) and the PyBullet runs")
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)
