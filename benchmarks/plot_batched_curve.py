@@ -41,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--algo", choices=("ppo", "sac"), default="ppo", help="the batched run's")
     p.add_argument("--compare", type=Path, default=None, help="another batched run's curve.csv")
+    p.add_argument("--compare-label", default="batched PPO", help="its name in the legend")
     args = p.parse_args(argv)
     import matplotlib
 
@@ -64,16 +65,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.compare is not None:
             other = read_curve(args.compare)
             ax.plot(other[xkey] * scale, other["eval_Forest_success_rate"], "-", color="grey",
-                    lw=1, label=f"{args.compare.parent.name}: Forest")  # fmt: skip
+                    lw=1, label=f"{args.compare_label}: Forest")  # fmt: skip
         # the PyBullet runs shipped before this one (PPO's curve kept beside this run's files)
         sac = PREVIOUS_SAC if PREVIOUS_SAC.exists() else CHECKPOINT_DIR / "sac_curve.csv"
         previous = {"ppo": PREVIOUS_PPO, "sac": sac}
-        for algo, style in (("ppo", "k--"), ("sac", "k-.")):
-            path = previous[algo]
+        for prev, style in (("ppo", "k--"), ("sac", "k-.")):
+            path = previous[prev]
             if path.exists():
                 c = read_curve(path)
                 ax.plot(c[xkey] * scale, c["eval_success_rate"], style, lw=1,
-                        label=f"previous {algo.upper()} (PyBullet): Forest+Clutter")  # fmt: skip
+                        label=f"previous {prev.upper()} (PyBullet): Forest+Clutter")  # fmt: skip
         ax.axhline(0.9, color="grey", lw=0.5)
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
