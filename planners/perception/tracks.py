@@ -46,6 +46,9 @@ SOURCES = ("lidar", "truth")
 # crop the cloud; cluster it; centres, filter prediction and association; filter
 # updates, classification, new tracks and the output
 PHASES = ("crop", "cluster", "associate", "update")
+# a new track's velocity: 0, unknown within this std (m/s), faster than anything the
+# scenarios move
+BIRTH_VEL_STD = 1.5
 
 
 @dataclass(frozen=True)
@@ -72,6 +75,9 @@ class TrackerConfig:
     )
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
     max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
+    extent_noise: float = knob(
+        0.5, "", "x the change of a cluster's extent, added to its centroid noise per axis"
+    )
     aperture_length: float = knob(
         1.5, "m", "longer, flat clusters: only the velocity across their long axis is tested"
     )
@@ -105,6 +111,7 @@ class TrackerConfig:
             "view_offset_max",
             "urgent_range",
             "aperture_length",
+            "extent_noise",
         )
         for name in nonneg:
             v = getattr(self, name)
@@ -190,6 +197,7 @@ class _TrackState:
     age: int = 1
     missed: int = 0
     moving: bool = False
+    structure: bool = False  # its latest cluster was structure (`TrackerPart._structure`)
     streak: int = 0  # scans in a row towards the other class
     history: list = field(default_factory=list)
 
@@ -310,13 +318,29 @@ class TrackerPart:
             tr, pts = self._tracks[ti], clusters[ci]
             matched.add(ci)
             rng = float(np.linalg.norm(cents[ci] - p0))
-            tr.kf.update(cents[ci], self._meas_std(rng, pts.shape[0]))
-            tr.extent = pts.max(axis=0) - pts.min(axis=0)
+            ext = pts.max(axis=0) - pts.min(axis=0)
+            structure = self._structure(ext, pts, p0)
+            std = self._meas_std(rng, pts.shape[0])
+            reborn = not tr.moving and (structure or tr.structure)
+            if reborn:
+                # the centroid of a cut-off or too-wide cluster slides with the view, and
+                # jumps when the cluster turns object-sized: a static track restarts at
+                # its measurement until two object-sized scans in a row give evidence
+                # (else a wall piece leaving the crop carries the drone's speed)
+                tr.kf = ConstantVelocityKF(cents[ci], std, BIRTH_VEL_STD, cfg.accel_std)
+                tr.streak = 0
+            else:
+                # a partial view's centroid moves by up to half the change of its extent
+                # without the object moving: that much more noise, per axis
+                tr.kf.update(cents[ci], std + cfg.extent_noise * np.abs(ext - tr.extent))
+            tr.structure = structure
+            tr.extent = ext
             tr.n_points = int(pts.shape[0])
             tr.shift = measured[ci][1]
             tr.age += 1
             tr.missed = 0
-            self._classify(tr, pts, p0, v0)
+            if not reborn:
+                self._classify(tr, pts, p0, v0)
         for ti in set(range(len(self._tracks))) - {t for t, _ in match}:
             self._tracks[ti].missed += 1
             self._tracks[ti].age += 1
@@ -325,7 +349,7 @@ class TrackerPart:
             pts = clusters[ci]
             rng = float(np.linalg.norm(cents[ci] - p0))
             kf = ConstantVelocityKF(
-                cents[ci], self._meas_std(rng, pts.shape[0]), 1.5, cfg.accel_std
+                cents[ci], self._meas_std(rng, pts.shape[0]), BIRTH_VEL_STD, cfg.accel_std
             )
             ext = pts.max(axis=0) - pts.min(axis=0)
             self._tracks.append(
@@ -429,13 +453,20 @@ class TrackerPart:
             return None
         return evecs[:, 0]
 
+    def _structure(self, extent: np.ndarray, pts: np.ndarray, p0: np.ndarray) -> bool:
+        """Whether a cluster (k, 3) of extent (3,) m seen from p0 (3,) is structure, never
+        an object: wider than `max_extent` horizontally, or cut off by the crop sphere
+        (its centroid slides with the drone)."""
+        cfg = self.config
+        if float(np.hypot(extent[0], extent[1])) > cfg.max_extent:
+            return True
+        return bool(np.max(np.linalg.norm(pts - p0[None, :], axis=1)) > cfg.crop_radius - cfg.eps)
+
     def _passes(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> bool:
         cfg = self.config
         ext_h = float(np.hypot(tr.extent[0], tr.extent[1]))
-        if ext_h > cfg.max_extent:
+        if tr.structure:
             return False
-        if np.max(np.linalg.norm(pts - p0[None, :], axis=1)) > cfg.crop_radius - cfg.eps:
-            return False  # cut off by the crop: its centroid slides with the drone
         v = tr.kf.velocity[0:2]
         pv = tr.kf.P[3:5, 3:5]
         across = self._aperture_axis(pts)
