@@ -19,7 +19,11 @@ world-aligned hits plus the drone's position, m):
    a moving track turns static after `release_scans` scans in a row with its speed
    estimate below `min_speed`. A cluster
    wider than `max_extent` or touching the crop sphere (structure cut off by the crop:
-   its centroid moves with the drone) never passes.
+   its centroid moves with the drone) never passes, and a static track's filter restarts
+   at its measurement on each such scan and on the first object-sized scan after one:
+   neither the velocity learnt while its centroid slid nor the jump when the cluster
+   shrinks to object size is evidence of motion (Corridor walls past a jog read as
+   moving at the drone's speed before).
 
 Only horizontal velocity is tested: the centroid of a floor-standing object moves up and
 down with how much of it is in view, and the scenarios' obstacles move horizontally.
@@ -68,16 +72,13 @@ class TrackerConfig:
     meas_angular: float = knob(0.1, "rad", "centroid noise per metre of range, / sqrt(points)")
     confidence: float = knob(0.99, "", "chi-square quantile of the moving test (2 dof)")
     min_speed: float = knob(0.15, "m/s", "slowest speed classified as moving")
-    viewpoint_factor: float = knob(0.0, "", "x the apparent speed from the turning view")
+    viewpoint_factor: float = knob(0.25, "", "x the apparent speed from the turning view")
     confirm_scans: int = knob(3, "", "passes in a row to become moving")
     urgent_range: float = knob(
         2.5, "m", "a pass within this range, closing faster than min_speed, is moving at once"
     )
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
     max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
-    extent_noise: float = knob(
-        0.5, "", "x the change of a cluster's extent, added to its centroid noise per axis"
-    )
     aperture_length: float = knob(
         1.5, "m", "longer, flat clusters: only the velocity across their long axis is tested"
     )
@@ -111,7 +112,6 @@ class TrackerConfig:
             "view_offset_max",
             "urgent_range",
             "aperture_length",
-            "extent_noise",
         )
         for name in nonneg:
             v = getattr(self, name)
@@ -330,9 +330,7 @@ class TrackerPart:
                 tr.kf = ConstantVelocityKF(cents[ci], std, BIRTH_VEL_STD, cfg.accel_std)
                 tr.streak = 0
             else:
-                # a partial view's centroid moves by up to half the change of its extent
-                # without the object moving: that much more noise, per axis
-                tr.kf.update(cents[ci], std + cfg.extent_noise * np.abs(ext - tr.extent))
+                tr.kf.update(cents[ci], std)
             tr.structure = structure
             tr.extent = ext
             tr.n_points = int(pts.shape[0])
@@ -352,9 +350,9 @@ class TrackerPart:
                 cents[ci], self._meas_std(rng, pts.shape[0]), BIRTH_VEL_STD, cfg.accel_std
             )
             ext = pts.max(axis=0) - pts.min(axis=0)
-            self._tracks.append(
-                _TrackState(self._next_id, kf, ext, int(pts.shape[0]), measured[ci][1])
-            )
+            born = _TrackState(self._next_id, kf, ext, int(pts.shape[0]), measured[ci][1])
+            born.structure = self._structure(ext, pts, p0)
+            self._tracks.append(born)
             self._next_id += 1
         out = TrackSet(tuple(t.snapshot() for t in self._tracks), now)
         marks.append(time.thread_time())

@@ -134,3 +134,29 @@ def test_hovering_drone_backs_away_from_a_slow_obstacle():
     clearance, collided, _, seen = fly(scene([ball]), "sh-mpc-tracking", 90)
     assert not collided and clearance > 0.1
     assert moving_speeds(seen) and np.median(moving_speeds(seen)) == pytest.approx(0.35, abs=0.15)
+
+
+def test_corridor_walls_are_never_moving_pieces():
+    # Corridor walls seen past a jog: the seen piece of a wall shrinks from structure (too
+    # wide) to object size and its centroid slides with the drone; a track of such a piece
+    # once read as moving at the drone's speed within a metre of it. The static planner
+    # flies (the env is the plant), the tracker watches. Sparse far returns (2-4 points at
+    # 2-4 m, where rays graze the walls) can still read as moving: not asserted here.
+    for seed in (9, 11, 19):
+        env = gym.make("ShGym/Corridor-v1")
+        try:
+            iface = env.unwrapped.planner_interface()
+            pilot = planners.make("sh-mpc", env)
+            perception = Perception([TrackerPart()])
+            obs, _ = env.reset(seed=seed)
+            pieces, terminated, truncated = [], False, False
+            for k in range(120):
+                tracks = perception.perceive(obs, iface, None, 0.1 * k).parts["tracks"]
+                pieces += [(seed, k, t.n_points) for t in tracks.moving() if t.n_points >= 10]
+                obs, _, terminated, truncated, info = env.step(pilot.predict(obs)[0])
+                if terminated or truncated:
+                    break
+            assert info["is_success"]
+            assert pieces == []
+        finally:
+            env.close()
