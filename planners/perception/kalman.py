@@ -84,13 +84,15 @@ class ConstantVelocityKF:
         """(y = z - p (3,), S (3, 3) without the measurement noise) for gating."""
         return np.asarray(z, dtype=float).reshape(3) - self.x[0:3], self.P[0:3, 0:3]
 
-    def update(self, z, meas_std: float) -> None:
-        """Fuse a position measurement z (3,) m with isotropic noise std meas_std (m)."""
+    def update(self, z, meas_std) -> None:
+        """Fuse a position measurement z (3,) m with noise std meas_std (m): a number
+        (isotropic) or one per world axis (3,), independent."""
+        r = np.broadcast_to(np.asarray(meas_std, dtype=float) ** 2, (3,))
         y, s = self.innovation(z)
-        s = s + meas_std**2 * np.eye(3)
+        s = s + np.diag(r)
         k = np.linalg.solve(s, self.P[0:3, :]).T  # (6, 3) = P H' S^-1 (S symmetric)
         self.x = self.x + k @ y
         i_kh = np.eye(6)
         i_kh[:, 0:3] -= k
         # Joseph form: stays symmetric positive definite under rounding
-        self.P = i_kh @ self.P @ i_kh.T + meas_std**2 * (k @ k.T)
+        self.P = i_kh @ self.P @ i_kh.T + (k * r) @ k.T

@@ -79,6 +79,9 @@ class TrackerConfig:
     )
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
     max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
+    extent_noise: float = knob(
+        0.5, "", "x the change of a cluster's extent, added to its centroid noise per axis"
+    )
     aperture_length: float = knob(
         1.5, "m", "longer, flat clusters: only the velocity across their long axis is tested"
     )
@@ -112,6 +115,7 @@ class TrackerConfig:
             "view_offset_max",
             "urgent_range",
             "aperture_length",
+            "extent_noise",
         )
         for name in nonneg:
             v = getattr(self, name)
@@ -330,7 +334,11 @@ class TrackerPart:
                 tr.kf = ConstantVelocityKF(cents[ci], std, BIRTH_VEL_STD, cfg.accel_std)
                 tr.streak = 0
             else:
-                tr.kf.update(cents[ci], std)
+                # a cluster whose extent jumps (two obstacles merging into one cluster or
+                # parting, a piece coming into or out of view) has a centroid that moved by
+                # up to half the change without any object moving: that much more noise,
+                # per axis, so a merge does not drag a track's velocity towards the pair's
+                tr.kf.update(cents[ci], std + cfg.extent_noise * np.abs(ext - tr.extent))
             tr.structure = structure
             tr.extent = ext
             tr.n_points = int(pts.shape[0])

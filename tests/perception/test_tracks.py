@@ -32,6 +32,25 @@ def test_filter_with_no_process_noise_is_the_least_squares_line():
     assert np.allclose(kf.P, kf.P.T) and np.all(np.linalg.eigvalsh(kf.P) > 0)
 
 
+def test_filter_with_noise_per_axis_is_three_filters_of_their_own():
+    # the axes are independent: a filter with noise (0.05, 0.2, 0.6) m is, on each axis,
+    # the isotropic filter with that axis's noise
+    rng = np.random.default_rng(3)
+    stds = np.array([0.05, 0.2, 0.6])
+    z = np.cumsum(rng.normal(0, 0.1, (20, 3)), axis=0)
+    per_axis = ConstantVelocityKF(z[0], 0.3, 1.5, 0.5)
+    single = [ConstantVelocityKF(z[0], 0.3, 1.5, 0.5) for _ in range(3)]
+    for k in range(1, 20):
+        for kf, std in zip([per_axis, *single], [stds, *stds], strict=True):
+            kf.predict(0.1)
+            kf.update(z[k], std)
+    for axis, kf in enumerate(single):
+        idx = [axis, axis + 3]
+        np.testing.assert_allclose(per_axis.x[idx], kf.x[idx], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(per_axis.P[np.ix_(idx, idx)], kf.P[np.ix_(idx, idx)], rtol=1e-10)
+    assert abs(per_axis.P[0, 1]) < 1e-15  # no coupling between axes
+
+
 def test_filter_rejects_bad_input():
     with pytest.raises(ValueError, match="pos_std"):
         ConstantVelocityKF([0, 0, 0], 0.0, 1.0, 1.0)
