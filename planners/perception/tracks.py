@@ -9,7 +9,9 @@ world-aligned hits plus the drone's position, m):
    minimises the total distance (scipy's `linear_sum_assignment`), gated at `gate` m;
    unmatched clusters start tracks, tracks unmatched for more than `max_missed` scans end;
 3. filter each track's cluster centroid with a constant-velocity Kalman filter
-   (`planners.perception.kalman`), measurement noise growing with range (ray spacing);
+   (`planners.perception.kalman`), measurement noise growing with range (ray spacing)
+   and, per axis, with the change of the cluster's extent since the previous scan (a
+   merge, a split, a piece coming into view: the centroid jumps, nothing moved);
 4. decide static or moving by a test on the horizontal velocity estimate and its
    covariance: v' P_v^-1 v above the chi-square quantile `confidence` (2 dof), *and*
    |v| above `min_speed` plus the apparent speed a static object's centroid can reach
