@@ -160,3 +160,14 @@ def test_corridor_walls_are_never_moving_pieces():
             assert pieces == []
         finally:
             env.close()
+
+
+@pytest.mark.parametrize("seed", [135, 222])
+def test_dynamic_seeds_where_merged_clusters_once_dragged_a_tracks_velocity(seed):
+    # Two obstacles read as one cluster for a few scans, then part: the merged centroid
+    # jumps without either moving. With `tracks.extent_noise` 0 (the centroid noise not
+    # grown by the change of the cluster's extent) both seeds end in a collision.
+    from evaluation.rollout import RolloutConfig, run_episode
+
+    result = run_episode("Dynamic", "sh-mpc-tracking", seed, RolloutConfig())
+    assert not result.collision and result.success
