@@ -169,5 +169,5 @@ def test_dynamic_seeds_where_merged_clusters_once_dragged_a_tracks_velocity(seed
     # grown by the change of the cluster's extent) both seeds end in a collision.
     from evaluation.rollout import RolloutConfig, run_episode
 
-    result = run_episode("Dynamic", "sh-mpc-tracking", seed, RolloutConfig())
+    result = run_episode("Dynamic", "sh-mpc", seed, RolloutConfig())
     assert not result.collision and result.success
