@@ -10,6 +10,9 @@ volume), median time to goal (s), median of the per-episode minimum clearance (m
 median of the per-episode median planning time (ms, wall clock). With --reference CSV (an
 earlier sweep's episodes.csv) the same seeds of each scenario are compared row by row;
 each --note TEXT is a paragraph under the title (provenance: commit, machine, load).
+Each --rename OLD=NEW relabels a planner in the runs' rows (label and planner columns; all
+renames at once, so `--rename a=b --rename b=c` swaps nothing twice): a run made under a
+name the planner has since lost.
 """
 
 from __future__ import annotations
@@ -67,7 +70,9 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--reference", type=Path, action="append", default=[])
     ap.add_argument("--note", action="append", default=[], help="a paragraph under the title")
+    ap.add_argument("--rename", action="append", default=[], help="OLD=NEW planner label")
     args = ap.parse_args()
+    renames = dict(pair.split("=", 1) for pair in args.rename)
     rows, seen = [], set()
     for run in args.runs:
         if not (run / "episodes.csv").exists():
@@ -76,6 +81,8 @@ def main() -> None:
             key = (r["planner"], r["scenario"], r["seed"])
             if key not in seen:  # an episode two runs both hold counts once (the first)
                 seen.add(key)
+                for col in ("label", "planner"):
+                    r[col] = renames.get(r[col], r[col])
                 rows.append(r)
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "episodes.csv").open("w", newline="") as f:
