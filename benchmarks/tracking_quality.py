@@ -2,8 +2,8 @@
 
     .venv/bin/python benchmarks/tracking_quality.py --seeds 0-2 --out docs/bench/tracks/quality.json
 
-Flies `sh-mpc` (the tracking default; or --planner) on each scenario and scores its tracks against the
-env's true obstacles at every step (`evaluation.tracking`): horizontal velocity RMSE on
+Flies `sh-mpc` (the tracking default; or --planner) on each scenario and scores its tracks
+against the env's true obstacles at every step (`evaluation.tracking`): horizontal velocity RMSE on
 moving obstacles (m/s), static/moving classification accuracy over matched track-steps,
 the false-moving rate on static obstacles and the missed-moving rate on moving ones, and
 the perception stage's wall-clock latency by part (ms, median and 95th percentile).
