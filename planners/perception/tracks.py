@@ -9,7 +9,9 @@ world-aligned hits plus the drone's position, m):
    minimises the total distance (scipy's `linear_sum_assignment`), gated at `gate` m;
    unmatched clusters start tracks, tracks unmatched for more than `max_missed` scans end;
 3. filter each track's cluster centroid with a constant-velocity Kalman filter
-   (`planners.perception.kalman`), measurement noise growing with range (ray spacing);
+   (`planners.perception.kalman`), measurement noise growing with range (ray spacing)
+   and, per axis, with the change of the cluster's extent since the previous scan (a
+   merge, a split, a piece coming into view: the centroid jumps, nothing moved);
 4. decide static or moving by a test on the horizontal velocity estimate and its
    covariance: v' P_v^-1 v above the chi-square quantile `confidence` (2 dof), *and*
    |v| above `min_speed` plus the apparent speed a static object's centroid can reach
@@ -19,7 +21,11 @@ world-aligned hits plus the drone's position, m):
    a moving track turns static after `release_scans` scans in a row with its speed
    estimate below `min_speed`. A cluster
    wider than `max_extent` or touching the crop sphere (structure cut off by the crop:
-   its centroid moves with the drone) never passes.
+   its centroid moves with the drone) never passes, and a static track's filter restarts
+   at its measurement on each such scan and on the first object-sized scan after one:
+   neither the velocity learnt while its centroid slid nor the jump when the cluster
+   shrinks to object size is evidence of motion (Corridor walls past a jog read as
+   moving at the drone's speed before).
 
 Only horizontal velocity is tested: the centroid of a floor-standing object moves up and
 down with how much of it is in view, and the scenarios' obstacles move horizontally.
@@ -46,13 +52,16 @@ SOURCES = ("lidar", "truth")
 # crop the cloud; cluster it; centres, filter prediction and association; filter
 # updates, classification, new tracks and the output
 PHASES = ("crop", "cluster", "associate", "update")
+# a new track's velocity: 0, unknown within this std (m/s), faster than anything the
+# scenarios move
+BIRTH_VEL_STD = 1.5
 
 
 @dataclass(frozen=True)
 class TrackerConfig:
     """Lidar tracks and the moving-obstacle constraint (a section of `SHMPCConfig`)."""
 
-    enabled: bool = knob(False, "-", "track obstacles and constrain plans by their predictions")
+    enabled: bool = knob(True, "-", "track obstacles and constrain plans by their predictions")
     source: str = knob("lidar", "-", "lidar (clusters, this tracker) or truth (env obstacles)")
     crop_radius: float = knob(6.0, "m", "cluster hits within this distance of the drone")
     floor_height: float = knob(0.1, "m", "drop hits below this height (the floor)")
@@ -65,13 +74,16 @@ class TrackerConfig:
     meas_angular: float = knob(0.1, "rad", "centroid noise per metre of range, / sqrt(points)")
     confidence: float = knob(0.99, "", "chi-square quantile of the moving test (2 dof)")
     min_speed: float = knob(0.15, "m/s", "slowest speed classified as moving")
-    viewpoint_factor: float = knob(0.0, "", "x the apparent speed from the turning view")
+    viewpoint_factor: float = knob(0.25, "", "x the apparent speed from the turning view")
     confirm_scans: int = knob(3, "", "passes in a row to become moving")
     urgent_range: float = knob(
         2.5, "m", "a pass within this range, closing faster than min_speed, is moving at once"
     )
     release_scans: int = knob(5, "", "scans in a row below min_speed to become static")
     max_extent: float = knob(4.0, "m", "wider clusters are structure (never moving)")
+    extent_noise: float = knob(
+        0.5, "", "x the change of a cluster's extent, added to its centroid noise per axis"
+    )
     aperture_length: float = knob(
         1.5, "m", "longer, flat clusters: only the velocity across their long axis is tested"
     )
@@ -105,6 +117,7 @@ class TrackerConfig:
             "view_offset_max",
             "urgent_range",
             "aperture_length",
+            "extent_noise",
         )
         for name in nonneg:
             v = getattr(self, name)
@@ -190,6 +203,7 @@ class _TrackState:
     age: int = 1
     missed: int = 0
     moving: bool = False
+    structure: bool = False  # its latest cluster was structure (`TrackerPart._structure`)
     streak: int = 0  # scans in a row towards the other class
     history: list = field(default_factory=list)
 
@@ -310,13 +324,31 @@ class TrackerPart:
             tr, pts = self._tracks[ti], clusters[ci]
             matched.add(ci)
             rng = float(np.linalg.norm(cents[ci] - p0))
-            tr.kf.update(cents[ci], self._meas_std(rng, pts.shape[0]))
-            tr.extent = pts.max(axis=0) - pts.min(axis=0)
+            ext = pts.max(axis=0) - pts.min(axis=0)
+            structure = self._structure(ext, pts, p0)
+            std = self._meas_std(rng, pts.shape[0])
+            reborn = not tr.moving and (structure or tr.structure)
+            if reborn:
+                # the centroid of a cut-off or too-wide cluster slides with the view, and
+                # jumps when the cluster turns object-sized: a static track restarts at
+                # its measurement until two object-sized scans in a row give evidence
+                # (else a wall piece leaving the crop carries the drone's speed)
+                tr.kf = ConstantVelocityKF(cents[ci], std, BIRTH_VEL_STD, cfg.accel_std)
+                tr.streak = 0
+            else:
+                # a cluster whose extent jumps (two obstacles merging into one cluster or
+                # parting, a piece coming into or out of view) has a centroid that moved by
+                # up to half the change without any object moving: that much more noise,
+                # per axis, so a merge does not drag a track's velocity towards the pair's
+                tr.kf.update(cents[ci], std + cfg.extent_noise * np.abs(ext - tr.extent))
+            tr.structure = structure
+            tr.extent = ext
             tr.n_points = int(pts.shape[0])
             tr.shift = measured[ci][1]
             tr.age += 1
             tr.missed = 0
-            self._classify(tr, pts, p0, v0)
+            if not reborn:
+                self._classify(tr, pts, p0, v0)
         for ti in set(range(len(self._tracks))) - {t for t, _ in match}:
             self._tracks[ti].missed += 1
             self._tracks[ti].age += 1
@@ -325,12 +357,12 @@ class TrackerPart:
             pts = clusters[ci]
             rng = float(np.linalg.norm(cents[ci] - p0))
             kf = ConstantVelocityKF(
-                cents[ci], self._meas_std(rng, pts.shape[0]), 1.5, cfg.accel_std
+                cents[ci], self._meas_std(rng, pts.shape[0]), BIRTH_VEL_STD, cfg.accel_std
             )
             ext = pts.max(axis=0) - pts.min(axis=0)
-            self._tracks.append(
-                _TrackState(self._next_id, kf, ext, int(pts.shape[0]), measured[ci][1])
-            )
+            born = _TrackState(self._next_id, kf, ext, int(pts.shape[0]), measured[ci][1])
+            born.structure = self._structure(ext, pts, p0)
+            self._tracks.append(born)
             self._next_id += 1
         out = TrackSet(tuple(t.snapshot() for t in self._tracks), now)
         marks.append(time.thread_time())
@@ -429,13 +461,20 @@ class TrackerPart:
             return None
         return evecs[:, 0]
 
+    def _structure(self, extent: np.ndarray, pts: np.ndarray, p0: np.ndarray) -> bool:
+        """Whether a cluster (k, 3) of extent (3,) m seen from p0 (3,) is structure, never
+        an object: wider than `max_extent` horizontally, or cut off by the crop sphere
+        (its centroid slides with the drone)."""
+        cfg = self.config
+        if float(np.hypot(extent[0], extent[1])) > cfg.max_extent:
+            return True
+        return bool(np.max(np.linalg.norm(pts - p0[None, :], axis=1)) > cfg.crop_radius - cfg.eps)
+
     def _passes(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> bool:
         cfg = self.config
         ext_h = float(np.hypot(tr.extent[0], tr.extent[1]))
-        if ext_h > cfg.max_extent:
+        if tr.structure:
             return False
-        if np.max(np.linalg.norm(pts - p0[None, :], axis=1)) > cfg.crop_radius - cfg.eps:
-            return False  # cut off by the crop: its centroid slides with the drone
         v = tr.kf.velocity[0:2]
         pv = tr.kf.P[3:5, 3:5]
         across = self._aperture_axis(pts)

@@ -4,8 +4,8 @@ The issue's four cases: a wall closing in on a hovering drone, an obstacle cross
 flight path, a static box flown past for 100 scans (its edges must never read as moving),
 and a slow obstacle approaching a hovering drone. "Hovering" means the planner is given
 its start position as the goal each step (the env's own goal is far away, so the episode
-does not end). The static planner (`sh-mpc`, the default) is flown in the same scenes
-where it shows the test can fail.
+does not end). The default `sh-mpc` tracks; the static planner (`sh-mpc-static`) is
+flown in the same scenes where it shows the test can fail.
 """
 
 import gymnasium as gym
@@ -71,14 +71,14 @@ WALL = {
 
 
 def test_closing_wall_is_tracked_and_avoided():
-    clearance, collided, _, seen = fly(scene([WALL]), "sh-mpc-tracking", 70)
+    clearance, collided, _, seen = fly(scene([WALL]), "sh-mpc", 70)
     assert not collided and clearance > 0.1
     assert moving_speeds(seen) and np.median(moving_speeds(seen)) == pytest.approx(0.6, abs=0.2)
 
 
 @pytest.mark.slow
 def test_closing_wall_hits_the_static_planner():
-    _, static_hit, _, _ = fly(scene([WALL]), "sh-mpc", 70)
+    _, static_hit, _, _ = fly(scene([WALL]), "sh-mpc-static", 70)
     assert static_hit
 
 
@@ -92,7 +92,7 @@ def test_crossing_obstacle_is_tracked_and_avoided():
         "path": "linear",
     }
     spec = scene([crosser], goal=(10.0, 0.0, 1.5))
-    clearance, collided, info, seen = fly(spec, "sh-mpc-tracking", 150, hover=False)
+    clearance, collided, info, seen = fly(spec, "sh-mpc", 150, hover=False)
     assert not collided and info["is_success"] and clearance > 0.1
     errors = [
         float(np.linalg.norm(t.velocity[:2] - [0.0, -1.0])) for ts in seen for t in ts.moving()
@@ -131,6 +131,43 @@ def test_hovering_drone_backs_away_from_a_slow_obstacle():
         "velocity": [-0.35, 0.0, 0.0],
         "path": "linear",
     }
-    clearance, collided, _, seen = fly(scene([ball]), "sh-mpc-tracking", 90)
+    clearance, collided, _, seen = fly(scene([ball]), "sh-mpc", 90)
     assert not collided and clearance > 0.1
     assert moving_speeds(seen) and np.median(moving_speeds(seen)) == pytest.approx(0.35, abs=0.15)
+
+
+def test_corridor_walls_are_never_moving_pieces():
+    # Corridor walls seen past a jog: the seen piece of a wall shrinks from structure (too
+    # wide) to object size and its centroid slides with the drone; a track of such a piece
+    # once read as moving at the drone's speed within a metre of it. The static planner
+    # flies (the env is the plant), the tracker watches. Sparse far returns (2-4 points at
+    # 2-4 m, where rays graze the walls) can still read as moving: not asserted here.
+    for seed in (9, 11, 19):
+        env = gym.make("ShGym/Corridor-v1")
+        try:
+            iface = env.unwrapped.planner_interface()
+            pilot = planners.make("sh-mpc-static", env)
+            perception = Perception([TrackerPart()])
+            obs, _ = env.reset(seed=seed)
+            pieces, terminated, truncated = [], False, False
+            for k in range(120):
+                tracks = perception.perceive(obs, iface, None, 0.1 * k).parts["tracks"]
+                pieces += [(seed, k, t.n_points) for t in tracks.moving() if t.n_points >= 10]
+                obs, _, terminated, truncated, info = env.step(pilot.predict(obs)[0])
+                if terminated or truncated:
+                    break
+            assert info["is_success"]
+            assert pieces == []
+        finally:
+            env.close()
+
+
+@pytest.mark.parametrize("seed", [135, 222])
+def test_dynamic_seeds_where_merged_clusters_once_dragged_a_tracks_velocity(seed):
+    # Two obstacles read as one cluster for a few scans, then part: the merged centroid
+    # jumps without either moving. With `tracks.extent_noise` 0 (the centroid noise not
+    # grown by the change of the cluster's extent) both seeds end in a collision.
+    from evaluation.rollout import RolloutConfig, run_episode
+
+    result = run_episode("Dynamic", "sh-mpc", seed, RolloutConfig())
+    assert not result.collision and result.success
