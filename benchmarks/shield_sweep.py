@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import os
 import time
 from pathlib import Path
 
@@ -103,6 +104,16 @@ def _pct(x: np.ndarray) -> str:
     return f"{100 * np.mean(x):.0f}%" if len(x) else "-"
 
 
+def _conditions(meta: dict) -> str:
+    """The run's niceness and 1-min load average (start, end) as recorded in meta.json."""
+    if "load_start" not in meta:
+        return "niceness and load not recorded"
+    return (
+        f"nice {meta.get('nice', '?')}, load average {meta['load_start']} at the start and "
+        f"{meta.get('load_end', '?')} at the end"
+    )
+
+
 def summary(out: Path, seeds: list[int] | None = None) -> str:
     """summary.md (and summary.json) from episodes.csv and shield_steps.jsonl, over `seeds`
     (None: every row)."""
@@ -123,8 +134,8 @@ def summary(out: Path, seeds: list[int] | None = None) -> str:
         "# The shipped PPO and SAC with and without the SH safety shield",
         "",
         f"`{meta.get('command', 'benchmarks/shield_sweep.py')}` at commit "
-        f"`{meta.get('commit', '?')}`, {meta.get('cpu', '?')}, one process, `nice -n 10`, "
-        "machine shared (load 5-10). Seeds "
+        f"`{meta.get('commit', '?')}`, {meta.get('cpu', '?')}, "
+        f"{_conditions(meta)}. Seeds "
         f"{meta.get('summary_seeds', meta.get('seeds', '?'))}. "
         "Changed: share of steps whose action the shield changed; "
         "|delta a|: Euclidean norm of the change in action units ([-1, 1]; x 2 m/s for the "
@@ -211,13 +222,17 @@ def main(argv: list[str] | None = None) -> None:
         seeds = _seeds(args.seeds)
         args.out.mkdir(parents=True, exist_ok=True)
         meta = {
-            "command": f"nice -n 10 python benchmarks/shield_sweep.py --seeds {args.seeds}",
+            "command": f"python benchmarks/shield_sweep.py --seeds {args.seeds}",
             "commit": (git_commit() or "unknown"),
             "cpu": cpu_model(),
             "seeds": args.seeds,
+            "nice": os.nice(0),
+            "load_start": round(os.getloadavg()[0], 1),
         }
         (args.out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
         run(seeds, args.out, tuple(args.planners.split(",")), tuple(args.scenarios.split(",")))
+        meta["load_end"] = round(os.getloadavg()[0], 1)
+        (args.out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
     seeds = None if args.summary_seeds is None else _seeds(args.summary_seeds)
     if seeds is not None:
         meta_path = args.out / "meta.json"
