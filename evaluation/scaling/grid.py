@@ -122,7 +122,7 @@ class ScalingGrid:
         "ellipsoid-tangent@lidar",
         "sfc-mpc",
         "sh-mpc-guided",
-        "sh-mpc-static",
+        "sh-mpc-tracking",
     )
     densities: tuple[tuple[str, tuple[float, ...]], ...] = (
         ("Forest", (0.05, 0.1, 0.2, 0.3, 0.45, 0.6)),
