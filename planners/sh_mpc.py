@@ -27,10 +27,11 @@ from planners.guide import guide_goal
 from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.fallback import Fallback
 from planners.mpc.local_goal import local_goal
+from planners.mpc.model import transition
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.mpc.sh_constraint import SHConstraint
 from planners.mpc.track_constraint import TrackConstraint
-from planners.mpc.track_escape import best_direction, predicted_scores, qualified
+from planners.mpc.track_escape import predicted_scores, qualified, static_safe_direction
 from planners.perception.sh import SHRegionPart
 from planners.perception.tracks import TrackerConfig, TrackerPart, TruthTracksPart
 
@@ -280,7 +281,15 @@ class SHMPCPlanner(RecedingHorizonPlanner):
         # first-order lag runs on about speed x tau) inside the eroded free distance
         tau = float(self.interface.closed_loop.tau)
         stop = max(0.3, speed * (tau + float(self.interface.decision_dt)))
-        direction = best_direction(scores, dirs, region.scan.free, room, min_free=stop)
+        # and a direction whose predicted flight from the current state (its velocity
+        # included), one period out and then braking, stays in the static free space: in
+        # Rooms a phantom track's escape otherwise slid the drone into a wall
+        model = transition(
+            float(self.interface.closed_loop.k), tau, float(self.interface.decision_dt)
+        )
+        direction = static_safe_direction(
+            scores, dirs, region.scan.free, room, stop, x0, speed, model
+        )
         if direction is None:
             return u
         rec.fallback, rec.plan = Fallback.ESCAPE.value, None

@@ -51,3 +51,53 @@ def best_direction(
         return None
     key = np.where(ok, np.minimum(scores, 1.0) + 1e-3 * np.minimum(free, 5.0), -np.inf)
     return np.asarray(directions, dtype=float)[int(np.argmax(key))].copy()
+
+
+def static_safe_direction(
+    scores: np.ndarray,
+    directions: np.ndarray,
+    free: np.ndarray,
+    room: np.ndarray | None,
+    min_free: float,
+    x0: np.ndarray,
+    speed: float,
+    model: tuple[np.ndarray, np.ndarray],
+    brake_steps: int = 8,
+    candidates: int = 32,
+) -> np.ndarray | None:
+    """`best_direction`, restricted to directions that keep the drone in the static free space.
+
+    A candidate u (unit, world frame) passes when, from the state x0 = [p, v] (6,) (m, m/s),
+    the closed loop `model` = (A (6, 6), B (6, 3)) over one decision period, commanded
+    speed * u (m/s) for one period and then 0 (braking) for `brake_steps` periods, keeps
+    every predicted position q within the eroded free distance `free` (m) of the scan ray
+    nearest to q's bearing from p0: the current velocity is part of the prediction, so a
+    drone still sliding towards a wall does not pick a direction it cannot reach without
+    touching it. Candidates are tried in `best_direction`'s order (at most `candidates`);
+    None if none passes.
+    """
+    u = np.asarray(directions, dtype=float)
+    free = np.asarray(free, dtype=float)
+    ok = free >= min_free
+    if room is not None:
+        ok &= np.asarray(room, dtype=float) >= min_free
+    if not ok.any():
+        return None
+    key = np.where(ok, np.minimum(scores, 1.0) + 1e-3 * np.minimum(free, 5.0), -np.inf)
+    order = np.argsort(-key, kind="stable")[: min(candidates, int(ok.sum()))]
+    a, b = model
+    x0 = np.asarray(x0, dtype=float).reshape(6)
+    x = (a @ x0)[None, :] + (speed * u[order]) @ b.T  # (m, 6) after the commanded period
+    positions = [x[:, 0:3]]
+    for _ in range(brake_steps):
+        x = x @ a.T
+        positions.append(x[:, 0:3])
+    q = np.stack(positions, axis=1) - x0[None, None, 0:3]  # (m, K, 3) from p0
+    r = np.linalg.norm(q, axis=2)
+    bearing = q / np.maximum(r, 1e-9)[..., None]
+    nearest = np.argmax(bearing @ u.T, axis=2)  # (m, K) index of the nearest ray
+    inside = (r <= free[nearest]) | (r < 1e-6)
+    passing = np.flatnonzero(inside.all(axis=1))
+    if passing.size == 0:
+        return None
+    return u[order[passing[0]]].copy()
