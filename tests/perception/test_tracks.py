@@ -249,3 +249,40 @@ def test_view_shift_moves_the_measurement_to_a_round_objects_centre():
     assert measured[0] == pytest.approx(3.0 + shift)
     off = TrackerPart(TrackerConfig(view_offset=0.0))
     np.testing.assert_allclose(off._centre(wall, drones[0])[0], wall.mean(axis=0))
+
+
+def _flight_inside(x0, u, model, dirs, free, periods=9):
+    """Whether the closed loop from x0, commanded u (m/s) one period then braking, stays
+    within the free distance of the ray nearest each predicted position's bearing."""
+    a, b = model
+    x = a @ x0 + b @ u
+    for _ in range(periods):
+        q = x[0:3] - x0[0:3]
+        r = np.linalg.norm(q)
+        if r > 1e-6 and r > free[np.argmax(dirs @ (q / r))]:
+            return False
+        x = a @ x
+    return True
+
+
+def test_tracks_escape_keeps_a_sliding_drone_out_of_the_wall_it_slides_towards():
+    from planners.mpc.model import transition
+    from planners.mpc.track_escape import best_direction, static_safe_direction
+
+    # a ring of 72 horizontal rays; a wall 0.4 m away (eroded free distance) on the +y side
+    ang = np.radians(np.arange(0, 360, 5))
+    dirs = np.stack([np.cos(ang), np.sin(ang), np.zeros_like(ang)], axis=1)
+    free = np.minimum(np.where(dirs[:, 1] > 0.1, 0.4 / np.maximum(dirs[:, 1], 1e-9), 4.0), 4.0)
+    scores = -np.abs(ang - np.radians(20))  # the tracks prefer 20 degrees (+x, a little +y)
+    model = transition(1.0, 0.3, 0.1)  # the closed loop of tests/mpc/test_planner.interface
+    sliding = np.array([0.0, 0.0, 1.5, 0.0, 1.5, 0.0])  # 1.5 m/s towards the wall
+    old = best_direction(scores, dirs, free, None, min_free=0.52)
+    new = static_safe_direction(scores, dirs, free, None, 0.52, sliding, 1.3, model)
+    assert np.degrees(np.arctan2(old[1], old[0])) == pytest.approx(20.0)
+    assert not _flight_inside(sliding, 1.3 * old, model, dirs, free)  # the old pick hits it
+    assert new is not None and new[1] < 0  # the new one turns back from the wall
+    assert _flight_inside(sliding, 1.3 * new, model, dirs, free)
+    # at rest, the preferred direction is safe and is kept
+    at_rest = np.concatenate([sliding[0:3], np.zeros(3)])
+    kept = static_safe_direction(scores, dirs, free, None, 0.52, at_rest, 1.3, model)
+    np.testing.assert_array_equal(kept, old)
