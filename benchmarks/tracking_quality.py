@@ -2,8 +2,8 @@
 
     .venv/bin/python benchmarks/tracking_quality.py --seeds 0-2 --out docs/bench/tracks/quality.json
 
-Flies `sh-mpc-tracking` (or --planner) on each scenario and scores its tracks against the
-env's true obstacles at every step (`evaluation.tracking`): horizontal velocity RMSE on
+Flies `sh-mpc` (the tracking default; or --planner) on each scenario and scores its tracks
+against the env's true obstacles at every step (`evaluation.tracking`): horizontal velocity RMSE on
 moving obstacles (m/s), static/moving classification accuracy over matched track-steps,
 the false-moving rate on static obstacles and the missed-moving rate on moving ones, and
 the perception stage's wall-clock latency by part (ms, median and 95th percentile).
@@ -33,7 +33,7 @@ def seeds_of(text: str) -> list[int]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--planner", default="sh-mpc-tracking")
+    ap.add_argument("--planner", default="sh-mpc")
     ap.add_argument("--scenarios", default=",".join(SCENARIOS))
     ap.add_argument("--seeds", default="0-2", help="inclusive range, e.g. 0-4")
     ap.add_argument("--out", type=Path, default=None)

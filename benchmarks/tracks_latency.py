@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/tracks_latency.py --seeds 0-4 --out docs/bench/tracks/latency.json
 
-Flies `sh-mpc` and `sh-mpc-tracking` alternately (same scenario and seed, one after the
+Flies `sh-mpc-static` and `sh-mpc` (which tracks) alternately (same scenario and seed, one after the
 other, in one process) and records, per decision step, the thread CPU time (ms) of the
 whole `predict` call, of each planner stage (`record.cpu_ms`: preprocess, the
 perception stage with its parts; fit; solve with the fallback; total), and of each
@@ -26,7 +26,7 @@ import numpy as np  # noqa: E402
 
 from evaluation.machine import cpu_model  # noqa: E402
 
-PLANNERS = ("sh-mpc", "sh-mpc-tracking")
+PLANNERS = ("sh-mpc-static", "sh-mpc")
 
 
 def seeds_of(text: str) -> list[int]:

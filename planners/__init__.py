@@ -25,18 +25,24 @@ __all__ = [
     "registered",
 ]
 
-# SH-MPC, the paper's static-world planner: the default.
+# SH-MPC: the static SH region plus lidar tracks of moving obstacles (issue 17): one
+# default for static and moving scenes.
 register("sh-mpc", "planners.sh_mpc:make_sh_mpc", config="planners.sh_mpc:SHMPCConfig")
-# Variants, as documented presets of the registered planner:
-# the default under an explicit name (the configuration of the issue-15 soak),
-register("sh-mpc-static", "planners.sh_mpc:make_sh_mpc", config="planners.sh_mpc:SHMPCConfig")
+# Ablations and variants, as documented presets of the registered planner:
+# the paper's static-world planner (no tracks; the default before issue 17),
+register(
+    "sh-mpc-static",
+    "planners.sh_mpc:make_sh_mpc",
+    config="planners.sh_mpc:SHMPCConfig",
+    preset={"tracks.enabled": False},
+)
 # fixed moving-obstacle margins for obstacles up to 0.8 m/s (the built-in Dynamic
-# scenario's default top speed), no velocity estimate,
+# scenario's default top speed) instead of tracks,
 register(
     "sh-mpc-moving",
     "planners.sh_mpc:make_sh_mpc",
     config="planners.sh_mpc:SHMPCConfig",
-    preset={"moving.speed": 0.8},
+    preset={"moving.speed": 0.8, "tracks.enabled": False},
 )
 # the voxel map and guide path picking the local goal (issue 18),
 register(
@@ -45,15 +51,9 @@ register(
     config="planners.sh_mpc:SHMPCConfig",
     preset={"guide.enabled": True},
 )
-# lidar tracks of moving obstacles and their predicted clearance (issue 17; not the
-# default: its fault soak collided in Rooms, a static scene, see docs/status.md), and
-# the same planner fed the env's true obstacle positions and velocities (its bound).
-register(
-    "sh-mpc-tracking",
-    "planners.sh_mpc:make_sh_mpc",
-    config="planners.sh_mpc:SHMPCConfig",
-    preset={"tracks.enabled": True},
-)
+# the default's former name (kept so that earlier sweeps and scripts still run), and the
+# same planner fed the env's true obstacle positions and velocities (the tracker's bound).
+register("sh-mpc-tracking", "planners.sh_mpc:make_sh_mpc", config="planners.sh_mpc:SHMPCConfig")
 register(
     "sh-mpc-tracking-truth",
     "planners.sh_mpc:make_sh_mpc",

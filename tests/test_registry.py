@@ -10,8 +10,8 @@ def test_aliases_are_listed_once_by_distinct():
     assert {"halfspace-mpc", "ellipsoid-tangent", "sh-mpc", "sh-mpc-moving"} <= set(names)
     once = planners.distinct()
     assert "ellipsoid-tangent" in once and "halfspace-mpc" not in once  # same factory
-    assert "sh-mpc-moving" in once and "sh-mpc-tracking" in once  # presets, not aliases
-    assert "sh-mpc" in once and "sh-mpc-static" not in once  # the default's explicit name
+    assert "sh-mpc-moving" in once and "sh-mpc-static" in once  # presets, not aliases
+    assert "sh-mpc" in once and "sh-mpc-tracking" not in once  # the default's former name
     assert set(once) <= set(names) and len(once) == len(names) - 2
 
 

@@ -122,7 +122,7 @@ class ScalingGrid:
         "ellipsoid-tangent@lidar",
         "sfc-mpc",
         "sh-mpc-guided",
-        "sh-mpc-tracking",
+        "sh-mpc-static",
     )
     densities: tuple[tuple[str, tuple[float, ...]], ...] = (
         ("Forest", (0.05, 0.1, 0.2, 0.3, 0.45, 0.6)),

@@ -61,7 +61,7 @@ BIRTH_VEL_STD = 1.5
 class TrackerConfig:
     """Lidar tracks and the moving-obstacle constraint (a section of `SHMPCConfig`)."""
 
-    enabled: bool = knob(False, "-", "track obstacles and constrain plans by their predictions")
+    enabled: bool = knob(True, "-", "track obstacles and constrain plans by their predictions")
     source: str = knob("lidar", "-", "lidar (clusters, this tracker) or truth (env obstacles)")
     crop_radius: float = knob(6.0, "m", "cluster hits within this distance of the drone")
     floor_height: float = knob(0.1, "m", "drop hits below this height (the floor)")

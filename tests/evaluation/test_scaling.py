@@ -92,7 +92,7 @@ def test_default_grid_covers_the_issue_ranges():
     # every MPC planner, each ellipsoid one with both obstacle sources
     for name in ("ellipsoid-mpc", "ellipsoid-disjunctive", "ellipsoid-tangent"):
         assert {name, f"{name}@lidar"} <= set(g.obstacle_variants)
-    assert {"sh-mpc", "sh-mpc-moving", "sh-mpc-guided", "sh-mpc-tracking", "sfc-mpc"} <= set(
+    assert {"sh-mpc", "sh-mpc-moving", "sh-mpc-guided", "sh-mpc-static", "sfc-mpc"} <= set(
         g.obstacle_variants
     )
     cs = cells(g, (Axis.OBSTACLES,))

@@ -67,7 +67,12 @@ def fly(planner, steps: int = 80, goal=(0.0, 3.0, 1.0)):
 
 @pytest.mark.parametrize("escape", [True, False])
 def test_escape_unsticks_the_drone_and_it_reaches_the_goal(escape):
-    planner = SHMPCPlanner(interface(), build_config(SHMPCConfig, {"escape.enabled": escape}))
+    # the static region's escape, so without tracks: on this synthetic scan (a coarse ray
+    # set against an endless wall) the tracker reads a flat 9-point piece of the wall,
+    # whose ray pattern slides with the drone, as moving at the drone's speed, and the
+    # drone arrives a few steps later (a known phantom, docs/status.md)
+    cfg = build_config(SHMPCConfig, {"escape.enabled": escape, "tracks.enabled": False})
+    planner = SHMPCPlanner(interface(), cfg)
     xs, fallbacks = fly(planner)
     gap = X_WALL - xs[:, 0]  # centre-to-wall distance
     assert np.all(gap > 0.2)  # never touches the wall with the 0.2 m body

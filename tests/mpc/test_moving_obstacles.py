@@ -71,7 +71,7 @@ def hover_as_a_wall_closes_in(planner, wall_speed: float, steps: int = 60, x_wal
 
 def test_static_planner_is_caught_by_a_closing_wall_the_speed_margin_is_not():
     wall_speed = 0.6
-    # both without tracks: the static world against the speed margin alone
+    # both without tracks (the default's): the static world against the speed margin alone
     no_tracks = {"tracks.enabled": False}
     static = hover_as_a_wall_closes_in(
         SHMPCPlanner(interface(), build_config(SHMPCConfig, no_tracks)), wall_speed

@@ -4,8 +4,8 @@ The issue's four cases: a wall closing in on a hovering drone, an obstacle cross
 flight path, a static box flown past for 100 scans (its edges must never read as moving),
 and a slow obstacle approaching a hovering drone. "Hovering" means the planner is given
 its start position as the goal each step (the env's own goal is far away, so the episode
-does not end). The static planner (`sh-mpc`, the default) is flown in the same scenes
-where it shows the test can fail.
+does not end). The default `sh-mpc` tracks; the static planner (`sh-mpc-static`) is
+flown in the same scenes where it shows the test can fail.
 """
 
 import gymnasium as gym
@@ -71,14 +71,14 @@ WALL = {
 
 
 def test_closing_wall_is_tracked_and_avoided():
-    clearance, collided, _, seen = fly(scene([WALL]), "sh-mpc-tracking", 70)
+    clearance, collided, _, seen = fly(scene([WALL]), "sh-mpc", 70)
     assert not collided and clearance > 0.1
     assert moving_speeds(seen) and np.median(moving_speeds(seen)) == pytest.approx(0.6, abs=0.2)
 
 
 @pytest.mark.slow
 def test_closing_wall_hits_the_static_planner():
-    _, static_hit, _, _ = fly(scene([WALL]), "sh-mpc", 70)
+    _, static_hit, _, _ = fly(scene([WALL]), "sh-mpc-static", 70)
     assert static_hit
 
 
@@ -92,7 +92,7 @@ def test_crossing_obstacle_is_tracked_and_avoided():
         "path": "linear",
     }
     spec = scene([crosser], goal=(10.0, 0.0, 1.5))
-    clearance, collided, info, seen = fly(spec, "sh-mpc-tracking", 150, hover=False)
+    clearance, collided, info, seen = fly(spec, "sh-mpc", 150, hover=False)
     assert not collided and info["is_success"] and clearance > 0.1
     errors = [
         float(np.linalg.norm(t.velocity[:2] - [0.0, -1.0])) for ts in seen for t in ts.moving()
@@ -131,7 +131,7 @@ def test_hovering_drone_backs_away_from_a_slow_obstacle():
         "velocity": [-0.35, 0.0, 0.0],
         "path": "linear",
     }
-    clearance, collided, _, seen = fly(scene([ball]), "sh-mpc-tracking", 90)
+    clearance, collided, _, seen = fly(scene([ball]), "sh-mpc", 90)
     assert not collided and clearance > 0.1
     assert moving_speeds(seen) and np.median(moving_speeds(seen)) == pytest.approx(0.35, abs=0.15)
 
@@ -146,7 +146,7 @@ def test_corridor_walls_are_never_moving_pieces():
         env = gym.make("ShGym/Corridor-v1")
         try:
             iface = env.unwrapped.planner_interface()
-            pilot = planners.make("sh-mpc", env)
+            pilot = planners.make("sh-mpc-static", env)
             perception = Perception([TrackerPart()])
             obs, _ = env.reset(seed=seed)
             pieces, terminated, truncated = [], False, False
@@ -169,5 +169,5 @@ def test_dynamic_seeds_where_merged_clusters_once_dragged_a_tracks_velocity(seed
     # grown by the change of the cluster's extent) both seeds end in a collision.
     from evaluation.rollout import RolloutConfig, run_episode
 
-    result = run_episode("Dynamic", "sh-mpc-tracking", seed, RolloutConfig())
+    result = run_episode("Dynamic", "sh-mpc", seed, RolloutConfig())
     assert not result.collision and result.success

@@ -36,15 +36,16 @@ def _spy(name: str, factory):
     return name
 
 
-# The checked-braking guarantee is the static-world planner's (`sh-mpc`). The tracking
-# variant, while it holds a moving track and braking now is not checked against that
-# track's predictions, escapes instead (not a checked command): `test_..._tracking`.
+# The checked-braking guarantee is the static-world planner's (`sh-mpc-static`, the
+# configuration of the issue-15 soak). The default `sh-mpc` also tracks moving obstacles:
+# while it holds a moving track and braking now is not checked against that track's
+# predictions, it escapes instead (not a checked command); `test_..._tracking_default`.
 SOLVER_OFF = _spy(
-    "test-sh-mpc+solver-off", faulty_factory("sh-mpc", FaultSpec(FaultKind.SOLVER_OFF))
+    "test-sh-mpc-static+solver-off",
+    faulty_factory("sh-mpc-static", FaultSpec(FaultKind.SOLVER_OFF)),
 )
 SOLVER_OFF_TRACKING = _spy(
-    "test-sh-mpc-tracking+solver-off",
-    faulty_factory("sh-mpc-tracking", FaultSpec(FaultKind.SOLVER_OFF)),
+    "test-sh-mpc+solver-off", faulty_factory("sh-mpc", FaultSpec(FaultKind.SOLVER_OFF))
 )
 CONFIG = RolloutConfig(time_limit_s=9.0, stuck=StuckRule(window_s=3.0), reuse=False)
 CHECKED = {"newest", "planning"}
@@ -81,7 +82,7 @@ def test_solver_disabled_at_speed_brakes_to_rest_on_checked_plans(scenario, seed
 
 
 @pytest.mark.parametrize("scenario, seed", [("Corridor", 0), ("Forest", 1)])
-def test_solver_disabled_at_speed_tracking(scenario, seed):
+def test_solver_disabled_at_speed_tracking_default(scenario, seed):
     r = run_episode(scenario, SOLVER_OFF_TRACKING, seed=seed, config=CONFIG)
     planner = BUILT[SOLVER_OFF_TRACKING]
     k = planner.active_from
