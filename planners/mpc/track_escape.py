@@ -35,6 +35,19 @@ def qualified(scores: np.ndarray) -> np.ndarray:
     return scores >= min(0.0, best) - 1e-9
 
 
+def ranked_directions(
+    scores: np.ndarray, free: np.ndarray, room: np.ndarray | None, min_free: float
+) -> np.ndarray:
+    """Indices of the directions with free distance and room (m) of at least `min_free`,
+    best score first (ties: more free distance, then the lower index)."""
+    free = np.asarray(free, dtype=float)
+    ok = free >= min_free
+    if room is not None:
+        ok &= np.asarray(room, dtype=float) >= min_free
+    key = np.where(ok, np.minimum(scores, 1.0) + 1e-3 * np.minimum(free, 5.0), -np.inf)
+    return np.argsort(-key, kind="stable")[: int(ok.sum())]
+
+
 def best_direction(
     scores: np.ndarray,
     directions: np.ndarray,
@@ -44,13 +57,8 @@ def best_direction(
 ) -> np.ndarray | None:
     """The direction with the best score among those with free distance and room (m) of
     at least `min_free` (ties: more free distance); None if there is none."""
-    ok = np.asarray(free, dtype=float) >= min_free
-    if room is not None:
-        ok &= np.asarray(room, dtype=float) >= min_free
-    if not ok.any():
-        return None
-    key = np.where(ok, np.minimum(scores, 1.0) + 1e-3 * np.minimum(free, 5.0), -np.inf)
-    return np.asarray(directions, dtype=float)[int(np.argmax(key))].copy()
+    order = ranked_directions(scores, free, room, min_free)
+    return np.asarray(directions, dtype=float)[order[0]].copy() if order.size else None
 
 
 def static_safe_direction(
@@ -73,18 +81,14 @@ def static_safe_direction(
     every predicted position q within the eroded free distance `free` (m) of the scan ray
     nearest to q's bearing from p0: the current velocity is part of the prediction, so a
     drone still sliding towards a wall does not pick a direction it cannot reach without
-    touching it. Candidates are tried in `best_direction`'s order (at most `candidates`);
+    touching it. Candidates are tried in `ranked_directions`' order (at most `candidates`);
     None if none passes.
     """
     u = np.asarray(directions, dtype=float)
     free = np.asarray(free, dtype=float)
-    ok = free >= min_free
-    if room is not None:
-        ok &= np.asarray(room, dtype=float) >= min_free
-    if not ok.any():
+    order = ranked_directions(scores, free, room, min_free)[:candidates]
+    if order.size == 0:
         return None
-    key = np.where(ok, np.minimum(scores, 1.0) + 1e-3 * np.minimum(free, 5.0), -np.inf)
-    order = np.argsort(-key, kind="stable")[: min(candidates, int(ok.sum()))]
     a, b = model
     x0 = np.asarray(x0, dtype=float).reshape(6)
     x = (a @ x0)[None, :] + (speed * u[order]) @ b.T  # (m, 6) after the commanded period
