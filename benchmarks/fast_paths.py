@@ -39,6 +39,7 @@ from evaluation.machine import cpu_model, git_commit  # noqa: E402
 OLD = {
     "solver.compiled": "off",
     "solver.prepared_calls": False,
+    "solver.drop_vacuous": False,
     "sh.fit_options": {"method": "working_set", "erosion_backend": "numpy"},
 }
 NEW = {"solver.compiled": "blocking"}

@@ -15,6 +15,11 @@ every step:
   expensive per-step work (fitting a region, clustering points) is a perception part
   whose output the factory reads from `context.parts`.
 - `describe(context)`: per-step facts for the record, from the same context.
+- optional `vacuous(params)`: True when, with its numbers `params` (n_parameters,) of
+  this step, every one of its rows is identically satisfied with zero gradient (e.g. the
+  moving-track constraint with no moving track held); the planner then solves the
+  problem built without this factory (`SolverConfig.drop_vacuous`), the same plan with
+  fewer QP rows. A factory without the method is always solved.
 
 The SH star-convex constraint (`planners.mpc.sh_constraint`) and the ellipsoid
 baselines are factories; the model, cost, solver and fallback are shared.

@@ -250,6 +250,15 @@ class RecedingHorizonPlanner:
         self.v_max = float(interface.action_scaling.v_max)
         self.problem = build_problem(self.model, mpc, self.factories, self.v_max, cl.limits)
         self.solver = MPCSolver(self.problem, config.solver_config())
+        # Factories that can say their rows are vacuous this step (`vacuous(params)`, e.g.
+        # no moving track held): such steps solve the problem built without them.
+        self._droppable = tuple(
+            i for i, f in enumerate(self.factories) if callable(getattr(f, "vacuous", None))
+        )
+        if self._droppable and config.solver_config().drop_vacuous:
+            kept = [f for i, f in enumerate(self.factories) if i not in self._droppable]
+            reduced = build_problem(self.model, mpc, kept, self.v_max, cl.limits)
+            self.solver.attach_reduced(reduced, *self.problem.kept_indices(self._droppable))
         # The last plan's samples (StepContext.previous_positions) only where something reads
         # them: a small numpy rollout per step that SH-MPC's parts and factories never use.
         self._reads_previous = any(
@@ -407,9 +416,13 @@ class RecedingHorizonPlanner:
         p = pr.parameters(x0, goal, thetas)
         t2, c2 = time.perf_counter(), time.thread_time()
         rec.fit_ms, rec.cpu_ms["fit"] = 1e3 * (t2 - t1), 1e3 * (c2 - c1)
-        # Solve.
+        # Solve (without the vacuous factories' rows where every droppable one is vacuous).
+        reduced = self.solver.reduced is not None and all(
+            self.factories[i].vacuous(thetas[i]) for i in self._droppable
+        )
+        rec.info["solve_reduced"] = reduced
         w0 = pr.initial_guess(x0, guess)
-        attempts = self.solver.solve(p, w0, mem.lam_x, mem.lam_g)
+        attempts = self.solver.solve(p, w0, mem.lam_x, mem.lam_g, reduced=reduced)
         rec.solve_ms = 1e3 * (time.perf_counter() - t2)
         rec.cpu_ms["solve"] = 1e3 * (time.thread_time() - c2)
         rec.status = " | ".join(a.status for a in attempts)

@@ -179,6 +179,8 @@ class MPCProblem:
     check: Function (positions (3, M), p) -> factory constraint values, with bounds
     check_lb/check_ub (the same constraints the NLP holds, for re-checking a plan).
     stage_of_w: stage index of each variable (multiple shooting; zeros otherwise).
+    row_factory: for each row of g, the index of the factory it belongs to (-1: the
+    model's own rows: dynamics, input norm, rest, acceleration).
     """
 
     config: MPCConfig
@@ -200,6 +202,18 @@ class MPCProblem:
     check_ub: np.ndarray
     sample_times: np.ndarray
     stage_of_w: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    row_factory: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+
+    def kept_indices(self, dropped: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+        """(parameter indices, g row indices) that remain when the factories at indices
+        `dropped` are left out: the same problem built without them has exactly these
+        parameters and rows, in this order (building keeps the relative order of rows)."""
+        drop = {int(i) for i in dropped}
+        keep_p = np.ones(self.n_p, dtype=bool)
+        for i in drop:
+            keep_p[self.factory_slices[i]] = False
+        keep_g = ~np.isin(self.row_factory, sorted(drop))
+        return np.flatnonzero(keep_p), np.flatnonzero(keep_g)
 
     def sample_positions(self, x0: np.ndarray, inputs: np.ndarray) -> np.ndarray:
         """World positions (n_samples, 3) of every constrained sample for inputs (N, 3) from
@@ -351,13 +365,14 @@ def build_problem(
     check = ca.Function("check", [pos_sym, p], [g_fac], ["positions", "p"], ["g"])
 
     # Rows keyed by (stage, rank): initial condition 0, path constraints 1, dynamics 2.
-    g_rows, lbg, ubg, g_key = [], [], [], []
+    g_rows, lbg, ubg, g_key, g_fac_of = [], [], [], [], []
 
-    def add(expr, lb, ub, stage, rank):
+    def add(expr, lb, ub, stage, rank, factory=-1):
         g_rows.append(expr)
         lbg.append(np.broadcast_to(lb, expr.shape[0]).astype(float))
         ubg.append(np.broadcast_to(ub, expr.shape[0]).astype(float))
         g_key.append((int(stage), rank))
+        g_fac_of.append(int(factory))
 
     if ms:
         add(X[0] - x0, 0.0, 0.0, 0, 0)
@@ -384,13 +399,15 @@ def build_problem(
         rows, colsj = np.array(jac.get_triplet()[0]), np.array(jac.get_triplet()[1])
         row_stage = np.zeros(g_all.shape[0], dtype=int)
         np.maximum.at(row_stage, rows, stage_of_w[colsj])
+        row_owner = np.repeat(np.arange(len(blocks)), [b.lb.size for b in blocks])
         for r in range(g_all.shape[0]):
-            add(g_all[r], check_lb[r], check_ub[r], row_stage[r], 1)
+            add(g_all[r], check_lb[r], check_ub[r], row_stage[r], 1, row_owner[r])
     if ms and g_rows:
         order = sorted(range(len(g_rows)), key=lambda i: g_key[i])  # stable
         g_rows = [g_rows[i] for i in order]
         lbg = [lbg[i] for i in order]
         ubg = [ubg[i] for i in order]
+        g_fac_of = [g_fac_of[i] for i in order]
     g = ca.vertcat(*g_rows) if g_rows else ca.SX(0, 1)
 
     n_w = int(w.shape[0])
@@ -419,6 +436,9 @@ def build_problem(
         check_ub=check_ub,
         sample_times=sample_times,
         stage_of_w=stage_of_w,
+        row_factory=np.repeat(
+            np.array(g_fac_of, dtype=int), [int(r.shape[0]) for r in g_rows]
+        ).astype(int),
     )
 
 

@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import enum
 import io
 import os
@@ -78,6 +79,13 @@ class SolverConfig:
     plan's sample positions into one compiled call (`plan_check`): the same numbers, about
     0.2 ms less per step. False: dict calls, a g call and numpy reductions (the path
     before issue 21's third pass).
+    drop_vacuous: solve without the rows of constraint factories that say their rows are
+    vacuous this step (`vacuous(params)`: every row is 0 >= 0 with zero gradient, e.g.
+    the moving-track constraint while no moving track is held), on a second solver built
+    for the problem without those factories (`MPCSolver.attach_reduced`): the same
+    solution, without the QP rows that cannot bind; the returned duals are those of the
+    full problem (0 on the dropped rows). False: always the full problem (the path before
+    issue 21's fourth pass).
     """
 
     kind: SolverKind = knob(
@@ -102,6 +110,12 @@ class SolverConfig:
         "-",
         "solvers on prepared numpy buffers and the plan check as one compiled call "
         "(False: dict calls, a g call and numpy reductions)",
+    )
+    drop_vacuous: bool = knob(
+        True,
+        "-",
+        "solve without the rows of factories that are vacuous this step (no moving track "
+        "held); False: always the full problem",
     )
     compiled: Compile = knob(
         Compile.BACKGROUND,
@@ -306,6 +320,8 @@ class MPCSolver:
         self._lo = np.concatenate([problem.lbx, problem.lbg]).astype(float)
         self._hi = np.concatenate([problem.ubx, problem.ubg]).astype(float)
         self.compiled_roles: list[str] = []
+        self.reduced: MPCSolver | None = None  # `attach_reduced`
+        self._keep_p = self._keep_g = None
         self.screen = None
         self._pending: list[tuple[str, object]] = []
         mode = config.compiled
@@ -328,11 +344,32 @@ class MPCSolver:
             self._pending = [(role, lib) for role, lib in self._pending if lib is not None]
             self._swap_compiled()
 
+    def attach_reduced(self, problem: MPCProblem, keep_p, keep_g) -> None:
+        """A second primary (and cold-retry) solver for `problem`, this solver's problem
+        without some constraint factories, whose parameters and g rows are
+        `keep_p`, `keep_g` of this one's (`MPCProblem.kept_indices`); `solve(...,
+        reduced=True)` uses it. Its own compiled libraries are requested as this
+        solver's are (the same content as a planner built without those factories: one
+        cache entry)."""
+        keep_p, keep_g = np.asarray(keep_p, dtype=int), np.asarray(keep_g, dtype=int)
+        if keep_p.size != problem.n_p or keep_g.size != problem.lbg.size:
+            raise ValueError(
+                f"reduced problem has {problem.n_p} parameters and {problem.lbg.size} rows; "
+                f"the maps keep {keep_p.size} and {keep_g.size}"
+            )
+        if problem.n_w != self.problem.n_w:
+            raise ValueError("a reduced problem must have the same decision variables")
+        config = dataclasses.replace(self.config, fallback_ipopt=False)
+        self.reduced = MPCSolver(problem, config)
+        self._keep_p, self._keep_g = keep_p, keep_g
+
     def refresh(self) -> None:
         """Switch to the compiled libraries that have become ready (call between episodes:
         the new solvers start without the old ones' hot-start state)."""
         if self._pending:
             self._swap_compiled()
+        if self.reduced is not None:
+            self.reduced.refresh()
 
     def _swap_compiled(self) -> None:
         """Switch every solver whose compiled library is ready to it (between solves)."""
@@ -444,9 +481,22 @@ class MPCSolver:
             return np.inf, None
         return float(viol[0]), pos.reshape(-1, 3).copy()
 
-    def solve(self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None) -> list[SolveResult]:
+    def solve(
+        self, p: np.ndarray, w0: np.ndarray, lam_x0=None, lam_g0=None, reduced: bool = False
+    ) -> list[SolveResult]:
         """Primary solve; if it failed, a cold retry (when it had duals), then the Ipopt
-        fallback. Returns the attempts in order (the retry's `solver` ends in "-retry")."""
+        fallback. Returns the attempts in order (the retry's `solver` ends in "-retry").
+
+        reduced: the primary and retry on the attached reduced solver (`attach_reduced`;
+        the caller states that the dropped factories' rows are vacuous at p), with p and
+        lam_g0 restricted to its parameters and rows and each attempt's lam_g lifted back
+        (0 on the dropped rows); the Ipopt fallback still solves the full problem."""
+        if reduced and self.reduced is not None:
+            return self._solve_reduced(p, w0, lam_x0, lam_g0)
+        return self._attempts(p, w0, lam_x0, lam_g0)
+
+    def _attempts(self, p, w0, lam_x0, lam_g0) -> list[SolveResult]:
+        """`solve` on this solver's own problem (primary, cold retry, screen, Ipopt)."""
         kind = self.config.kind.value
         attempts = [self._run(self.primary, kind, p, w0, lam_x0, lam_g0)]
         self._failures = 0 if attempts[0].success else self._failures + 1
@@ -466,6 +516,28 @@ class MPCSolver:
                 return attempts
         if not attempts[-1].success and self.retry is not None and lam_x0 is not None:
             attempts.append(self._run(self.retry, f"{kind}-retry", p, w0, None, None))
+        if not attempts[-1].success and self.fallback is not None:
+            attempts.append(self._run(self.fallback, SolverKind.IPOPT.value, p, w0, None, None))
+        return attempts
+
+    def _solve_reduced(self, p, w0, lam_x0, lam_g0) -> list[SolveResult]:
+        """`solve(reduced=True)`: see there."""
+        p = np.asarray(p, dtype=float)
+        lam_g_r = None if lam_g0 is None else np.asarray(lam_g0, dtype=float)[self._keep_g]
+        attempts = self.reduced._attempts(p[self._keep_p], w0, lam_x0, lam_g_r)
+        for a in attempts:
+            if a.lam_g is not None:
+                full = np.zeros(self.problem.lbg.size)
+                full[self._keep_g] = a.lam_g
+                a.lam_g = full
+            if a.success:
+                # checked again on the full problem: the dropped rows' vacuity is the
+                # caller's statement; this check does not take it on trust
+                if self._check is None:
+                    a.violation = self._violation(a.w, p)
+                else:
+                    a.violation, a.positions = self._fused_check(a.w, p)
+                a.success = a.violation <= self.config.tol
         if not attempts[-1].success and self.fallback is not None:
             attempts.append(self._run(self.fallback, SolverKind.IPOPT.value, p, w0, None, None))
         return attempts

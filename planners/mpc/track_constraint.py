@@ -98,6 +98,11 @@ class TrackConstraint:
         n = self.slots * m
         return ConstraintBlock(g, np.zeros(n), np.full(n, np.inf))
 
+    def vacuous(self, params: np.ndarray) -> bool:
+        """True when no slot of these parameters (n_parameters,) is active: every row is
+        then 0 >= 0 with zero gradient, and the planner may solve without them."""
+        return not np.any(np.asarray(params, dtype=float)[10::_SLOT])
+
     def numeric_parameters(self, context: StepContext) -> np.ndarray:
         # unused slots: unit sizes (no division by zero), active = 0
         out = np.tile(np.array([0.0] * 6 + [1.0, 1.0, 0.0, 0.0, 0.0, 1.0]), self.slots)

@@ -17,6 +17,8 @@ import functools
 
 import numpy as np
 
+from planners.perception import track_kernels
+
 
 def cv_transition(dt: float) -> np.ndarray:
     """F (6, 6) of the constant-velocity model over dt (s)."""
@@ -87,6 +89,12 @@ class ConstantVelocityKF:
     def update(self, z, meas_std) -> None:
         """Fuse a position measurement z (3,) m with noise std meas_std (m): a number
         (isotropic) or one per world axis (3,), independent."""
+        if track_kernels.compiled():  # the same arithmetic in one compiled call
+            r = np.empty(3)
+            r[:] = np.asarray(meas_std, dtype=float) ** 2  # a number or (3,), else raises
+            z = np.asarray(z, dtype=float).reshape(3)
+            self.x, self.P = track_kernels.kf_update(self.x, self.P, z, r)
+            return
         r = np.broadcast_to(np.asarray(meas_std, dtype=float) ** 2, (3,))
         y, s = self.innovation(z)
         s = s + np.diag(r)

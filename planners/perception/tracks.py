@@ -38,6 +38,8 @@ differences of the current poses): the upper bound the lidar tracker is compared
 
 from __future__ import annotations
 
+import functools
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -45,6 +47,7 @@ import numpy as np
 
 from planners.config import knob
 from planners.mpc.constraints import StepContext
+from planners.perception import track_kernels
 from planners.perception.kalman import ConstantVelocityKF
 
 SOURCES = ("lidar", "truth")
@@ -313,20 +316,20 @@ class TrackerPart:
         marks.append(time.thread_time())
         clusters = cluster_cloud(cloud, cfg.eps, cfg.min_samples)
         marks.append(time.thread_time())
-        measured = [self._centre(c, p0) for c in clusters]
-        cents = np.array([m[0] for m in measured]).reshape(-1, 3)
+        cents, shifts, exts, fars, flats, acrosses = self._features(clusters, p0)
+        ranges = np.linalg.norm(cents - p0[None, :], axis=1)
         for tr in self._tracks:
             tr.kf.predict(dt)
         match = self._associate(cents)
         marks.append(time.thread_time())
         matched = set()
         for ti, ci in match:
-            tr, pts = self._tracks[ti], clusters[ci]
+            tr, n_pts = self._tracks[ti], clusters[ci].shape[0]
             matched.add(ci)
-            rng = float(np.linalg.norm(cents[ci] - p0))
-            ext = pts.max(axis=0) - pts.min(axis=0)
-            structure = self._structure(ext, pts, p0)
-            std = self._meas_std(rng, pts.shape[0])
+            rng = float(ranges[ci])
+            ext = exts[ci]
+            structure = self._structure(ext, fars[ci])
+            std = self._meas_std(rng, n_pts)
             reborn = not tr.moving and (structure or tr.structure)
             if reborn:
                 # the centroid of a cut-off or too-wide cluster slides with the view, and
@@ -343,25 +346,29 @@ class TrackerPart:
                 tr.kf.update(cents[ci], std + cfg.extent_noise * np.abs(ext - tr.extent))
             tr.structure = structure
             tr.extent = ext
-            tr.n_points = int(pts.shape[0])
-            tr.shift = measured[ci][1]
+            tr.n_points = int(n_pts)
+            tr.shift = float(shifts[ci])
             tr.age += 1
             tr.missed = 0
             if not reborn:
-                self._classify(tr, pts, p0, v0)
+                if flats is None:  # numpy path: the aperture axis only where it is read
+                    across = functools.partial(self._aperture_axis, clusters[ci])
+                else:
+                    across = _constant(acrosses[ci] if flats[ci] else None)
+                self._classify(tr, across, p0, v0)
         for ti in set(range(len(self._tracks))) - {t for t, _ in match}:
             self._tracks[ti].missed += 1
             self._tracks[ti].age += 1
         self._tracks = [t for t in self._tracks if t.missed <= cfg.max_missed]
         for ci in sorted(set(range(len(clusters))) - matched):
-            pts = clusters[ci]
-            rng = float(np.linalg.norm(cents[ci] - p0))
+            n_pts = clusters[ci].shape[0]
+            rng = float(ranges[ci])
             kf = ConstantVelocityKF(
-                cents[ci], self._meas_std(rng, pts.shape[0]), BIRTH_VEL_STD, cfg.accel_std
+                cents[ci], self._meas_std(rng, n_pts), BIRTH_VEL_STD, cfg.accel_std
             )
-            ext = pts.max(axis=0) - pts.min(axis=0)
-            born = _TrackState(self._next_id, kf, ext, int(pts.shape[0]), measured[ci][1])
-            born.structure = self._structure(ext, pts, p0)
+            ext = exts[ci]
+            born = _TrackState(self._next_id, kf, ext, int(n_pts), float(shifts[ci]))
+            born.structure = self._structure(ext, fars[ci])
             self._tracks.append(born)
             self._next_id += 1
         out = TrackSet(tuple(t.snapshot() for t in self._tracks), now)
@@ -370,6 +377,31 @@ class TrackerPart:
             name: 1e3 * (b - a) for name, a, b in zip(PHASES, marks[:-1], marks[1:], strict=True)
         }
         return out
+
+    def _features(self, clusters: list[np.ndarray], p0: np.ndarray) -> tuple:
+        """Per cluster (K clusters, seen from p0 (3,) m): measured centre (K, 3) m, its
+        view shift (K,) m, extent (K, 3) m, farthest point's distance from p0 (K,) m,
+        flat (K,) bool and the unit vector across a flat cluster (K, 2): one compiled pass
+        (`planners.perception.track_kernels`), else `_centre` per cluster (numpy; flat
+        and across None: `_aperture_axis` computes them where the moving test reads them)."""
+        cfg = self.config
+        if track_kernels.compiled():
+            return track_kernels.cluster_features(
+                clusters,
+                p0,
+                cfg.view_offset,
+                cfg.view_offset_max,
+                cfg.aperture_length,
+                cfg.aperture_ratio,
+            )
+        k = len(clusters)
+        cents, shifts = np.zeros((k, 3)), np.zeros(k)
+        exts, fars = np.zeros((k, 3)), np.zeros(k)
+        for j, pts in enumerate(clusters):
+            cents[j], shifts[j] = self._centre(pts, p0)
+            exts[j] = pts.max(axis=0) - pts.min(axis=0)
+            fars[j] = np.max(np.linalg.norm(pts - p0[None, :], axis=1))
+        return cents, shifts, exts, fars, None, None  # flat: `_aperture_axis` where read
 
     def _centre(self, pts: np.ndarray, p0: np.ndarray) -> tuple[np.ndarray, float]:
         """(The measured centre (3,) m, the shift m) of a cluster (k, 3) seen from p0 (3,):
@@ -416,20 +448,22 @@ class TrackerPart:
             if cost[r, c] <= self.config.gate
         ]
 
-    def _classify(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> None:
+    def _classify(self, tr: _TrackState, across, p0: np.ndarray, v0: np.ndarray) -> None:
         """One step of the static/moving decision (see the module docstring): a static
         track turns moving after `confirm_scans` passes of the test in a row; a moving
         track turns static after `release_scans` scans in a row with its speed estimate
         below `min_speed` (evidence of rest, not a failed test: near the drone the
-        viewpoint term alone would fail it)."""
+        viewpoint term alone would fail it). across: a callable giving the unit vector
+        (2,) across the track's cluster where it is long and flat (`_aperture_axis`),
+        else None."""
         cfg = self.config
         if not tr.moving:
-            passed = self._passes(tr, pts, p0, v0)
+            passed = self._passes(tr, across, p0, v0)
             tr.streak = tr.streak + 1 if passed else 0
             if tr.streak >= cfg.confirm_scans or (passed and self._closing(tr, p0)):
                 tr.moving, tr.streak = True, 0
             return
-        slow = float(np.linalg.norm(tr.kf.velocity[0:2])) < cfg.min_speed
+        slow = math.hypot(tr.kf.x[3], tr.kf.x[4]) < cfg.min_speed
         tr.streak = tr.streak + 1 if slow else 0
         if tr.streak >= cfg.release_scans:
             tr.moving, tr.streak = False, 0
@@ -461,23 +495,23 @@ class TrackerPart:
             return None
         return evecs[:, 0]
 
-    def _structure(self, extent: np.ndarray, pts: np.ndarray, p0: np.ndarray) -> bool:
-        """Whether a cluster (k, 3) of extent (3,) m seen from p0 (3,) is structure, never
-        an object: wider than `max_extent` horizontally, or cut off by the crop sphere
-        (its centroid slides with the drone)."""
+    def _structure(self, extent: np.ndarray, far: float) -> bool:
+        """Whether a cluster of extent (3,) m whose farthest point is `far` m from the
+        drone is structure, never an object: wider than `max_extent` horizontally, or cut
+        off by the crop sphere (its centroid slides with the drone)."""
         cfg = self.config
         if float(np.hypot(extent[0], extent[1])) > cfg.max_extent:
             return True
-        return bool(np.max(np.linalg.norm(pts - p0[None, :], axis=1)) > cfg.crop_radius - cfg.eps)
+        return bool(far > cfg.crop_radius - cfg.eps)
 
-    def _passes(self, tr: _TrackState, pts: np.ndarray, p0: np.ndarray, v0: np.ndarray) -> bool:
+    def _passes(self, tr: _TrackState, across, p0: np.ndarray, v0: np.ndarray) -> bool:
         cfg = self.config
         ext_h = float(np.hypot(tr.extent[0], tr.extent[1]))
         if tr.structure:
             return False
         v = tr.kf.velocity[0:2]
         pv = tr.kf.P[3:5, 3:5]
-        across = self._aperture_axis(pts)
+        across = across()
         if across is not None:
             # a long flat surface (a wall): as the view of it changes, its centroid slides
             # along it whether or not it moves, so only the velocity across it is evidence
@@ -486,14 +520,22 @@ class TrackerPart:
             if not (v @ v > self._threshold_1 * var):
                 return False
         else:
-            stat = float(v @ np.linalg.solve(pv, v))
-            if stat <= self._threshold:
+            # v' pv^-1 v of the 2 x 2 covariance, in closed form
+            a, b, d = float(pv[0, 0]), float(pv[0, 1]), float(pv[1, 1])
+            det = a * d - b * b
+            stat = (d * v[0] * v[0] - 2.0 * b * v[0] * v[1] + a * v[1] * v[1]) / det
+            if not stat > self._threshold:
                 return False
-        rng = max(float(np.linalg.norm(tr.kf.position[0:2] - p0[0:2])), 0.5)
+        rng = max(math.hypot(tr.kf.x[0] - p0[0], tr.kf.x[1] - p0[1]), 0.5)
         # the drone's whole horizontal speed, not only across the line of sight: moving
         # towards or away from a box also turns which of its faces are in view
-        apparent = cfg.viewpoint_factor * 0.5 * ext_h * float(np.linalg.norm(v0[0:2])) / rng
-        return float(np.linalg.norm(v)) > cfg.min_speed + apparent
+        apparent = cfg.viewpoint_factor * 0.5 * ext_h * math.hypot(v0[0], v0[1]) / rng
+        return math.hypot(v[0], v[1]) > cfg.min_speed + apparent
+
+
+def _constant(value):
+    """A callable returning `value` (the compiled path's across axis, already computed)."""
+    return lambda: value
 
 
 class TruthTracksPart:

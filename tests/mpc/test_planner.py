@@ -180,18 +180,23 @@ def test_replay_matches_rollout_when_aligned():
     assert np.allclose(plan.input_at(3.01), 0.0)
 
 
-def test_primary_solver_stuck_failing_is_rebuilt():
-    planner = SHMPCPlanner(interface(), build_config(SHMPCConfig, {"solver.rebuild_after": 3}))
+@pytest.mark.parametrize("drop_vacuous", [True, False])
+def test_primary_solver_stuck_failing_is_rebuilt(drop_vacuous):
+    overrides = {"solver.rebuild_after": 3, "solver.drop_vacuous": drop_vacuous}
+    planner = SHMPCPlanner(interface(), build_config(SHMPCConfig, overrides))
     pos = np.array([0.0, 0.0, 1.0])
     obs = observation(pos, np.zeros(3), [6.0, 0.0, 1.0], wall_ranges(pos, 20.0))
-    broken = planner.solver.primary
-    planner.solver.primary = lambda **kw: (_ for _ in ()).throw(RuntimeError("stuck"))
+    # no moving track: the steps solve on the reduced solver where there is one
+    solver = planner.solver.reduced if drop_vacuous else planner.solver
+    assert solver is not None
+    broken = solver.primary
+    solver.primary = lambda **kw: (_ for _ in ()).throw(RuntimeError("stuck"))
     for _ in range(3):
         planner.predict(obs)
         rec = planner.last_record
         assert rec.success and rec.fallback in (Fallback.RETRY.value, Fallback.IPOPT.value)
-    assert planner.solver.n_builds == 2 and "primary rebuilt" in rec.status
-    assert planner.solver.primary is not broken
+    assert solver.n_builds == 2 and "primary rebuilt" in rec.status
+    assert solver.primary is not broken
     planner.predict(obs)  # the rebuilt primary solves again
     assert planner.last_record.fallback == Fallback.NONE.value
 
