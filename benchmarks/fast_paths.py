@@ -9,7 +9,9 @@
 during its episodes; the third pass's switches off too: dict solver calls and a separate g
 check, `solver.prepared_calls=False`, the local goal's numpy loops,
 `planners.mpc.step_kernels._COMPILED = False`, the previous plan's samples every step,
-`planners.mpc.planner._SKIP_UNREAD_SAMPLES = False`), "new" the defaults with the compiled
+`planners.mpc.planner._SKIP_UNREAD_SAMPLES = False`; the fourth pass's: every track row in
+every solve, `solver.drop_vacuous=False`, and the tracker on numpy,
+`planners.perception.track_kernels._COMPILED = False`), "new" the defaults with the compiled
 MPC built first (`solver.compiled="blocking"`; the default "background" swaps the same
 libraries in at the first episode start after gcc has built them). For every seed the two
 run back to back in this process, pinned to one core (one BLAS thread), so machine load
@@ -17,7 +19,8 @@ hits both alike; per-step times are the planner thread's CPU time (`StepRecord.c
 `time.thread_time`), robust to other processes. Prints per-scenario outcomes (success /
 collision / stuck-or-timeout, time to goal), whether the two paths gave the same outcome on
 every seed, and the stage table (median / p95 ms), with the load average before and after.
-`--rates` instead runs only the new path at each `decision_hz`. `--planner` picks the
+`--pass3` adds "pass3", the defaults before the fourth pass (`PASS3`), for that pass's own
+ratio. `--rates` instead runs only the new path at each `decision_hz`. `--planner` picks the
 registered planner (default sh-mpc). JSON with --out.
 """
 
@@ -43,6 +46,9 @@ OLD = {
     "sh.fit_options": {"method": "working_set", "erosion_backend": "numpy"},
 }
 NEW = {"solver.compiled": "blocking"}
+# the fast paths before issue 21's fourth pass: every track row in every solve, the tracker
+# on numpy (`planners.perception.track_kernels._COMPILED = False` during its episodes)
+PASS3 = {"solver.compiled": "blocking", "solver.drop_vacuous": False}
 STAGES = ("preprocess", "fit", "solve", "total")
 
 
@@ -108,6 +114,9 @@ def main(argv=None) -> int:
     ap.add_argument(
         "--clock", choices=("cpu", "wall"), default="cpu", help="stage times: thread CPU or wall"
     )
+    ap.add_argument(
+        "--pass3", action="store_true", help="also the path before the fourth pass (PASS3)"
+    )
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
     if hasattr(os, "sched_setaffinity"):
@@ -119,6 +128,7 @@ def main(argv=None) -> int:
     import sh_gym  # noqa: F401
     from planners.mpc import planner as rhc
     from planners.mpc import step_kernels
+    from planners.perception import track_kernels
     from planners.sh import basis
     from sh_gym.sim.lidar import LidarConfig
 
@@ -141,12 +151,15 @@ def main(argv=None) -> int:
             paths = {"new": planners.make(args.planner, env, **NEW)}
             if hz is None:
                 paths["old"] = planners.make(args.planner, env, **OLD)
+                if args.pass3:
+                    paths["pass3"] = planners.make(args.planner, env, **PASS3)
             outs = {k: [] for k in paths}
             cpu = {k: [] for k in paths}
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 for name, planner in paths.items():  # alternated, same process and core
                     fast = name != "old"  # the numba SH basis and local goal (same values)
                     basis._COMPILED = step_kernels._COMPILED = rhc._SKIP_UNREAD_SAMPLES = fast
+                    track_kernels._COMPILED = name == "new"
                     o, c = episode(env, planner, seed, args.clock)
                     outs[name].append(o)
                     cpu[name] += c
@@ -164,16 +177,20 @@ def main(argv=None) -> int:
                 row["steps_timed"] = len(cpu[name])
                 result["rows"].append(row)
                 print("ROW", json.dumps(row), flush=True)  # partial results as they come
-            if "old" in outs:
+            new_row = next(r for r in result["rows"][-len(paths) :] if r["path"] == "new")
+            for ref in ("old", "pass3"):
+                if ref not in outs:
+                    continue
                 same = [
                     (a["success"], a["collision"]) == (b["success"], b["collision"])
-                    for a, b in zip(outs["old"], outs["new"], strict=True)
+                    for a, b in zip(outs[ref], outs["new"], strict=True)
                 ]
-                result["rows"][-1]["same_outcome_seeds"] = int(sum(same))
-                ratio = np.median([c["total"] for c in cpu["old"]]) / np.median(
+                ratio = np.median([c["total"] for c in cpu[ref]]) / np.median(
                     [c["total"] for c in cpu["new"]]
                 )
-                result["rows"][-1]["total_p50_ratio_old_over_new"] = float(ratio)
+                suffix = "" if ref == "old" else f"_{ref}"
+                new_row[f"same_outcome_seeds{suffix}"] = int(sum(same))
+                new_row[f"total_p50_ratio_{ref}_over_new"] = float(ratio)
     result["load_after"] = os.getloadavg()
     lines.append(
         f"{args.planner} at {result['commit']}; CPU: {result['cpu']}; load average before "
@@ -194,11 +211,13 @@ def main(argv=None) -> int:
             f" | {r['collision']} | {r['other']} | {ttg} | {cells} |"
         )
     for r in result["rows"]:
-        if "same_outcome_seeds" in r:
-            lines.append(
-                f"{r['scenario']}: same outcome on {r['same_outcome_seeds']}/{r['episodes']} seeds;"
-                f" total p50 old / new = {r['total_p50_ratio_old_over_new']:.2f}"
-            )
+        for ref, suffix in (("old", ""), ("pass3", "_pass3")):
+            if f"same_outcome_seeds{suffix}" in r:
+                lines.append(
+                    f"{r['scenario']}: same outcome as {ref} on "
+                    f"{r[f'same_outcome_seeds{suffix}']}/{r['episodes']} seeds; total p50 "
+                    f"{ref} / new = {r[f'total_p50_ratio_{ref}_over_new']:.2f}"
+                )
     text = "\n".join(lines)
     print(text)
     if args.out is not None:

@@ -417,10 +417,10 @@ class RecedingHorizonPlanner:
         t2, c2 = time.perf_counter(), time.thread_time()
         rec.fit_ms, rec.cpu_ms["fit"] = 1e3 * (t2 - t1), 1e3 * (c2 - c1)
         # Solve (without the vacuous factories' rows where every droppable one is vacuous).
-        reduced = self.solver.reduced is not None and all(
-            self.factories[i].vacuous(thetas[i]) for i in self._droppable
-        )
-        rec.info["solve_reduced"] = reduced
+        reduced = False
+        if self.solver.reduced is not None:
+            reduced = all(self.factories[i].vacuous(thetas[i]) for i in self._droppable)
+            rec.info["solve_reduced"] = reduced
         w0 = pr.initial_guess(x0, guess)
         attempts = self.solver.solve(p, w0, mem.lam_x, mem.lam_g, reduced=reduced)
         rec.solve_ms = 1e3 * (time.perf_counter() - t2)

@@ -68,3 +68,44 @@ def test_compiled_kalman_update_equals_the_numpy_update(monkeypatch):
     np.testing.assert_allclose(runs[0][1], runs[1][1], rtol=1e-10, atol=1e-14)
     with pytest.raises(ValueError):  # a noise of the wrong shape is refused on both paths
         kf.update(z[0], np.ones(2))
+
+
+def _scene(k):
+    """Scan k (world, m): a blob moving at 0.6 m/s, a static blob and a 3 m flat wall."""
+    g = np.random.default_rng(k)
+    t = 0.1 * k
+    moving = [3.0, 1.5 - 0.6 * t, 1.5] + g.uniform(-0.3, 0.3, (40, 3))
+    static = [2.0, -2.0, 1.5] + g.uniform(-0.3, 0.3, (40, 3))
+    s = np.linspace(-1.5, 1.5, 60)
+    wall = np.stack([np.full(60, 4.5), s - 1.0, np.full(60, 1.2)], axis=1)
+    return np.concatenate([moving, static, wall + g.normal(0, 0.01, wall.shape)])
+
+
+def test_the_tracker_gives_the_same_tracks_on_both_paths(monkeypatch):
+    from types import SimpleNamespace
+
+    runs = []
+    for compiled in (True, False):
+        monkeypatch.setattr(track_kernels, "_COMPILED", compiled)
+        part, out = TrackerPart(), []
+        for k in range(30):
+            drone = np.array([0.05 * k, 0.0, 1.5])  # flying past at 0.5 m/s
+            pts = _scene(k)
+            percept = SimpleNamespace(
+                points=pts - drone,
+                hits=np.ones(len(pts), bool),
+                x0=np.concatenate([drone, [0.5, 0.0, 0.0]]),
+                time=0.1 * k,
+                interface=SimpleNamespace(decision_dt=0.1),
+            )
+            out.append(part(percept))
+        runs.append(out)
+    for fast, slow in zip(*runs, strict=True):
+        assert [t.moving for t in fast.tracks] == [t.moving for t in slow.tracks]
+        for a, b in zip(fast.tracks, slow.tracks, strict=True):
+            np.testing.assert_allclose(a.centroid, b.centroid, atol=1e-9)
+            np.testing.assert_allclose(a.velocity, b.velocity, atol=1e-9)
+            np.testing.assert_allclose(a.covariance, b.covariance, atol=1e-12)
+            assert a.shift == pytest.approx(b.shift, abs=1e-12)
+    final = runs[0][-1]
+    assert sum(t.moving for t in final.tracks) == 1  # the blob, not the wall or the static one
