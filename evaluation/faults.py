@@ -169,7 +169,8 @@ class FaultyPlanner:
         return out
 
 
-def _disabled_solve(p, w0, lam_x0=None, lam_g0=None):
+def _disabled_solve(p, w0, lam_x0=None, lam_g0=None, reduced=False):
+    """`MPCSolver.solve` with no solver: one failed attempt, on the full or reduced problem."""
     from planners.mpc.solvers import SolveResult
 
     w = np.asarray(w0, dtype=float)

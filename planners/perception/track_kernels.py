@@ -106,6 +106,29 @@ def _build_features():
     return features
 
 
+def _build_crop():
+    import numba
+
+    @numba.njit(cache=True)
+    def crop(points, hits, p0, radius, floor):
+        out = np.empty((points.shape[0], 3))
+        k = 0
+        for i in range(points.shape[0]):
+            if not hits[i]:
+                continue
+            x, y, z = points[i, 0], points[i, 1], points[i, 2]
+            if not np.sqrt(x * x + y * y + z * z) <= radius:  # NaN: dropped, as numpy's
+                continue
+            wz = z + p0[2]
+            if wz >= floor:
+                out[k, 0], out[k, 1], out[k, 2] = x + p0[0], y + p0[1], wz
+                k += 1
+        return out[:k].copy()
+
+    crop(np.zeros((1, 3)), np.ones(1, dtype=np.bool_), np.zeros(3), 1.0, 0.0)  # compile now
+    return crop
+
+
 def _build_kf():
     import numba
 
@@ -128,13 +151,14 @@ def _build_kf():
 
 
 FEATURES = LazyKernel(_build_features, "the compiled cluster features")
+CROP = LazyKernel(_build_crop, "the compiled cloud crop")
 KF = LazyKernel(_build_kf, "the compiled Kalman update")
 _COMPILED = True
 
 
 def compiled() -> bool:
     """True when the kernels may be used (`_COMPILED` and numba builds them)."""
-    return _COMPILED and FEATURES.available() and KF.available()
+    return _COMPILED and FEATURES.available() and KF.available() and CROP.available()
 
 
 def cluster_features(clusters, p0, view_offset, view_offset_max, aperture_length, ratio):
@@ -145,16 +169,35 @@ def cluster_features(clusters, p0, view_offset, view_offset_max, aperture_length
     if not clusters:
         z = np.zeros((0, 3))
         return z, np.zeros(0), z.copy(), np.zeros(0), np.zeros(0, bool), np.zeros((0, 2))
-    pts = np.ascontiguousarray(np.concatenate(clusters), dtype=np.float64)
+    pts = np.concatenate(clusters)
     starts = np.concatenate([[0], np.cumsum([c.shape[0] for c in clusters])]).astype(np.int64)
+    return grouped_features(pts, starts, p0, view_offset, view_offset_max, aperture_length, ratio)
+
+
+def grouped_features(pts, starts, p0, view_offset, view_offset_max, aperture_length, ratio):
+    """`cluster_features` of the clusters `pts[starts[j]:starts[j + 1]]` of one (m, 3)
+    array (m; `planners.perception.cluster_kernels.groups` gives this layout)."""
     return FEATURES(
-        pts,
-        starts,
+        np.ascontiguousarray(pts, dtype=np.float64),
+        np.ascontiguousarray(starts, dtype=np.int64),
         np.ascontiguousarray(p0, dtype=np.float64),
         float(view_offset),
         float(view_offset_max),
         float(aperture_length),
         float(ratio) ** 2,
+    )
+
+
+def crop_world(points, hits, p0, radius: float, floor: float) -> np.ndarray:
+    """The hits (rows of `points` (n, 3), drone-centred, world-aligned, m, where `hits`)
+    within `radius` m of the drone, moved to the world frame by p0 (3,) m, and at or above
+    `floor` m: (k, 3), in ray order (`TrackerPart._world_cloud`'s numbers)."""
+    return CROP(
+        np.ascontiguousarray(points, dtype=np.float64),
+        np.ascontiguousarray(hits, dtype=np.bool_),
+        np.ascontiguousarray(p0, dtype=np.float64),
+        float(radius),
+        float(floor),
     )
 
 

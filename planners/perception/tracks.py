@@ -47,7 +47,7 @@ import numpy as np
 
 from planners.config import knob
 from planners.mpc.constraints import StepContext
-from planners.perception import track_kernels
+from planners.perception import cluster_kernels, track_kernels
 from planners.perception.kalman import ConstantVelocityKF
 
 SOURCES = ("lidar", "truth")
@@ -250,20 +250,18 @@ def cluster_cloud(
 
         labels = DBSCAN(eps=eps, min_samples=min_samples, algorithm="kd_tree").fit_predict(p)
         return [p[labels == k] for k in range(int(labels.max()) + 1)]
-    from planners.perception import cluster_kernels
-
     if backend == "numba" or (backend == "auto" and cluster_kernels.KERNEL.available()):
-        labels = cluster_kernels.components(p, eps)
-    else:
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-        from scipy.spatial import cKDTree
+        order, starts = cluster_kernels.groups(p, eps)
+        return [p[order[starts[k] : starts[k + 1]]] for k in range(starts.size - 1)]
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
 
-        pairs = cKDTree(p).query_pairs(eps, output_type="ndarray")
-        if pairs.shape[0] == 0:
-            return []
-        graph = coo_matrix((np.ones(pairs.shape[0]), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-        _, labels = connected_components(graph, directed=False)
+    pairs = cKDTree(p).query_pairs(eps, output_type="ndarray")
+    if pairs.shape[0] == 0:
+        return []
+    graph = coo_matrix((np.ones(pairs.shape[0]), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(graph, directed=False)
     sizes = np.bincount(labels)
     keep = np.flatnonzero(sizes >= 2)
     if keep.size == 0:
@@ -297,6 +295,11 @@ class TrackerPart:
 
     def _world_cloud(self, percept: StepContext) -> np.ndarray:
         cfg = self.config
+        if track_kernels.compiled():
+            p0 = np.asarray(percept.x0, dtype=float)[0:3]
+            return track_kernels.crop_world(
+                percept.points, percept.hits, p0, cfg.crop_radius, cfg.floor_height
+            )
         rel = np.asarray(percept.points, dtype=float)[np.asarray(percept.hits, dtype=bool)]
         rel = rel[np.linalg.norm(rel, axis=1) <= cfg.crop_radius]
         world = rel + np.asarray(percept.x0, dtype=float)[None, 0:3]
@@ -314,9 +317,9 @@ class TrackerPart:
         marks = [time.thread_time()]
         cloud = self._world_cloud(percept)
         marks.append(time.thread_time())
-        clusters = cluster_cloud(cloud, cfg.eps, cfg.min_samples)
+        clusters, sizes, feats = self._clusters(cloud, p0)
         marks.append(time.thread_time())
-        cents, shifts, exts, fars, flats, acrosses = self._features(clusters, p0)
+        cents, shifts, exts, fars, flats, acrosses = feats
         ranges = np.linalg.norm(cents - p0[None, :], axis=1)
         for tr in self._tracks:
             tr.kf.predict(dt)
@@ -324,7 +327,7 @@ class TrackerPart:
         marks.append(time.thread_time())
         matched = set()
         for ti, ci in match:
-            tr, n_pts = self._tracks[ti], clusters[ci].shape[0]
+            tr, n_pts = self._tracks[ti], int(sizes[ci])
             matched.add(ci)
             rng = float(ranges[ci])
             ext = exts[ci]
@@ -360,8 +363,8 @@ class TrackerPart:
             self._tracks[ti].missed += 1
             self._tracks[ti].age += 1
         self._tracks = [t for t in self._tracks if t.missed <= cfg.max_missed]
-        for ci in sorted(set(range(len(clusters))) - matched):
-            n_pts = clusters[ci].shape[0]
+        for ci in sorted(set(range(len(sizes))) - matched):
+            n_pts = int(sizes[ci])
             rng = float(ranges[ci])
             kf = ConstantVelocityKF(
                 cents[ci], self._meas_std(rng, n_pts), BIRTH_VEL_STD, cfg.accel_std
@@ -377,6 +380,32 @@ class TrackerPart:
             name: 1e3 * (b - a) for name, a, b in zip(PHASES, marks[:-1], marks[1:], strict=True)
         }
         return out
+
+    def _clusters(self, cloud: np.ndarray, p0: np.ndarray) -> tuple:
+        """(clusters, sizes (K,), features) of a world cloud (n, 3) m seen from p0 (3,) m.
+
+        Compiled (numba, min_samples <= 2): one clustering call that returns the clusters
+        as groups of one array and one features pass over them; clusters is then None (no
+        list of arrays is built). Else `cluster_cloud` and `_features`."""
+        cfg = self.config
+        if track_kernels.compiled() and cfg.min_samples <= 2 and cluster_kernels.KERNEL.available():
+            if cloud.shape[0] < 2:
+                order, starts = np.zeros(0, dtype=np.int64), np.zeros(1, dtype=np.int64)
+            else:
+                order, starts = cluster_kernels.groups(cloud, cfg.eps)
+            feats = track_kernels.grouped_features(
+                cloud[order],
+                starts,
+                p0,
+                cfg.view_offset,
+                cfg.view_offset_max,
+                cfg.aperture_length,
+                cfg.aperture_ratio,
+            )
+            return None, np.diff(starts), feats
+        clusters = cluster_cloud(cloud, cfg.eps, cfg.min_samples)
+        sizes = np.array([c.shape[0] for c in clusters], dtype=np.int64)
+        return clusters, sizes, self._features(clusters, p0)
 
     def _features(self, clusters: list[np.ndarray], p0: np.ndarray) -> tuple:
         """Per cluster (K clusters, seen from p0 (3,) m): measured centre (K, 3) m, its

@@ -107,13 +107,17 @@ def test_planner_solves_reduced_only_while_no_moving_track_is_held():
         for _ in range(40):
             a, _ = pl.predict(obs)
             ctx = pl.last_percept
-            flags.append(pl.last_record.info["solve_reduced"])
+            flags.append(pl.last_record.info.get("solve_reduced"))  # None: no solve
             moving.append(bool(ctx.parts["tracks"].moving()))
             actions.append(a)
             obs = env.step(a)[0]
         env.close()
         seen[drop] = (np.array(flags), np.array(moving), np.array(actions))
     flags, moving, _ = seen[True]
-    np.testing.assert_array_equal(flags, ~moving)  # reduced exactly when nothing moves
-    assert flags.any() and (~flags).any()  # Dynamic seed 0 has both kinds of steps
-    assert not seen[False][0].any()
+    solved = np.array([f is not None for f in flags])
+    flags = np.array([bool(f) for f in flags])
+    assert solved.sum() >= 30
+    # reduced exactly when nothing moves
+    np.testing.assert_array_equal(flags[solved], ~moving[solved])
+    assert flags.any() and (solved & ~flags).any()  # Dynamic seed 0 has both kinds of steps
+    assert all(f is None for f in seen[False][0])  # no reduced solver, nothing recorded

@@ -109,3 +109,20 @@ def test_the_tracker_gives_the_same_tracks_on_both_paths(monkeypatch):
             assert a.shift == pytest.approx(b.shift, abs=1e-12)
     final = runs[0][-1]
     assert sum(t.moving for t in final.tracks) == 1  # the blob, not the wall or the static one
+
+
+def test_compiled_crop_equals_the_numpy_crop(monkeypatch):
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(11)
+    pts = rng.uniform(-6, 6, (1024, 3))
+    pts[::97] = np.nan  # unknown rays among the hits are dropped on both paths
+    pts[5, 0] = np.nan
+    hits = rng.random(1024) < 0.7
+    percept = SimpleNamespace(points=pts, hits=hits, x0=np.array([1.0, -2.0, 0.5, 0, 0, 0]))
+    part = TrackerPart()
+    fast = part._world_cloud(percept)
+    monkeypatch.setattr(track_kernels, "_COMPILED", False)
+    slow = part._world_cloud(percept)
+    assert fast.shape == slow.shape and fast.shape[0] > 100
+    np.testing.assert_array_equal(fast, slow)
