@@ -39,7 +39,7 @@ from planners.ellipsoid.constraints import (
 from planners.ellipsoid.geometry import FACE_SETS
 from planners.ellipsoid.sources import EllipsoidSource
 from planners.guide import guide_goal, ray_radius
-from planners.mpc.constraints import BoundsConstraint
+from planners.mpc.constraints import BoundsConstraint, box_exit_distance
 from planners.mpc.local_goal import ScanFreeDistances, local_goal
 from planners.mpc.planner import MPCPlannerConfig, RecedingHorizonPlanner
 from planners.perception.ellipsoids import EllipsoidPart, ScanFreePart
@@ -109,8 +109,9 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
     ) -> None:
         self.constraint = constraint
         factories = [constraint]
-        if config.respect_bounds:
-            factories.append(BoundsConstraint(config.margins.bounds))
+        self.bounds = BoundsConstraint(config.margins.bounds) if config.respect_bounds else None
+        if self.bounds is not None:
+            factories.append(self.bounds)
         self._goal_rule = config.local_goal
         parts: list = [EllipsoidPart(constraint.source, constraint.part, constraint.clearance)]
         self.scan_part = None
@@ -133,7 +134,10 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
         """With the guide (guide.enabled): the farthest guide-path point inside the eroded
         lidar free space (`planners.guide.ray_radius`). Otherwise, or when no path point is
         inside: SH-MPC's lidar local goal (`planners.mpc.local_goal`) on the percept's free
-        distances; the goal when off or when the step has no raw scan."""
+        distances, each ending at the flight bounds as SH-MPC's and SFC-MPC's do (else a
+        ray past a pillar's outer side, out of the bounds, reads as free and the drone
+        parks against the invisible bound); the goal when off or when the step has no raw
+        scan."""
         scan = None if self.scan_part is None else ctx.parts.get(self.scan_part.name)
         if scan is None:
             return ctx.goal
@@ -145,6 +149,9 @@ class EllipsoidPlanner(RecedingHorizonPlanner):
             lg = guide_goal(step, ctx.x0[:3], ctx.goal, radius, margin, self.config.guide, rec)
             if lg is not None:
                 return lg
+        if self.bounds is not None:
+            lo, hi = self.bounds.box(self.interface)
+            free = np.minimum(free, box_exit_distance(np.asarray(ctx.x0[:3], float), dirs, lo, hi))
         return local_goal(ctx.x0[:3], ctx.goal, dirs, free, scale, margin)
 
     @property

@@ -99,13 +99,16 @@ def test_default_gap_is_not_passed_and_nothing_collides(name):
     assert obs["state"][0] < 6.0 - 0.45  # not into the gap between the boxes
 
 
+@pytest.mark.parametrize("seed", [3, 5])
 @pytest.mark.parametrize("name", BASELINES)
-def test_wide_gap_passed_on_a_seed(name):
+def test_wide_gap_passed_on_a_seed(name, seed):
     """Seed 3 (start in line with a box, goal straight behind it): passes with the shared
-    lidar local goal."""
+    lidar local goal. Seed 5 starts behind the lower box, 0.5 m from the flight bound: the
+    local goal's rays end at the bounds (before, a ray past the box's outer side read as
+    free, and the tangent baseline parked against the invisible bound beside the box)."""
     env = gym.make("ShGym/NarrowGap-v1", gap_width=WIDE_GAP)
     env.reset(seed=0)
-    info, _, _ = _episode(env, planners.make(name, env), seed=3)
+    info, _, _ = _episode(env, planners.make(name, env), seed=seed)
     env.close()
     assert info["is_success"] and not info["collision"]
 
