@@ -6,6 +6,9 @@ train: sh-gym train --algo sac --scenarios Forest,Clutter --timesteps 300000 --n
        sh-gym train --algo ppo --backend batched --n-envs 64
            --scenarios Forest,Clutter,NarrowGap,Window,Corridor --weights 2,1,1,1,1 ...
     trains on the batched backend: 64 worlds in this process, a per-world scenario mix.
+       sh-gym train ... --init-from planners/rl/checkpoints/sac.zip --out runs/sac_ft
+           --config '{"reward": {"failure_penalty": 30}}'
+    fine-tunes: a new run from the checkpoint's weights; --config overrides its config.
 export: python -m planners.rl.cli export --run runs/sac [--which best|last]
     copies the run's model to planners/rl/checkpoints/<algo>.zip with its JSON.
 """
@@ -15,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from planners.rl.config import config_from_dict
 
@@ -37,6 +41,8 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="run directory (resumed if it exists)")
     p.add_argument("--env-kwargs", default="{}", help='JSON, e.g. {"Forest": {"density": 0.1}}')
     p.add_argument("--config", default=None, help="JSON of config overrides (new runs only)")
+    p.add_argument("--init-from", default=None,
+                   help="a new run starts from this checkpoint's weights and config")  # fmt: skip
     p.add_argument("--eval-freq", type=int, default=10_000, help="env steps between evals")
     p.add_argument("--eval-seeds", type=int, default=8, help="held-out seeds per scenario")
     p.add_argument("--checkpoint-freq", type=int, default=25_000)
@@ -59,6 +65,10 @@ def train_main(argv: list[str] | None = None) -> int:
         from planners.rl.config import PPOConfig, SACConfig
 
         base = config_to_dict(PPOConfig() if args.algo == "ppo" else SACConfig())
+        if args.init_from:
+            from planners.rl.train import _init_meta
+
+            base = _init_meta(Path(args.init_from), args.algo).get("config") or base
         for key, value in json.loads(args.config).items():
             if isinstance(value, dict) and isinstance(base.get(key), dict):
                 base[key].update(value)
@@ -85,6 +95,7 @@ def train_main(argv: list[str] | None = None) -> int:
         else [float(w) for w in args.weights.split(",")],
         curriculum=() if args.curriculum is None else json.loads(args.curriculum),
         num_threads=args.num_threads,
+        init_from=args.init_from,
     )
     return 0
 

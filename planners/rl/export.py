@@ -2,8 +2,9 @@
 
 The JSON holds: algorithm, config (the full typed config), steps (env steps of the
 model), training_time_s, cpu_time_s, seed, scenarios, env_kwargs, n_envs, backend
-("pybullet" or "batched"), scenario_weights, curriculum, git_commit (of the code
-that exported it, with "+dirty" if the tree had changes), and the run's last evaluation.
+("pybullet" or "batched"), scenario_weights, curriculum, init_from (a fine-tuning run's
+initial checkpoint and its steps), git_commit (of the code that exported it, with "+dirty"
+if the tree had changes), and the run's last evaluation.
 The run's curve.csv is copied to <algo>_curve.csv (for `planners.rl.plot`).
 Only the policy weights and what SB3 needs to load are kept (no replay buffer).
 """
@@ -79,6 +80,7 @@ def export_checkpoint(
         "scenario_weights": state.get("scenario_weights"),
         "curriculum": state.get("curriculum", []),
         "which": str(which),
+        "init_from": state.get("init_from"),
         "git_commit": git_commit(),
         "last_eval": _last_eval(run),
     }

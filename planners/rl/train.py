@@ -75,6 +75,7 @@ class RunSpec:
     equal). curriculum: ((start_step, weights), ...) stages in increasing start_step;
     from each start_step on, new episodes draw with its weights (batched only).
     num_threads: numba threads of the batched env (1 leaves the other core free).
+    init_from: a checkpoint (.zip) whose weights start a new run; a resumed run ignores it.
     """
 
     algo: str
@@ -93,6 +94,7 @@ class RunSpec:
     scenario_weights: tuple[float, ...] | None = None
     curriculum: tuple[tuple[int, tuple[float, ...]], ...] = ()
     num_threads: int = 1
+    init_from: Path | None = None
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -124,6 +126,10 @@ class RunSpec:
             if int(getattr(self, name)) <= 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)!r}")
         object.__setattr__(self, "out", Path(self.out))
+        if self.init_from is not None:
+            object.__setattr__(self, "init_from", Path(self.init_from))
+            if not self.init_from.is_file():
+                raise ValueError(f"init_from: no checkpoint at {self.init_from}")
         object.__setattr__(self, "scenarios", tuple(self.scenarios))
 
 
@@ -164,6 +170,9 @@ class TrainingRun:
                 raise ValueError(f"{self.out} was trained with a different config; use a new --out")
             self.cfg = saved_cfg
         else:
+            init = _init_meta(spec.init_from, spec.algo) if spec.init_from else None
+            if cfg is None and init is not None and init.get("config"):
+                cfg = config_from_dict(spec.algo, init["config"])
             self.cfg = cfg or (PPOConfig() if spec.algo == "ppo" else SACConfig())
             self.state = {
                 "algo": spec.algo,
@@ -181,6 +190,8 @@ class TrainingRun:
                 "best_mean_reward": None,
                 "sessions": 0,
             }
+            if init is not None:
+                self.state["init_from"] = {k: v for k, v in init.items() if k != "config"}
         if self.state.get("backend", "pybullet") != spec.backend:
             raise ValueError(
                 f"{self.out} holds a {self.state.get('backend', 'pybullet')!r} run, "
@@ -256,6 +267,7 @@ class TrainingRun:
             "backend": spec.backend,
             "n_envs": spec.n_envs,
             "sessions": self.state.get("sessions", 0),
+            "init_from": self.state.get("init_from"),
             "git_commit": git_commit(),
         }
 
@@ -287,16 +299,11 @@ class TrainingRun:
         kwargs = policy_kwargs(self.cfg.policy, self.cfg.obs, self.spec.algo)
         if isinstance(self.cfg, PPOConfig):
             kwargs["log_std_init"] = self.cfg.log_std_init
-        return algo_cls(
-            "MlpPolicy",
-            env,
-            policy_kwargs=kwargs,
-            seed=self.spec.seed,
-            device="cpu",
-            tensorboard_log=tb,
-            verbose=0,
-            **self.cfg.sb3_kwargs(),
-        )
+        model = algo_cls("MlpPolicy", env, policy_kwargs=kwargs, seed=self.spec.seed, device="cpu",
+                         tensorboard_log=tb, verbose=0, **self.cfg.sb3_kwargs())  # fmt: skip
+        if self.spec.init_from is not None:
+            _load_weights(model, self.spec.init_from)
+        return model
 
     def train(self):
         """Train (or resume) up to `spec.timesteps` total env steps; returns the model."""
@@ -354,6 +361,31 @@ class TrainingRun:
             env.close()
             eval_env.close()
         return model
+
+
+def _init_meta(path: Path, algo: str) -> dict[str, Any]:
+    """What run.json records of a fine-tuning run's initial checkpoint (and its config)."""
+    meta_path = path.with_suffix(".json")
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    if meta.get("algorithm", algo) != algo:
+        raise ValueError(f"init_from {path} holds a {meta['algorithm']} model, not {algo}")
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    data, _, _ = load_from_zip_file(path, device="cpu", load_data=True)
+    return {"checkpoint": str(path), "steps": int(data.get("num_timesteps", 0)),
+            "git_commit": meta.get("git_commit"), "config": meta.get("config")}  # fmt: skip
+
+
+def _load_weights(model, path: Path) -> None:
+    """`path`'s parameters into `model`: every state dict SB3 saves (policy, optimisers),
+    exactly matched, and its tensors (SAC's log_ent_coef), which `set_parameters` skips."""
+    from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
+
+    _, params, variables = load_from_zip_file(path, device="cpu")
+    model.set_parameters(params, exact_match=True, device="cpu")
+    for name, value in (variables or {}).items():
+        if value is not None:
+            recursive_setattr(model, f"{name}.data", value.data)
 
 
 def _plain(v: Any) -> Any:

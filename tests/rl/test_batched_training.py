@@ -224,3 +224,52 @@ def test_batched_sac_trains_saves_its_replay_buffer_and_resumes(tmp_path):
     assert [int(r["timesteps"]) for r in curve(run / "curve.csv")] == [128, 256, 384, 512]
     loaded = SAC.load(run / "last_model.zip", device="cpu")
     assert loaded.gradient_steps == 2 and loaded.num_timesteps == 512
+
+
+def test_init_from_starts_a_new_run_from_a_checkpoint_and_a_resume_keeps_its_own(tmp_path):
+    """--init-from: a new run starts with the checkpoint's weights (and SAC's entropy
+    coefficient), an empty replay buffer and its config with --config's overrides; resuming
+    that run loads its own last model, not the checkpoint again."""
+    import torch
+    from stable_baselines3 import SAC
+
+    from planners.rl.config import SACConfig
+    from planners.rl.train import RunSpec, TrainingRun, make_vec_env
+
+    def same(a, b):
+        sa, sb = a.policy.state_dict(), b.policy.state_dict()
+        return (
+            sa.keys() == sb.keys()
+            and all(torch.equal(sa[k], sb[k]) for k in sa)
+            and torch.equal(a.log_ent_coef, b.log_ent_coef)
+        )
+
+    cfg = SACConfig(learning_starts=32, batch_size=32, gradient_steps=2,
+                    policy=PolicyConfig(net_arch=(32, 32)))  # fmt: skip
+    kw = dict(n_envs=8, backend="batched", eval_freq=10_000, n_eval_seeds=1,
+              checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
+    src = train("sac", MIX, 128, tmp_path / "src", cfg, **kw)
+    ckpt = tmp_path / "src" / "last_model.zip"
+    argv = ["--algo", "sac", "--backend", "batched", "--n-envs", "8", "--scenarios", ",".join(MIX),
+            "--timesteps", "64", "--out", str(tmp_path / "ft"), "--eval-freq", "10000",
+            "--eval-seeds", "1", "--checkpoint-freq", "10000", "--no-progress",
+            "--env-kwargs", json.dumps(SHORT), "--init-from", str(ckpt),
+            "--config", json.dumps({"reward": {"failure_penalty": 30.0}})]  # fmt: skip
+    spec = RunSpec("sac", tuple(MIX), 64, tmp_path / "fresh", init_from=ckpt, **kw)
+    fresh = TrainingRun(spec)  # no cfg: the checkpoint's
+    assert fresh.cfg == cfg and fresh.state["init_from"]["steps"] == 128
+    model = fresh.build_model(make_vec_env(spec, fresh.cfg))
+    assert same(model, src) and model.num_timesteps == 0 and model.replay_buffer.size() == 0
+    assert train_main(argv) == 0
+    state = json.loads((tmp_path / "ft" / "run.json").read_text())
+    assert state["init_from"] == {"checkpoint": str(ckpt), "steps": 128,
+                                  "git_commit": state["init_from"]["git_commit"]}  # fmt: skip
+    assert state["config"]["reward"]["failure_penalty"] == 30.0
+    assert state["config"]["gradient_steps"] == 2 and state["timesteps"] == 64
+    meta = json.loads((tmp_path / "ft" / "last_model.json").read_text())
+    assert meta["init_from"]["steps"] == 128
+    tuned = SAC.load(tmp_path / "ft" / "last_model.zip", device="cpu")
+    assert not same(tuned, src)  # it learned
+    resume = RunSpec("sac", tuple(MIX), 128, tmp_path / "ft", init_from=ckpt, **kw)
+    again = TrainingRun(resume).build_model(make_vec_env(resume, fresh.cfg))
+    assert again.num_timesteps == 64 and same(again, tuned)
