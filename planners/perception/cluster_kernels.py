@@ -109,12 +109,18 @@ def _build():
 KERNEL = LazyKernel(_build, "the compiled eps-graph components")
 
 
+def _call(which: int, points: np.ndarray, eps: float):
+    """Kernel `which` of the built pair (0: components, 1: groups) on a float64 cloud; a
+    RuntimeError naming the reason where numba cannot build them."""
+    if not KERNEL.available():
+        raise RuntimeError(f"{KERNEL.what} unavailable: {KERNEL.error}")
+    return KERNEL._kernel[which](np.ascontiguousarray(points, dtype=np.float64), float(eps))
+
+
 def components(points: np.ndarray, eps: float) -> np.ndarray:
     """Component label (n,) int64 of each point of an (n, 3) float cloud (m) in the graph
     of pairs at distance <= eps (m); labels numbered by each component's lowest index."""
-    if not KERNEL.available():
-        raise RuntimeError(f"{KERNEL.what} unavailable: {KERNEL.error}")
-    return KERNEL._kernel[0](np.ascontiguousarray(points, dtype=np.float64), float(eps))
+    return _call(0, points, eps)
 
 
 def groups(points: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -122,6 +128,4 @@ def groups(points: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
     component j is `points[order[starts[j]:starts[j + 1]]]`, components in the order of
     their lowest point index, points in index order within each (what `components` and a
     stable sort by label give, singletons dropped)."""
-    if not KERNEL.available():
-        raise RuntimeError(f"{KERNEL.what} unavailable: {KERNEL.error}")
-    return KERNEL._kernel[1](np.ascontiguousarray(points, dtype=np.float64), float(eps))
+    return _call(1, points, eps)
