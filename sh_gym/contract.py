@@ -157,7 +157,8 @@ class PlannerInterface:
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrix (body -> world) from a quaternion in x, y, z, w order."""
-    x, y, z, w = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    # Python floats for the arithmetic (numpy scalars give the same IEEE results, slower)
+    x, y, z, w = (np.asarray(q, dtype=float) / np.linalg.norm(q)).tolist()
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],

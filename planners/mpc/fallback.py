@@ -23,6 +23,7 @@ Only 4 is an unchecked command. Nothing here raises in the control loop.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,8 +65,10 @@ class Plan:
 
         Each new step takes the input active at its start; past the end, the last input.
         """
-        idx = np.floor((t - self.t_plan) / self.dt + np.arange(n_steps) + 1e-9).astype(int)
-        idx = np.clip(idx, 0, len(self.inputs) - 1)
+        # the same float operations as numpy's elementwise floor((t - t_plan) / dt + i + 1e-9)
+        # on Python floats: a handful of numbers, where each numpy call costs microseconds
+        q, last = (t - self.t_plan) / self.dt, len(self.inputs) - 1
+        idx = [min(max(math.floor(q + i + 1e-9), 0), last) for i in range(n_steps)]
         return np.asarray(self.inputs, dtype=float)[idx]
 
 

@@ -180,6 +180,21 @@ def test_replay_matches_rollout_when_aligned():
     assert np.allclose(plan.input_at(3.01), 0.0)
 
 
+def test_shifted_inputs_take_the_input_active_at_each_new_step():
+    U = np.arange(12.0).reshape(4, 3)
+    plan = Plan(U, 0.1, 2.0)
+    # one period later: steps 1, 2, 3, then the last input repeated
+    assert np.array_equal(plan.shifted_inputs(2.1, 5), U[[1, 2, 3, 3, 3]])
+    # before the plan started: its first input; mid-step: the step holding t
+    assert np.array_equal(plan.shifted_inputs(1.5, 2), U[[0, 0]])
+    assert np.array_equal(plan.shifted_inputs(2.25, 3), U[[2, 3, 3]])
+    # exactly the numpy expression (floor, clip) at times on and off the grid
+    for t in 2.0 + 0.1 * np.arange(-3, 8) + np.array([0.0, 1e-12, -1e-12, 0.05])[:, None]:
+        for ti in np.ravel(t):
+            ref = np.floor((ti - plan.t_plan) / plan.dt + np.arange(6) + 1e-9).astype(int)
+            assert np.array_equal(plan.shifted_inputs(float(ti), 6), U[np.clip(ref, 0, 3)])
+
+
 @pytest.mark.parametrize("drop_vacuous", [True, False])
 def test_primary_solver_stuck_failing_is_rebuilt(drop_vacuous):
     overrides = {"solver.rebuild_after": 3, "solver.drop_vacuous": drop_vacuous}
