@@ -234,16 +234,20 @@ def make_batched_vec_env(
     env_kwargs: dict[str, dict[str, Any]] | None = None,
     weights: Sequence[float] | None = None,
     num_threads: int | None = 1,
+    contact_margin: float = 0.0,
 ) -> BatchedLearningVecEnv:
     """`num_envs` worlds drawing from the mix of `scenarios` (names; per-name generator
-    parameters in `env_kwargs`), wrapped for SB3 training. `num_threads`: numba threads."""
+    parameters in `env_kwargs`), wrapped for SB3 training. `num_threads`: numba threads.
+    `contact_margin` (m): training worlds count a distance <= it as a collision
+    (`DroneNavVectorEnv`); evaluations stay exact."""
     from sh_gym.batched.mix import ScenarioMix
     from sh_gym.batched.sb3 import SB3VecEnv
     from sh_gym.batched.vector_env import DroneNavVectorEnv
 
     mix = ScenarioMix(tuple(scenarios), None if weights is None else tuple(weights),
                       dict(env_kwargs or {}))  # fmt: skip
-    vec = DroneNavVectorEnv(num_envs, mix, autoreset_mode="same_step", num_threads=num_threads)
+    vec = DroneNavVectorEnv(num_envs, mix, autoreset_mode="same_step", num_threads=num_threads,
+                            contact_margin=contact_margin)  # fmt: skip
     return BatchedLearningVecEnv(SB3VecEnv(vec), obs_cfg, reward_cfg)
 
 

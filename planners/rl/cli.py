@@ -43,6 +43,9 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", default=None, help="JSON of config overrides (new runs only)")
     p.add_argument("--init-from", default=None,
                    help="a new run starts from this checkpoint's weights and config")  # fmt: skip
+    p.add_argument("--contact-margin", type=float, default=0.0,
+                   help="batched: training worlds count a distance <= this (m) from an "
+                        "obstacle as a collision (0: exact contact)")  # fmt: skip
     p.add_argument("--eval-freq", type=int, default=10_000, help="env steps between evals")
     p.add_argument("--eval-seeds", type=int, default=8, help="held-out seeds per scenario")
     p.add_argument("--checkpoint-freq", type=int, default=25_000)
@@ -96,6 +99,7 @@ def train_main(argv: list[str] | None = None) -> int:
         curriculum=() if args.curriculum is None else json.loads(args.curriculum),
         num_threads=args.num_threads,
         init_from=args.init_from,
+        contact_margin=args.contact_margin,
     )
     return 0
 

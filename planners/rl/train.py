@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 import time
 import warnings
@@ -76,6 +77,9 @@ class RunSpec:
     from each start_step on, new episodes draw with its weights (batched only).
     num_threads: numba threads of the batched env (1 leaves the other core free).
     init_from: a checkpoint (.zip) whose weights start a new run; a resumed run ignores it.
+    contact_margin: m (batched only): training worlds count a distance <= it from an
+    obstacle as a collision (`sh_gym.batched.DroneNavVectorEnv`); 0 is the exact contact.
+    Training-time evaluations stay exact.
     """
 
     algo: str
@@ -95,6 +99,7 @@ class RunSpec:
     curriculum: tuple[tuple[int, tuple[float, ...]], ...] = ()
     num_threads: int = 1
     init_from: Path | None = None
+    contact_margin: float = 0.0
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -103,6 +108,11 @@ class RunSpec:
             raise ValueError(f"backend must be one of {list(BACKENDS)}, got {self.backend!r}")
         if self.backend != "batched" and (self.scenario_weights or self.curriculum):
             raise ValueError("scenario_weights and curriculum need backend='batched'")
+        object.__setattr__(self, "contact_margin", float(self.contact_margin))
+        if not (self.contact_margin >= 0.0 and math.isfinite(self.contact_margin)):
+            raise ValueError(f"contact_margin must be >= 0 m, got {self.contact_margin!r}")
+        if self.contact_margin and self.backend != "batched":
+            raise ValueError("contact_margin needs backend='batched'")
         if self.scenario_weights is not None:
             w = tuple(float(x) for x in self.scenario_weights)
             if len(w) != len(self.scenarios):
@@ -149,7 +159,8 @@ def make_vec_env(spec: RunSpec, cfg: AlgoConfig) -> VecEnv:
 
         weights = spec.curriculum[0][1] if spec.curriculum else spec.scenario_weights
         return make_batched_vec_env(spec.scenarios, spec.n_envs, cfg.obs, cfg.reward,
-                                    spec.env_kwargs, weights, spec.num_threads)  # fmt: skip
+                                    spec.env_kwargs, weights, spec.num_threads,
+                                    spec.contact_margin)  # fmt: skip
     fns = [_env_factory(spec, cfg) for _ in range(spec.n_envs)]
     return SubprocVecEnv(fns) if spec.n_envs > 1 else DummyVecEnv(fns)
 
@@ -183,6 +194,7 @@ class TrainingRun:
                 "backend": spec.backend,
                 "scenario_weights": spec.scenario_weights,
                 "curriculum": [[t, list(w)] for t, w in spec.curriculum],
+                "contact_margin": spec.contact_margin,
                 "config": config_to_dict(self.cfg),
                 "training_time_s": 0.0,
                 "cpu_time_s": 0.0,
@@ -196,6 +208,12 @@ class TrainingRun:
             raise ValueError(
                 f"{self.out} holds a {self.state.get('backend', 'pybullet')!r} run, "
                 f"not {spec.backend!r}; use a new --out"
+            )
+        if float(self.state.get("contact_margin", 0.0)) != spec.contact_margin:
+            raise ValueError(
+                f"{self.out} was trained with contact_margin "
+                f"{self.state.get('contact_margin', 0.0)} m, not {spec.contact_margin} m; "
+                "use a new --out"
             )
         self._t0, self._c0 = time.monotonic(), time.process_time()
         self._time_before = float(self.state["training_time_s"])
@@ -263,6 +281,7 @@ class TrainingRun:
             "scenarios": list(spec.scenarios),
             "scenario_weights": spec.scenario_weights,
             "curriculum": [[t, list(w)] for t, w in spec.curriculum],
+            "contact_margin": spec.contact_margin,
             "env_kwargs": spec.env_kwargs,
             "backend": spec.backend,
             "n_envs": spec.n_envs,

@@ -279,22 +279,24 @@ def floor_penetrates(pos, R, prm, rotors):
 
 @njit(cache=True)
 def drone_contact(pos, R, prm, rotors, n_obs, okind, oc, orot, osz, obr):
-    """Whether the drone's collision shape penetrates the floor or any obstacle.
+    """Whether the drone's collision shape penetrates the floor, or comes within
+    `prm[CONTACT_MARGIN]` m (0 by default: penetrates) of any obstacle.
 
     Obstacles farther than the shape's enclosing ball (centre distance minus bounding
     radius, then the exact distance of the centre) are skipped before GJK.
     """
     if floor_penetrates(pos, R, prm, rotors):
         return True
-    reach = prm[P.SHAPE_R]
+    cm = prm[P.CONTACT_MARGIN]
+    reach = prm[P.SHAPE_R] + cm
     for m in range(n_obs):
         dx, dy, dz = oc[m, 0] - pos[0], oc[m, 1] - pos[1], oc[m, 2] - pos[2]
         if math.sqrt(dx * dx + dy * dy + dz * dz) - obr[m] - reach > 0.0:
             continue
         if signed_distance(okind[m], oc[m], orot[m], osz[m], pos[0], pos[1], pos[2]) > reach:
             continue
-        d = drone_obstacle_distance(pos, R, prm, rotors, okind[m], oc[m], orot[m], osz[m], 0.0)
-        if d <= 0.0:
+        d = drone_obstacle_distance(pos, R, prm, rotors, okind[m], oc[m], orot[m], osz[m], cm)
+        if d <= cm:
             return True
     return False
 

@@ -16,7 +16,8 @@ Per world and physics step (1 / physics_hz s), in the order the PyBullet env run
    normalised (Bullet's Taylor form below |w| = 0.001 rad/s);
 4. moving obstacles advance to the new time; contact is decided on the poses at the
    start of the step, as Bullet's collision detection runs before its integration,
-   and a contact ends the decision step (the env's `break`).
+   and a contact ends the decision step (the env's `break`). A contact is a penetration,
+   or with `prm[CONTACT_MARGIN]` > 0 (a training option) a distance <= that margin.
 
 PyBullet would also apply a contact impulse in the step that first touches; that step
 ends the episode, so only its final pose can differ between the backends.

@@ -38,14 +38,25 @@ PROP_R = 28  # propeller radius (m)
 DISK_HH = 29  # half thickness of the rotor-disk collision cylinder (m)
 BODY_HX, BODY_HY, BODY_HZ = 30, 31, 32  # central body box half extents (m)
 SHAPE_R = 33  # radius of the CoM-centred ball enclosing the collision shape (m)
-NP = 34
+CONTACT_MARGIN = 34  # an obstacle contact is a distance <= this (m); 0: PyBullet's rule
+NP = 35
 
 # rotor-disk collision cylinders are 0.01 m long in `sh_gym.sim.world` (lengths=[0.01])
 DISK_LENGTH = 0.01
 
 
-def pack(params: QuadrotorParams, gains: ControllerGains, physics_hz: float):
-    """(prm (NP,), rotors (4, 3) [x, y, spin], mixer (4, 4)) float64 arrays for the kernels."""
+def pack(
+    params: QuadrotorParams,
+    gains: ControllerGains,
+    physics_hz: float,
+    contact_margin: float = 0.0,
+):
+    """(prm (NP,), rotors (4, 3) [x, y, spin], mixer (4, 4)) float64 arrays for the kernels.
+
+    contact_margin: m, >= 0; see `sh_gym.batched.vector_env.DroneNavVectorEnv`.
+    """
+    if not (math.isfinite(contact_margin) and contact_margin >= 0.0):
+        raise ValueError(f"contact_margin must be a finite distance >= 0 m, got {contact_margin!r}")
     dt = 1.0 / float(physics_hz)
     p = np.zeros(NP)
     p[MASS] = params.mass
@@ -70,6 +81,7 @@ def pack(params: QuadrotorParams, gains: ControllerGains, physics_hz: float):
     p[DISK_HH] = 0.5 * DISK_LENGTH
     p[BODY_HX], p[BODY_HY], p[BODY_HZ] = params.body_half_extents
     p[SHAPE_R] = params.shape_radius() + 0.5 * DISK_LENGTH
+    p[CONTACT_MARGIN] = float(contact_margin)
     rotors = np.array(
         [(x, y, s) for (x, y), s in zip(params.rotor_positions, params.rotor_spin, strict=True)],
         dtype=float,

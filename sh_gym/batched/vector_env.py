@@ -69,7 +69,13 @@ class DroneNavVectorEnv(VectorEnv):
     Args (as `DroneNavEnv`, plus): `num_envs` (N >= 1); `autoreset_mode` ("next_step",
     "same_step", "disabled" or an `AutoresetMode`); `max_episode_steps` (None: each
     scenario's `time_limit`; an int caps it); `num_threads` (numba threads: numba's setting for
-    the calling thread, which the env's worker thread follows at each step; None leaves it).
+    the calling thread, which the env's worker thread follows at each step; None leaves it);
+    `contact_margin` (m, >= 0; default 0, PyBullet's rule: a contact is a penetration): an
+    obstacle contact (the episode's collision) is a distance <= contact_margin, a margin of
+    safety for training. PyBullet's own contact test is approximate for some shape pairs
+    (GJK with margins): it reported a contact at +3.8 mm (docs/bench/finetune2/README.md);
+    Bullet's default contact-breaking threshold, 0.02 m, bounds such reports. The floor
+    test and `min_clearance` stay exact.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -92,6 +98,7 @@ class DroneNavVectorEnv(VectorEnv):
         airframe: QuadrotorParams | None = None,
         gains: ControllerGains | None = None,
         num_threads: int | None = None,
+        contact_margin: float = 0.0,
         **scenario_params: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
@@ -137,7 +144,10 @@ class DroneNavVectorEnv(VectorEnv):
         self.reward_config = reward if reward is not None else RewardConfig()
         self.airframe = airframe if airframe is not None else QuadrotorParams()
         self.gains = gains if gains is not None else ControllerGains()
-        self._prm, self._rotors, self._mixer = P.pack(self.airframe, self.gains, physics_hz)
+        self.contact_margin = float(contact_margin)
+        self._prm, self._rotors, self._mixer = P.pack(
+            self.airframe, self.gains, physics_hz, self.contact_margin
+        )
         self.lidar_config = lidar
         self._dirs = np.ascontiguousarray(ray_directions(lidar))
         self._bins = ray_bins(self._dirs)

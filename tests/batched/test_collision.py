@@ -134,3 +134,21 @@ def test_capsule_distance_and_rays_are_exact():
     np.testing.assert_array_equal(np.isfinite(ref), np.isfinite(out[0]))
     fin = np.isfinite(ref)
     np.testing.assert_allclose(out[0][fin], ref[fin], rtol=0, atol=1e-6)
+
+
+def test_contact_margin_counts_a_near_miss_as_a_contact():
+    """A rotor 10 mm from a box face: no contact by default, a contact with a 20 mm margin."""
+    box = Box((0.0, 0.0, 1.5), (0.5, 0.5, 1.5))
+    scene = Scene(1)
+    scene.set_world(0, ScenarioSpec("b", (0, 0, 1), (5, 0, 1), (box,)))
+    n_obs, okind, _, oc, orot, osz, obr, *_ = scene.arrays()
+    x = -(0.5 + AIRFRAME.rotor_positions[2][0] + AIRFRAME.prop_radius + 0.01)
+    pos = np.array([x, 0.0, 1.5])
+    for margin, expected in ((0.0, False), (0.005, False), (0.02, True)):
+        prm, rotors, _ = P.pack(AIRFRAME, ControllerGains(), 240.0, contact_margin=margin)
+        hit = C.drone_contact(pos, _rot(0.0), prm, rotors, n_obs[0], okind[0], oc[0], orot[0],
+                              osz[0], obr[0])  # fmt: skip
+        assert hit == expected, margin
+    assert PRM[P.CONTACT_MARGIN] == 0.0  # the default is PyBullet's rule
+    with pytest.raises(ValueError, match="contact_margin"):
+        P.pack(AIRFRAME, ControllerGains(), 240.0, contact_margin=-0.01)

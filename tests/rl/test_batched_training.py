@@ -273,3 +273,19 @@ def test_init_from_starts_a_new_run_from_a_checkpoint_and_a_resume_keeps_its_own
     resume = RunSpec("sac", tuple(MIX), 128, tmp_path / "ft", init_from=ckpt, **kw)
     again = TrainingRun(resume).build_model(make_vec_env(resume, fresh.cfg))
     assert again.num_timesteps == 64 and same(again, tuned)
+
+
+def test_contact_margin_reaches_the_training_worlds_and_the_jsons(tmp_path):
+    kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
+              checkpoint_freq=64, progress=False, env_kwargs=SHORT)  # fmt: skip
+    run = tmp_path / "margin"
+    train("ppo", MIX, 64, run, TINY, contact_margin=0.02, **kw)
+    assert json.loads((run / "run.json").read_text())["contact_margin"] == 0.02
+    assert json.loads((run / "checkpoints/model_64.json").read_text())["contact_margin"] == 0.02
+    venv = make_batched_vec_env(MIX, 2, ObsConfig(), RewardConfig(), SHORT, contact_margin=0.02)
+    assert venv.vec.contact_margin == 0.02
+    venv.close()
+    with pytest.raises(ValueError, match="contact_margin"):
+        train("ppo", MIX, 128, run, TINY, **kw)  # a resume keeps its margin
+    with pytest.raises(ValueError, match="backend='batched'"):
+        train("ppo", MIX, 64, tmp_path / "pb", TINY, contact_margin=0.02)
