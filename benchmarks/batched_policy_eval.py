@@ -29,8 +29,8 @@ SCENARIOS = ("Forest", "Clutter", "NarrowGap", "Window")
 SHIELD_COLUMNS = ("changed_fraction", "delta_mean", "delta_max", "shield_fallbacks")
 
 
-def factories(algo: str, checkpoint: Path | None, shipped: bool) -> dict:
-    """label -> (env -> planner)."""
+def factories(algo: str, checkpoint: Path | None, shipped: bool, shield: bool = True) -> dict:
+    """label -> (env -> planner); shield=False leaves out the "+shield" labels."""
     import planners
     from planners.rl.loading import load_policy
     from planners.shield import SHShield
@@ -44,7 +44,7 @@ def factories(algo: str, checkpoint: Path | None, shipped: bool) -> dict:
     if shipped:
         out[algo] = lambda env: planners.make(algo, env)
         out[f"{algo}+shield"] = lambda env: planners.make(f"{algo}+shield", env)
-    return out
+    return out if shield else {k: v for k, v in out.items() if not k.endswith("+shield")}
 
 
 def _done(csv_path: Path) -> set[tuple[str, str, int]]:
@@ -171,6 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--scenarios", default=",".join(SCENARIOS))
     ap.add_argument("--out", type=Path, default=Path("docs/bench/batched_training/eval"))
     ap.add_argument("--summary-only", action="store_true")
+    ap.add_argument("--no-shield", action="store_true", help="the policies alone only")
     args = ap.parse_args(argv)
     if not args.summary_only:
         import torch
@@ -191,7 +192,7 @@ def main(argv: list[str] | None = None) -> None:
             "load": "{:.1f} {:.1f} {:.1f} (1, 5, 15 min, at the start)".format(*os.getloadavg()),
         }
         (args.out / "meta.json").write_text(json.dumps(meta, indent=1) + "\n")
-        makers = factories(args.algo, args.checkpoint, args.shipped)
+        makers = factories(args.algo, args.checkpoint, args.shipped, not args.no_shield)
         run(parse_seeds(args.seeds), args.out, makers, tuple(args.scenarios.split(",")))
     print(summary(args.out))
 

@@ -7,6 +7,12 @@ on the batched backend, to choose the one to evaluate on PyBullet (and perhaps s
 Seeds 100000 + i (i < --seeds) of every scenario of the run: the model-selection seeds
 (`wrappers.EVAL_SEED_BASE`), never the test seeds 0-49 of the reported evaluation, nor the
 training seeds (2**20 and up). Score: success rate minus collision rate over all scenarios.
+
+`--rule bar` (issue 20's bar, decided before looking at the test seeds): among the
+checkpoints with at least 95% success on Forest and Clutter and 50% on NarrowGap (those of
+these the run trains on), the one with the fewest collisions in the scenario with the most,
+then the fewest collisions in all, then the highest score; with none passing, the score's
+choice. Each checkpoint's row has "bar_ok" and "worst_collision".
 """
 
 from __future__ import annotations
@@ -16,6 +22,9 @@ import json
 from pathlib import Path
 
 import numpy as np
+
+
+BAR_SUCCESS = {"Forest": 0.95, "Clutter": 0.95, "NarrowGap": 0.5}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--every", type=int, default=1, help="every k-th checkpoint (and the last)")
     p.add_argument("--min-steps", type=int, default=0, help="only checkpoints from here on")
     p.add_argument("--json", type=Path, default=None)
+    p.add_argument("--rule", choices=("score", "bar"), default="score")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     state = json.loads((args.run / "run.json").read_text())
@@ -54,16 +64,24 @@ def main(argv: list[str] | None = None) -> int:
         row["success"] = float(np.mean([e["is_success"] for e in eps]))
         row["collision"] = float(np.mean([e["collision"] for e in eps]))
         row["score"] = row["success"] - row["collision"]
+        row["bar_ok"] = all(row[f"{n}_success"] >= BAR_SUCCESS[n]
+                            for n in state["scenarios"] if n in BAR_SUCCESS)  # fmt: skip
+        row["worst_collision"] = max(row[f"{n}_collision"] for n in state["scenarios"])
         rows.append(row)
         cells = " ".join(f"{n[:6]} {row[f'{n}_success']:.2f}/{row[f'{n}_collision']:.2f}"
                          for n in state["scenarios"])  # fmt: skip
         print(f"{row['steps']:>9d} score {row['score']:.3f}  {cells}", flush=True)
     best = max(rows, key=lambda r: (r["score"], r["steps"]))
+    passing = [r for r in rows if r["bar_ok"]]
+    if args.rule == "bar" and passing:
+        best = min(passing, key=lambda r: (r["worst_collision"], r["collision"], -r["score"],
+                                           -r["steps"]))  # fmt: skip
     print("best:", best["checkpoint"])
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         seeds = f"{EVAL_SEED_BASE}-{EVAL_SEED_BASE + args.seeds - 1}"
-        meta = {"run": str(args.run), "seeds": seeds, "best": best["checkpoint"], "rows": rows}
+        meta = {"run": str(args.run), "seeds": seeds, "rule": args.rule,
+                "best": best["checkpoint"], "rows": rows}  # fmt: skip
         args.json.write_text(json.dumps(meta, indent=1) + "\n")
     return 0
 
