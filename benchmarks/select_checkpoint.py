@@ -23,7 +23,6 @@ from pathlib import Path
 
 import numpy as np
 
-
 BAR_SUCCESS = {"Forest": 0.95, "Clutter": 0.95, "NarrowGap": 0.5}
 
 
