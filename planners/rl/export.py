@@ -81,6 +81,7 @@ def export_checkpoint(
         "curriculum": state.get("curriculum", []),
         "which": str(which),
         "init_from": state.get("init_from"),
+        "contact_margin": state.get("contact_margin", 0.0),
         "git_commit": git_commit(),
         "last_eval": _last_eval(run),
     }
