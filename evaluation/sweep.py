@@ -380,9 +380,24 @@ def _worker_main(conn, episode_fn: EpisodeFn) -> None:
             break
 
 
+# the thread pools a worker's libraries size from the environment at import: torch and
+# OpenMP, OpenBLAS, MKL, numba
+THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def worker_thread_env(workers: int) -> dict[str, str]:
+    """The thread counts a spawned worker starts with: the cores shared out among `workers`
+    (at least 1 each), for every variable of `THREAD_ENV` the caller has not set itself.
+    Two workers on two cores that each start a two-thread pool (torch does by default)
+    oversubscribe the machine: a policy's 0.5 ms forward pass then measured ~15 ms."""
+    n = str(max(1, (os.cpu_count() or 1) // max(1, int(workers))))
+    return {k: n for k in THREAD_ENV if k not in os.environ}
+
+
 class _Slot:
-    def __init__(self, ctx, episode_fn: EpisodeFn):
+    def __init__(self, ctx, episode_fn: EpisodeFn, thread_env: dict[str, str] | None = None):
         self.ctx, self.episode_fn = ctx, episode_fn
+        self.thread_env = dict(thread_env or {})
         self.proc = None
         self.conn = None
         self.task: tuple[int, EpisodeSpec, float] | None = None
@@ -392,7 +407,18 @@ class _Slot:
         self.proc = self.ctx.Process(
             target=_worker_main, args=(child, self.episode_fn), daemon=True
         )
-        self.proc.start()
+        # a spawned interpreter inherits the environment at its start: set the thread
+        # counts just for that moment
+        saved = {k: os.environ.get(k) for k in self.thread_env}
+        os.environ.update(self.thread_env)
+        try:
+            self.proc.start()
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
         child.close()
         self.conn = parent
 
@@ -433,7 +459,8 @@ def _run_local(todo, record, workers: int, timeout_s: float | None, episode_fn) 
     # spawn: a fresh interpreter per worker, so no physics client or solver state is
     # inherited from the parent through fork
     ctx = mp.get_context("spawn")
-    slots = [_Slot(ctx, episode_fn) for _ in range(min(workers, len(todo)))]
+    n = min(workers, len(todo))
+    slots = [_Slot(ctx, episode_fn, worker_thread_env(n)) for _ in range(n)]
     queue = deque(enumerate(todo))
     try:
         while queue or any(s.task for s in slots):

@@ -2,7 +2,8 @@
 
 The planner name picks the behaviour: "fake" returns seed-determined metrics;
 "fake-raise", "fake-hang" and "fake-die" misbehave on seed 1 (raise, sleep for
-an hour, kill their own process). `planner_config["sleep_s"]` slows each episode.
+an hour, kill their own process); "fake-threads" fails every episode with its process's
+thread variables in the message. `planner_config["sleep_s"]` slows each episode.
 """
 
 from __future__ import annotations
@@ -15,9 +16,13 @@ import numpy as np
 
 from evaluation.metrics import EpisodeResult
 
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
 
 def fake_episode(spec) -> EpisodeResult:
     time.sleep(float(spec.config.planner_config.get("sleep_s", 0.0)))
+    if spec.planner == "fake-threads":  # report the worker's thread settings in its row
+        raise RuntimeError("threads " + ",".join(os.environ.get(k, "-") for k in THREAD_VARS))
     if spec.seed == 1:
         if spec.planner == "fake-raise":
             raise ValueError("planner exploded on purpose")

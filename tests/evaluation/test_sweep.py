@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -128,3 +129,20 @@ def test_resuming_with_another_config_is_refused(tmp_path):
         run_sweep(other, tmp_path, workers=0, episode_fn=fake_episode, progress=False)
     more = episode_list(["fake2"], SCEN, [1], RolloutConfig(time_limit_s=9.0))
     assert run_sweep(more, tmp_path, workers=0, episode_fn=fake_episode, progress=False).ran == 2
+
+
+def test_workers_share_the_cores_and_keep_the_callers_thread_settings(tmp_path, monkeypatch):
+    """Each spawned worker starts with cpu_count // workers threads per pool (two workers
+    each starting torch's default pool oversubscribed two cores), except where the caller
+    set a variable; the sweep process's own environment is left as it was."""
+    from evaluation.sweep import THREAD_ENV
+
+    for k in THREAD_ENV:
+        monkeypatch.delenv(k, raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "7")
+    eps = episode_list(["fake-threads"], SCEN[:1], range(2))
+    run_sweep(eps, tmp_path, workers=2, episode_fn=fake_episode, progress=False)
+    share = str(max(1, (os.cpu_count() or 1) // 2))
+    for row in read_episodes(tmp_path / "episodes.csv"):
+        assert f"threads {share},{share},7,{share}" in row["error"], row["error"]
+    assert "OMP_NUM_THREADS" not in os.environ and os.environ["MKL_NUM_THREADS"] == "7"
