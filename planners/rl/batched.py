@@ -155,6 +155,7 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         n = self.num_envs
         self._raw: dict[str, np.ndarray] | None = None
         self._dist = np.zeros(n)
+        self._clearance = np.full(n, np.inf)  # m, each world's clearance after its last step
         self._env_ret, self._shaped_ret = np.zeros(n), np.zeros(n)
         self._len = np.zeros(n, dtype=np.int64)
 
@@ -167,6 +168,7 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         raw = self.venv.reset()
         self._raw = raw
         self._dist = np.linalg.norm(np.asarray(raw["goal"], dtype=float), axis=1)
+        self._clearance = np.full(self.num_envs, np.inf)  # no closing speed on a first step
         self._env_ret[:], self._shaped_ret[:], self._len[:] = 0.0, 0.0, 0
         return self.encoder(raw, *self.vec.world_bounds())
 
@@ -194,8 +196,7 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         collision = np.array([bool(inf.get("collision", False)) for inf in infos])
         terminated = dones & ~np.array([inf.get("TimeLimit.truncated", False) for inf in infos])
         r = c.env_weight * env_reward + c.progress * (self._dist - dist) - c.time_penalty
-        closeness = np.clip((c.safe_distance - clearance) / c.safe_distance, 0.0, 1.0)
-        r = r - c.proximity * np.where(np.isfinite(clearance), closeness, 0.0) ** 2
+        r = r - c.safety_penalty(clearance, self._clearance, 1.0 / self.vec.decision_hz)
         r = r + np.where(success, c.success_bonus, 0.0)
         r = r - np.where(~success & terminated, c.failure_penalty, 0.0)
         self._env_ret += env_reward
@@ -221,6 +222,7 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._env_ret[done_idx], self._shaped_ret[done_idx], self._len[done_idx] = 0.0, 0.0, 0
         # the next episodes start from the new first observations
         self._dist = np.linalg.norm(np.asarray(raw["goal"], dtype=float), axis=1)
+        self._clearance = np.where(dones, np.inf, clearance)
         self._raw = raw
         obs = self.encoder(raw, *self.vec.world_bounds())
         return obs, r.astype(np.float32), dones, infos

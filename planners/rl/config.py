@@ -16,6 +16,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 LIDAR_SCALINGS = ("linear", "log")
 EXTRACTORS = ("mlp", "conv")
 
@@ -72,12 +74,18 @@ class RewardConfig:
     """Training-only reward, computed from `info` (the env's own reward is unchanged).
 
     r = env_weight * r_env + progress * (d_prev - d) - time_penalty
-        - proximity * clip((safe_distance - clearance) / safe_distance, 0, 1)^2
+        - proximity * closeness^2 - closing * closeness * closing_speed^2
         + success_bonus [on success] - failure_penalty [terminated without success:
         collision or leaving the bounds]
 
-    with d = info["distance_to_goal"] (m) and clearance = info["min_clearance"] (m).
-    progress: per metre of progress toward the goal. safe_distance: m.
+    with d = info["distance_to_goal"] (m), clearance = info["min_clearance"] (m),
+    closeness = clip((safe_distance - clearance) / safe_distance, 0, 1) and
+    closing_speed = max(0, clearance_prev - clearance) / decision period (m/s), the
+    rate at which the nearest obstacle comes closer (0 on an episode's first step).
+    progress: per metre of progress toward the goal. safe_distance: m. closing: per
+    (m/s)^2 per decision step; summed over an approach it grows with the approach
+    speed, so passing an obstacle slowly is cheap and holding still costs nothing
+    (0, the default, is the reward the shipped checkpoints were trained with).
     """
 
     env_weight: float = 0.0
@@ -87,11 +95,25 @@ class RewardConfig:
     safe_distance: float = 0.5
     success_bonus: float = 10.0
     failure_penalty: float = 10.0
+    closing: float = 0.0
 
     def __post_init__(self) -> None:
         _non_negative(self, "env_weight", "progress", "time_penalty", "proximity")
-        _non_negative(self, "success_bonus", "failure_penalty")
+        _non_negative(self, "success_bonus", "failure_penalty", "closing")
         _positive(self, "safe_distance")
+
+    def safety_penalty(self, clearance, previous, period: float):
+        """The proximity and closing terms (>= 0, subtracted from r) for clearances (m)
+        after and before a decision step of `period` s; scalars or arrays. A clearance
+        that is not finite (no obstacle, or no previous step) contributes nothing."""
+        clearance = np.asarray(clearance, dtype=float)
+        previous = np.asarray(previous, dtype=float)
+        known = np.isfinite(clearance)
+        c = np.where(known, clearance, self.safe_distance)
+        closeness = np.clip((self.safe_distance - c) / self.safe_distance, 0.0, 1.0)
+        lost = np.where(known & np.isfinite(previous), previous - c, 0.0)
+        speed = np.maximum(lost, 0.0) / float(period)
+        return self.proximity * closeness**2 + self.closing * closeness * speed**2
 
 
 @dataclass(frozen=True)

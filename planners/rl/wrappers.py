@@ -188,6 +188,7 @@ class ShapedReward(gym.Wrapper):
         self.cfg = cfg or RewardConfig()
         self.episode_log: list[dict[str, Any]] = []
         self._dist = 0.0
+        self._clearance, self._period = np.inf, 0.1
         self._returns = [0.0, 0.0, 0]
 
     def clear_log(self) -> None:
@@ -196,6 +197,8 @@ class ShapedReward(gym.Wrapper):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = self.env.reset(seed=seed, options=options)
         self._dist = float(np.linalg.norm(obs["goal"]))
+        self._clearance = np.inf  # no closing speed on an episode's first step
+        self._period = float(self.env.unwrapped.planner_interface().decision_dt)  # s
         self._returns = [0.0, 0.0, 0]
         return obs, info
 
@@ -206,9 +209,8 @@ class ShapedReward(gym.Wrapper):
         r = c.env_weight * float(env_reward) + c.progress * (self._dist - dist) - c.time_penalty
         self._dist = dist
         clearance = float(info.get("min_clearance", np.inf))
-        if np.isfinite(clearance):
-            closeness = np.clip((c.safe_distance - clearance) / c.safe_distance, 0.0, 1.0)
-            r -= c.proximity * float(closeness) ** 2
+        r -= float(c.safety_penalty(clearance, self._clearance, self._period))
+        self._clearance = clearance
         success = bool(info.get("is_success", False))
         if success:
             r += c.success_bonus

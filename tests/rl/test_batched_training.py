@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import types
 
@@ -96,6 +97,33 @@ def test_learning_vec_env_reward_and_episode_stats():
             shaped[i] = env_ret[i] = 0.0
     venv.close()
     assert len(episodes) >= 8 and any(e["collision"] for e in episodes)
+
+
+def test_learning_vec_env_charges_the_closing_speed_per_world():
+    """The same worlds with and without the closing term: rewards differ by
+    closing * closeness * (clearance lost / 0.1 s)^2 from each world's own infos, with no
+    charge on an episode's first step (worlds restart here)."""
+    base = RewardConfig(proximity=0.0)
+    venvs = [make_batched_vec_env(MIX, 6, ObsConfig(), c, SHORT)
+             for c in (base, dataclasses.replace(base, closing=3.0))]  # fmt: skip
+    for v in venvs:
+        v.seed(3)
+        v.reset()
+    act = np.tile(np.float32([1.0, 0.0, 0.0]), (6, 1))
+    prev, charged, restarts = np.full(6, np.inf), 0.0, 0
+    for _ in range(60):
+        (_, r0, dones, infos), (_, r1, *_) = [v.step(act) for v in venvs]
+        c = np.array([info["min_clearance"] for info in infos])
+        closeness = np.clip((0.5 - c) / 0.5, 0.0, 1.0)
+        lost = np.where(np.isfinite(prev), np.maximum(prev - c, 0.0), 0.0)
+        expected = 3.0 * closeness * (lost / 0.1) ** 2
+        np.testing.assert_allclose(r0 - r1, expected, atol=1e-4)  # float32 rewards
+        charged += expected.sum()
+        restarts += int(dones.sum())
+        prev = np.where(dones, np.inf, c)
+    for v in venvs:
+        v.close()
+    assert charged > 1.0 and restarts > 0
 
 
 def test_batched_evaluation_flies_each_pair_once():

@@ -168,6 +168,48 @@ def test_shaped_reward_matches_its_formula():
     assert info["episode_stats"]["length"] == env.episode_log[-1]["length"]
 
 
+def test_safety_penalty_charges_fast_approaches_not_slow_ones():
+    cfg = RewardConfig(proximity=0.0, closing=2.0, safe_distance=0.5)
+    path = np.linspace(0.5, 0.2, 31)  # m: the same approach, 30 steps of 0.1 s ...
+    slow = cfg.safety_penalty(path[1:], path[:-1], 0.1).sum()
+    fast = cfg.safety_penalty(path[::10][1:], path[::10][:-1], 0.1).sum()  # ... or 3 steps
+    assert slow > 0 and fast > 8 * slow  # 10x the speed: about 10x the cost
+    # receding, holding still, outside safe_distance, or no previous step: nothing
+    after, before = [0.3, 0.3, 0.9, 0.3], [0.2, 0.3, 1.2, np.inf]
+    assert cfg.safety_penalty(after, before, 0.1).tolist() == [0] * 4
+    # the proximity term alone is the previous formula
+    plain = RewardConfig(proximity=0.1)
+    assert plain.safety_penalty(0.2, 0.4, 0.1) == pytest.approx(0.1 * 0.6**2, abs=1e-15)
+    assert plain.safety_penalty(np.inf, 0.4, 0.1) == 0.0
+    with pytest.raises(ValueError, match="closing"):
+        RewardConfig(closing=-1.0)
+
+
+def test_shaped_reward_charges_the_closing_speed_from_info():
+    """Two identical episodes, with and without the closing term: the rewards differ by
+    closing * closeness * (clearance lost / decision_dt)^2, computed here from the infos."""
+    base = RewardConfig(proximity=0.0)
+    envs = [ShapedReward(MixedScenarioEnv([SCENARIO]), c)
+            for c in (base, dataclasses.replace(base, closing=3.0))]  # fmt: skip
+    prev, charged = np.inf, 0.0
+    for env in envs:
+        env.reset(seed=6)
+    # straight at the cylinder (seed 6 puts it 0.09 m off the line)
+    for _ in range(40):
+        out = [env.step(np.array([1.0, 0.0, 0.0, 0.0], np.float32)) for env in envs]
+        (_, r0, term, trunc, info), (_, r1, *_) = out
+        c = info["min_clearance"]
+        closeness = min(max((0.5 - c) / 0.5, 0.0), 1.0)
+        lost = max(prev - c, 0.0) if np.isfinite(prev) else 0.0
+        expected = 3.0 * closeness * (lost / 0.1) ** 2
+        assert r0 - r1 == pytest.approx(expected, abs=1e-9)
+        charged += expected
+        prev = c
+        if term or trunc:
+            break
+    assert charged > 0.1  # it did approach the obstacle fast
+
+
 def test_mixed_env_is_seeded_and_eval_cycle_restarts():
     names = [SCENARIO, "tests.rl.point_env:RLTest/PointMass-v0"]
     a, b = MixedScenarioEnv(names), MixedScenarioEnv(names)
