@@ -120,11 +120,18 @@ class RewardConfig:
 class PolicyConfig:
     """Network: `extractor` "mlp" (flat input straight into the MLP) or "conv" (a small
     circular 1D conv over azimuth with elevation bands as channels, see `policy.py`).
-    net_arch: hidden layer sizes of the actor and critic heads."""
+    net_arch: hidden layer sizes of the actor and critic heads.
+
+    bounded_mean (PPO only): the Gaussian's mean is tanh(network output), inside the
+    action bounds (-1, 1) (`policy.BoundedMeanPolicy`). With False (SB3's own policy, the
+    default) the mean may leave the bounds and SB3 clips the actions it sends: a mean
+    past a bound is a flat region where exploration below the bound (braking, when the
+    bound is full speed) all but stops. SAC squashes its actions anyway."""
 
     extractor: str = "mlp"
     net_arch: tuple[int, ...] = (256, 256)
     conv_channels: tuple[int, ...] = (16, 32)
+    bounded_mean: bool = False
 
     def __post_init__(self) -> None:
         if self.extractor not in EXTRACTORS:
@@ -166,6 +173,8 @@ class SACConfig:
         _non_negative(self, "learning_starts")
         if not self.gamma < 1:
             raise ValueError(f"gamma must be < 1, got {self.gamma}")
+        if self.policy.bounded_mean:
+            raise ValueError("policy.bounded_mean is for PPO; SAC's actions are tanh-squashed")
 
     def sb3_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for `stable_baselines3.SAC` (policy_kwargs built in policy.py)."""

@@ -16,6 +16,8 @@ from typing import Any
 
 import torch
 from gymnasium import spaces
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from torch import nn
 
@@ -58,6 +60,34 @@ class LidarConvExtractor(BaseFeaturesExtractor):
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
         img = observations[:, : self.n_cells].reshape(-1, self.n_elevation, self.n_azimuth)
         return torch.cat([self.conv(img), observations[:, self.n_cells :]], dim=1)
+
+
+class BoundedMeanPolicy(ActorCriticPolicy):
+    """SB3's actor-critic with the Gaussian's mean squashed by tanh into (-1, 1).
+
+    The samples are still Gaussian (and clipped by SB3 to the bounds when sent), so the
+    log-probabilities and PPO's loss are SB3's; only the mean cannot drift past a bound,
+    where a clipped action stops responding to it. Same parameters as `MlpPolicy`, so a
+    checkpoint of either initialises the other (`sh-gym train --init-from`)."""
+
+    def __init__(self, observation_space, action_space, *args, **kwargs) -> None:
+        bounded = isinstance(action_space, spaces.Box) and (
+            (action_space.low == -1).all() and (action_space.high == 1).all()
+        )
+        if not bounded:
+            raise ValueError(f"BoundedMeanPolicy needs a [-1, 1] Box action space: {action_space}")
+        super().__init__(observation_space, action_space, *args, **kwargs)
+
+    def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
+        if not isinstance(self.action_dist, DiagGaussianDistribution):
+            raise TypeError("BoundedMeanPolicy needs a Box action space (a diagonal Gaussian)")
+        mean = torch.tanh(self.action_net(latent_pi))
+        return self.action_dist.proba_distribution(mean, self.log_std)
+
+
+def policy_class(policy: PolicyConfig, algo: str) -> str | type[ActorCriticPolicy]:
+    """The SB3 policy for `algo`: "MlpPolicy", or `BoundedMeanPolicy` (PPO, bounded_mean)."""
+    return BoundedMeanPolicy if algo == "ppo" and policy.bounded_mean else "MlpPolicy"
 
 
 def policy_kwargs(policy: PolicyConfig, obs: ObsConfig, algo: str) -> dict[str, Any]:

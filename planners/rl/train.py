@@ -47,7 +47,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from planners.rl.callbacks import Checkpointer, CurveWriter, TqdmProgress, TrainStats
 from planners.rl.config import AlgoConfig, PPOConfig, SACConfig, config_from_dict, config_to_dict
-from planners.rl.policy import policy_kwargs
+from planners.rl.policy import policy_class, policy_kwargs
 from planners.rl.wrappers import (
     EVAL_SEED_BASE,
     TRAIN_SEED_HIGH,
@@ -318,7 +318,8 @@ class TrainingRun:
         kwargs = policy_kwargs(self.cfg.policy, self.cfg.obs, self.spec.algo)
         if isinstance(self.cfg, PPOConfig):
             kwargs["log_std_init"] = self.cfg.log_std_init
-        model = algo_cls("MlpPolicy", env, policy_kwargs=kwargs, seed=self.spec.seed, device="cpu",
+        policy = policy_class(self.cfg.policy, self.spec.algo)
+        model = algo_cls(policy, env, policy_kwargs=kwargs, seed=self.spec.seed, device="cpu",
                          tensorboard_log=tb, verbose=0, **self.cfg.sb3_kwargs())  # fmt: skip
         if self.spec.init_from is not None:
             _load_weights(model, self.spec.init_from)
