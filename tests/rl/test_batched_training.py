@@ -317,3 +317,45 @@ def test_contact_margin_reaches_the_training_worlds_and_the_jsons(tmp_path):
         train("ppo", MIX, 128, run, TINY, **kw)  # a resume keeps its margin
     with pytest.raises(ValueError, match="backend='batched'"):
         train("ppo", MIX, 64, tmp_path / "pb", TINY, contact_margin=0.02)
+
+
+def test_bounded_mean_ppo_keeps_its_mean_inside_the_bounds_and_starts_from_an_mlp_policy(
+    tmp_path,
+):
+    """policy.bounded_mean: the Gaussian's mean is tanh(action_net), so even a huge output
+    bias gives a mean inside (-1, 1) (SB3's MlpPolicy would put it at the bias); it starts
+    from a plain MlpPolicy checkpoint (--init-from, same parameters), trains, saves and
+    loads back as BoundedMeanPolicy; SAC refuses the option."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from planners.rl.config import SACConfig
+    from planners.rl.policy import BoundedMeanPolicy
+    from planners.rl.train import RunSpec, TrainingRun, make_vec_env
+
+    kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
+              checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
+    train("ppo", MIX, 64, tmp_path / "plain", TINY, **kw)
+    ckpt = tmp_path / "plain" / "last_model.zip"
+    bounded = PPOConfig(n_steps=16, batch_size=64, n_epochs=1,
+                        policy=PolicyConfig(net_arch=(32, 32), bounded_mean=True))  # fmt: skip
+    spec = RunSpec("ppo", tuple(MIX), 64, tmp_path / "bm", init_from=ckpt, **kw)
+    model = TrainingRun(spec, bounded).build_model(make_vec_env(spec, bounded))
+    src = PPO.load(ckpt, device="cpu")
+    assert isinstance(model.policy, BoundedMeanPolicy)
+    assert all(
+        torch.equal(v, src.policy.state_dict()[k]) for k, v in model.policy.state_dict().items()
+    )
+    dim = model.observation_space.shape[0]
+    x = torch.as_tensor(np.random.default_rng(0).normal(size=(32, dim)), dtype=torch.float32)
+    with torch.no_grad():
+        for m in (model, src):
+            m.policy.action_net.bias.fill_(4.0)
+        mean = model.policy.get_distribution(x).distribution.mean
+        plain = src.policy.get_distribution(x).distribution.mean
+    assert mean.abs().max() < 1 and plain.max() > 1.5  # the plain mean leaves the bounds
+    train("ppo", MIX, 64, tmp_path / "bm", bounded, init_from=ckpt, **kw)
+    again = PPO.load(tmp_path / "bm" / "last_model.zip", device="cpu")
+    assert isinstance(again.policy, BoundedMeanPolicy)
+    with pytest.raises(ValueError, match="bounded_mean"):
+        SACConfig(policy=PolicyConfig(bounded_mean=True))
