@@ -8,6 +8,10 @@ Seeds 100000 + i (i < --seeds) of every scenario of the run: the model-selection
 (`wrappers.EVAL_SEED_BASE`), never the test seeds 0-49 of the reported evaluation, nor the
 training seeds (2**20 and up). Score: success rate minus collision rate over all scenarios.
 
+`--candidates A.zip B.zip ...` ranks checkpoints of several runs instead (each with its
+JSON beside it, all trained on the same scenarios; a row's "checkpoint" is then its path),
+for a final choice on more seeds among the best of each run's own ranking.
+
 `--rule bar` (issue 20's bar, decided before looking at the test seeds): among the
 checkpoints with at least 95% success on Forest and Clutter and 50% on NarrowGap (those of
 these the run trains on), the one with the fewest collisions in the scenario with the most,
@@ -35,7 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     from planners.rl.wrappers import EVAL_SEED_BASE, eval_pairs
 
     p = argparse.ArgumentParser()
-    p.add_argument("--run", type=Path, required=True)
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--run", type=Path)
+    src.add_argument("--candidates", type=Path, nargs="+", help="checkpoint zips, any runs")
     p.add_argument("--seeds", type=int, default=50)
     p.add_argument("--every", type=int, default=1, help="every k-th checkpoint (and the last)")
     p.add_argument("--min-steps", type=int, default=0, help="only checkpoints from here on")
@@ -43,19 +49,31 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rule", choices=("score", "bar"), default="score")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
-    state = json.loads((args.run / "run.json").read_text())
-    cfg = config_from_dict(state["algo"], state["config"])
+    if args.run is not None:
+        state = json.loads((args.run / "run.json").read_text())
+        ckpts = sorted((args.run / "checkpoints").glob("model_*.zip"),
+                       key=lambda q: int(q.stem.split("_")[1]))  # fmt: skip
+        ckpts = [q for q in ckpts if int(q.stem.split("_")[1]) >= args.min_steps]
+        chosen = ckpts[:: args.every] + ([ckpts[-1]] if (len(ckpts) - 1) % args.every else [])
+        metas = [state] * len(chosen)
+    else:
+        chosen = list(args.candidates)
+        metas = [json.loads(q.with_suffix(".json").read_text()) for q in chosen]
+        state = {"algo": metas[0]["algorithm"], **metas[0]}
+        for q, m in zip(chosen, metas, strict=True):
+            same = (m["algorithm"], m["scenarios"], m.get("env_kwargs"))
+            if same != (state["algo"], state["scenarios"], state.get("env_kwargs")):
+                raise SystemExit(f"{q}: another algorithm, scenario list or env_kwargs")
     cls = {"ppo": PPO, "sac": SAC}[state["algo"]]
-    ckpts = sorted((args.run / "checkpoints").glob("model_*.zip"),
-                   key=lambda q: int(q.stem.split("_")[1]))  # fmt: skip
-    ckpts = [q for q in ckpts if int(q.stem.split("_")[1]) >= args.min_steps]
-    chosen = ckpts[:: args.every] + ([ckpts[-1]] if (len(ckpts) - 1) % args.every else [])
     pairs = eval_pairs(state["scenarios"], range(EVAL_SEED_BASE, EVAL_SEED_BASE + args.seeds))
     rows = []
-    for path in chosen:
+    for path, meta in zip(chosen, metas, strict=True):
+        cfg = config_from_dict(state["algo"], meta["config"])
         model = cls.load(path, device="cpu")
         eps = evaluate_batched(model, pairs, cfg.obs, state.get("env_kwargs"))
-        row = {"checkpoint": path.name, "steps": int(path.stem.split("_")[1])}
+        name = path.name if args.run is not None else str(path)
+        steps = int(path.stem.split("_")[1]) if args.run is not None else int(meta["steps"])
+        row = {"checkpoint": name, "steps": steps}
         for name in state["scenarios"]:
             sel = [e for e in eps if e["scenario"] == name]
             row[f"{name}_success"] = float(np.mean([e["is_success"] for e in sel]))
@@ -79,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         seeds = f"{EVAL_SEED_BASE}-{EVAL_SEED_BASE + args.seeds - 1}"
-        meta = {"run": str(args.run), "seeds": seeds, "rule": args.rule,
+        meta = {"run": str(args.run) if args.run else None, "seeds": seeds, "rule": args.rule,
                 "best": best["checkpoint"], "rows": rows}  # fmt: skip
         args.json.write_text(json.dumps(meta, indent=1) + "\n")
     return 0
