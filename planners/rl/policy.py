@@ -77,10 +77,10 @@ class BoundedMeanPolicy(ActorCriticPolicy):
         if not bounded:
             raise ValueError(f"BoundedMeanPolicy needs a [-1, 1] Box action space: {action_space}")
         super().__init__(observation_space, action_space, *args, **kwargs)
+        if not isinstance(self.action_dist, DiagGaussianDistribution):  # e.g. use_sde=True
+            raise TypeError("BoundedMeanPolicy needs a diagonal Gaussian (no gSDE)")
 
     def _get_action_dist_from_latent(self, latent_pi: torch.Tensor):
-        if not isinstance(self.action_dist, DiagGaussianDistribution):
-            raise TypeError("BoundedMeanPolicy needs a Box action space (a diagonal Gaussian)")
         mean = torch.tanh(self.action_net(latent_pi))
         return self.action_dist.proba_distribution(mean, self.log_std)
 
