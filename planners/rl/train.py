@@ -46,7 +46,14 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from planners.rl.callbacks import Checkpointer, CurveWriter, TqdmProgress, TrainStats
-from planners.rl.config import AlgoConfig, PPOConfig, SACConfig, config_from_dict, config_to_dict
+from planners.rl.config import (
+    AlgoConfig,
+    ObsConfig,
+    PPOConfig,
+    SACConfig,
+    config_from_dict,
+    config_to_dict,
+)
 from planners.rl.policy import policy_class, policy_kwargs
 from planners.rl.wrappers import (
     EVAL_SEED_BASE,
@@ -322,7 +329,7 @@ class TrainingRun:
         model = algo_cls(policy, env, policy_kwargs=kwargs, seed=self.spec.seed, device="cpu",
                          tensorboard_log=tb, verbose=0, **self.cfg.sb3_kwargs())  # fmt: skip
         if self.spec.init_from is not None:
-            _load_weights(model, self.spec.init_from)
+            _load_weights(model, self.spec.init_from, self.cfg)
         return model
 
     def train(self):
@@ -385,8 +392,7 @@ class TrainingRun:
 
 def _init_meta(path: Path, algo: str) -> dict[str, Any]:
     """What run.json records of a fine-tuning run's initial checkpoint (and its config)."""
-    meta_path = path.with_suffix(".json")
-    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    meta = _init_meta_json(path)
     if meta.get("algorithm", algo) != algo:
         raise ValueError(f"init_from {path} holds a {meta['algorithm']} model, not {algo}")
     from stable_baselines3.common.save_util import load_from_zip_file
@@ -396,13 +402,38 @@ def _init_meta(path: Path, algo: str) -> dict[str, Any]:
             "git_commit": meta.get("git_commit"), "config": meta.get("config")}  # fmt: skip
 
 
-def _load_weights(model, path: Path) -> None:
+def _init_meta_json(path: Path) -> dict[str, Any]:
+    """The JSON beside a checkpoint zip ({} if there is none)."""
+    meta_path = path.with_suffix(".json")
+    return json.loads(meta_path.read_text()) if meta_path.exists() else {}
+
+
+def _load_weights(model, path: Path, cfg: AlgoConfig | None = None) -> None:
     """`path`'s parameters into `model`: every state dict SB3 saves (policy, optimisers),
-    exactly matched, and its tensors (SAC's log_ent_coef), which `set_parameters` skips."""
+    exactly matched, and its tensors (SAC's log_ent_coef), which `set_parameters` skips.
+
+    If `cfg` (the new run's config) asks for a finer lidar image than the checkpoint's
+    JSON records, the first-layer weights are spread over the finer cells
+    (`planners.rl.transfer`) and the optimisers start afresh (their moments have the
+    old shapes)."""
     from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
 
     _, params, variables = load_from_zip_file(path, device="cpu")
-    model.set_parameters(params, exact_match=True, device="cpu")
+    saved = (_init_meta_json(path).get("config") or {}).get("obs")
+    refine = cfg is not None and saved is not None and ObsConfig(**saved) != cfg.obs
+    if refine:
+        from planners.rl.transfer import refine_lidar_weights
+
+        if cfg.policy.extractor != "mlp":
+            raise ValueError(
+                "init_from with a finer lidar image needs the mlp extractor, "
+                f"not {cfg.policy.extractor!r}"
+            )
+        expected = model.policy.state_dict()
+        params = {
+            "policy": refine_lidar_weights(params["policy"], ObsConfig(**saved), cfg.obs, expected)
+        }
+    model.set_parameters(params, exact_match=not refine, device="cpu")
     for name, value in (variables or {}).items():
         if value is not None:
             recursive_setattr(model, f"{name}.data", value.data)

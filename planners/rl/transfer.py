@@ -1,0 +1,85 @@
+"""Start a policy with a finer lidar image from one trained on a coarser image.
+
+The observation is [lidar image (n_elevation x n_azimuth, row-major) | vector features]
+(`planners.rl.wrappers`). Cells nest: with n_azimuth multiplied by an integer fa (and
+n_elevation by fe), coarse cell (b, s) is exactly the union of the fine cells
+(b * fe + i, s * fa + j), because both encodings bin the same ray directions with floor().
+A coarse cell holds the minimum range of its fine cells.
+
+`refine_lidar_weights` rewrites every first-layer weight matrix that reads the
+observation: the weights of coarse cell (b, s) are spread evenly over its fe * fa fine
+cells, and the columns after the image (vector features, and a critic's action inputs)
+are copied unchanged. On an image whose fine cells agree within each coarse cell the new
+network computes exactly what the old one did; elsewhere the mean of the fine cells
+stands in for their minimum, which fine-tuning then corrects. Only an MLP extractor is
+supported: the conv extractor's flattened layer has another layout.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from planners.rl.config import ObsConfig
+
+
+def refinement_factors(old: ObsConfig, new: ObsConfig) -> tuple[int, int] | None:
+    """(fe, fa) if `new` refines `old`'s lidar image by integer factors in elevation and
+    azimuth with every other field equal; None if the two are the same encoding.
+    Raises ValueError for any other difference (no meaningful weight transfer exists)."""
+    if old == new:
+        return None
+    fe, re = divmod(new.n_elevation, old.n_elevation)
+    fa, ra = divmod(new.n_azimuth, old.n_azimuth)
+    same_rest = (
+        ObsConfig(**{**old.__dict__, "n_elevation": new.n_elevation, "n_azimuth": new.n_azimuth})
+        == new
+    )
+    if re or ra or fe < 1 or fa < 1 or not same_rest:
+        raise ValueError(
+            f"cannot start a {new.n_elevation}x{new.n_azimuth} policy from a "
+            f"{old.n_elevation}x{old.n_azimuth} one: the new image must refine the old by "
+            f"integer factors, with every other observation setting equal (old {old}, new {new})"
+        )
+    return fe, fa
+
+
+def refine_lidar_weights(
+    state_dict: dict[str, Any], old: ObsConfig, new: ObsConfig, expected: dict[str, Any]
+) -> dict[str, Any]:
+    """A copy of `state_dict` (a policy's tensors) for a network built for `new`.
+
+    expected: the new network's own state dict; a 2-D tensor whose shape differs from
+    its counterpart there by exactly the growth of the image (columns) is refined; every
+    other tensor must match in shape, else ValueError (wrong architecture)."""
+    import torch
+
+    factors = refinement_factors(old, new)
+    if factors is None:
+        return dict(state_dict)
+    fe, fa = factors
+    n_old = old.n_elevation * old.n_azimuth
+    n_new = new.n_elevation * new.n_azimuth
+    # fine cell (b, s) reads coarse cell (b // fe, s // fa), with 1 / (fe * fa) of its weight
+    band = torch.arange(new.n_elevation).repeat_interleave(new.n_azimuth)
+    sector = torch.arange(new.n_azimuth).repeat(new.n_elevation)
+    source = (band // fe) * old.n_azimuth + sector // fa
+    out: dict[str, Any] = {}
+    for name, tensor in state_dict.items():
+        target = expected.get(name)
+        if target is None:
+            raise ValueError(f"parameter {name!r} has no counterpart in the new network")
+        if tuple(tensor.shape) == tuple(target.shape):
+            out[name] = tensor.clone()
+            continue
+        if (
+            tensor.dim() != 2
+            or tensor.shape[0] != target.shape[0]
+            or target.shape[1] - tensor.shape[1] != n_new - n_old
+        ):
+            raise ValueError(
+                f"parameter {name!r}: shape {tuple(tensor.shape)} cannot become "
+                f"{tuple(target.shape)} by refining the lidar image (an MLP extractor only)"
+            )
+        image = tensor[:, :n_old][:, source] / float(fe * fa)
+        out[name] = torch.cat([image, tensor[:, n_old:]], dim=1)
+    return out

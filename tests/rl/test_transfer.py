@@ -1,0 +1,132 @@
+"""Starting a finer-lidar policy from a coarser checkpoint (planners.rl.transfer)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import torch  # noqa: E402
+
+import sh_gym  # noqa: E402, F401
+from planners.rl.batched import BatchedObservationEncoder  # noqa: E402
+from planners.rl.config import ObsConfig, PolicyConfig, PPOConfig, SACConfig  # noqa: E402
+from planners.rl.train import RunSpec, TrainingRun, make_vec_env, train  # noqa: E402
+from planners.rl.transfer import refine_lidar_weights, refinement_factors  # noqa: E402
+from sh_gym.batched.mix import ScenarioMix  # noqa: E402
+from sh_gym.batched.vector_env import DroneNavVectorEnv  # noqa: E402
+
+pytestmark = pytest.mark.rl
+MIX = ["Forest", "Window"]
+SHORT = {name: {"time_limit": 3.0} for name in MIX}
+COARSE = ObsConfig()  # 6 x 24, the shipped image
+FINE = ObsConfig(n_elevation=12, n_azimuth=48)
+
+
+def fine_from_coarse(x: np.ndarray, coarse: ObsConfig, fine: ObsConfig) -> np.ndarray:
+    """Observations whose fine cells each repeat their coarse cell's value."""
+    fe, fa = fine.n_elevation // coarse.n_elevation, fine.n_azimuth // coarse.n_azimuth
+    n = coarse.n_elevation * coarse.n_azimuth
+    img = x[:, :n].reshape(-1, coarse.n_elevation, coarse.n_azimuth)
+    img = np.repeat(np.repeat(img, fe, axis=1), fa, axis=2).reshape(len(x), -1)
+    return np.concatenate([img, x[:, n:]], axis=1)
+
+
+def test_coarse_cells_are_the_minimum_of_their_fine_cells_on_flown_scans():
+    """The nesting the transfer relies on, with the real encoder on real scans."""
+    n = 8
+    env = DroneNavVectorEnv(n, ScenarioMix(("Forest", "Window")), autoreset_mode="same_step")
+    raw, _ = env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        raw, *_ = env.step(rng.uniform(-1, 1, (n, 4)))
+    spec, (lo, hi) = env.lidar_spec, env.world_bounds()
+
+    def encode(cfg):
+        return BatchedObservationEncoder(spec.directions, spec.max_range, env.v_max, cfg)(
+            raw, lo, hi
+        )
+
+    coarse, fine = encode(COARSE), encode(FINE)
+    nc = COARSE.n_elevation * COARSE.n_azimuth
+    pooled = fine[:, : 4 * nc].reshape(n, 6, 2, 24, 2).min(axis=(2, 4)).reshape(n, -1)
+    np.testing.assert_array_equal(pooled, coarse[:, :nc])
+    np.testing.assert_array_equal(fine[:, 4 * nc :], coarse[:, nc:])
+    assert (pooled < 1).any()  # the scans saw obstacles
+
+
+def test_refinement_factors_accepts_integer_refinements_only():
+    assert refinement_factors(COARSE, COARSE) is None
+    assert refinement_factors(COARSE, FINE) == (2, 2)
+    assert refinement_factors(COARSE, ObsConfig(n_azimuth=72)) == (1, 3)
+    for bad in (ObsConfig(n_azimuth=36), ObsConfig(n_azimuth=12),
+                ObsConfig(n_azimuth=48, lidar_scaling="log")):  # fmt: skip
+        with pytest.raises(ValueError, match="refine"):
+            refinement_factors(COARSE, bad)
+
+
+def test_refined_first_layer_computes_the_same_on_images_that_agree_within_cells():
+    rng = np.random.default_rng(1)
+    nc, nf, extra = 144, 576, 13
+    old = {"w": torch.as_tensor(rng.normal(size=(7, nc + extra))), "b": torch.ones(7)}
+    new = refine_lidar_weights(old, COARSE, FINE, {"w": torch.zeros(7, nf + extra),
+                                                   "b": torch.zeros(7)})  # fmt: skip
+    x = rng.uniform(size=(5, nc + extra))
+    y = torch.as_tensor(fine_from_coarse(x, COARSE, FINE))
+    torch.testing.assert_close(y @ new["w"].T, torch.as_tensor(x) @ old["w"].T, rtol=0, atol=1e-12)
+    torch.testing.assert_close(new["b"], old["b"])
+    with pytest.raises(ValueError, match="cannot become"):
+        refine_lidar_weights(old, COARSE, FINE, {"w": torch.zeros(8, nf + extra), "b": old["b"]})
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_a_finer_image_run_starts_from_a_coarse_checkpoint_acting_as_it_did(tmp_path, algo):
+    """--init-from a 6 x 24 checkpoint with a 12 x 48 config: on observations whose fine
+    cells repeat the coarse ones the new model's actions (and SAC's Q values) equal the
+    old model's; it then trains and the run records the finer image."""
+    from stable_baselines3 import PPO, SAC
+
+    net = PolicyConfig(net_arch=(32, 32))
+    cfg = (PPOConfig(n_steps=16, batch_size=64, n_epochs=1, policy=net) if algo == "ppo" else
+           SACConfig(learning_starts=32, batch_size=32, gradient_steps=1, policy=net))  # fmt: skip
+    kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
+              checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
+    train(algo, MIX, 64, tmp_path / "coarse", cfg, **kw)
+    ckpt = tmp_path / "coarse" / "last_model.zip"
+    fine_cfg = dataclasses.replace(cfg, obs=FINE)
+    spec = RunSpec(algo, tuple(MIX), 64, tmp_path / "fine", init_from=ckpt, **kw)
+    model = TrainingRun(spec, fine_cfg).build_model(make_vec_env(spec, fine_cfg))
+    src = (PPO if algo == "ppo" else SAC).load(ckpt, device="cpu")
+    x = np.random.default_rng(2).uniform(size=(16, src.observation_space.shape[0]))
+    x = x.astype(np.float32)
+    y = fine_from_coarse(x, COARSE, FINE)
+    assert y.shape[1] == model.observation_space.shape[0]
+    a_src, _ = src.predict(x, deterministic=True)
+    a_new, _ = model.predict(y, deterministic=True)
+    np.testing.assert_allclose(a_new, a_src, atol=1e-5)
+    if algo == "sac":
+        act = torch.as_tensor(a_src)
+        with torch.no_grad():
+            q_src = src.critic(torch.as_tensor(x), act)
+            q_new = model.critic(torch.as_tensor(y), act)
+        for qs, qn in zip(q_src, q_new, strict=True):
+            torch.testing.assert_close(qn, qs, atol=1e-5, rtol=0)
+    train(algo, MIX, 64, tmp_path / "fine", fine_cfg, init_from=ckpt, **kw)
+    again = (PPO if algo == "ppo" else SAC).load(tmp_path / "fine" / "last_model.zip")
+    assert again.observation_space.shape == model.observation_space.shape
+
+
+def test_a_finer_image_is_refused_for_the_conv_extractor(tmp_path):
+    cfg = PPOConfig(n_steps=16, batch_size=64, n_epochs=1,
+                    policy=PolicyConfig(extractor="conv", conv_channels=(4, 4), net_arch=(16,)))  # fmt: skip
+    kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
+              checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
+    train("ppo", MIX, 64, tmp_path / "coarse", cfg, **kw)
+    fine_cfg = dataclasses.replace(cfg, obs=ObsConfig(n_azimuth=48))
+    spec = RunSpec("ppo", tuple(MIX), 64, tmp_path / "fine",
+                   init_from=tmp_path / "coarse" / "last_model.zip", **kw)  # fmt: skip
+    with pytest.raises(ValueError, match="mlp extractor"):
+        TrainingRun(spec, fine_cfg).build_model(make_vec_env(spec, fine_cfg))
