@@ -25,10 +25,12 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from planners.rl.config import ObsConfig, RewardConfig
 from planners.rl.wrappers import (
-    N_VEC,
+    N_PREVIOUS,
     TRAIN_SEED_LOW,
     ActionDecoder,
     encoded_space,
+    obs_dim,
+    previous_features,
     scale_ranges,
 )
 
@@ -60,7 +62,7 @@ def heading_rotations(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 class BatchedObservationEncoder:
     """`wrappers.ObservationEncoder` for a batch: raw obs dict of (n, ...) arrays ->
-    (n, n_cells + 13) float32, world by world the same vector.
+    (n, `obs_dim(cfg)`) float32, world by world the same vector.
 
     directions: lidar rays (n_rays, 3), unit, body frame; max_range: m; v_max: m/s.
     bounds_min, bounds_max: (n, 3) m, world frame, every world's flight volume.
@@ -77,7 +79,7 @@ class BatchedObservationEncoder:
 
     @property
     def dim(self) -> int:
-        return self.n_cells + N_VEC
+        return obs_dim(self.cfg)
 
     def lidar_images(self, ranges: np.ndarray, quat: np.ndarray) -> np.ndarray:
         """Min-range images (n, n_cells) in m, heading frame."""
@@ -102,8 +104,14 @@ class BatchedObservationEncoder:
         return scale_ranges(ranges_m, self.max_range, self.cfg)
 
     def __call__(
-        self, obs: dict[str, np.ndarray], bounds_min: np.ndarray, bounds_max: np.ndarray
+        self,
+        obs: dict[str, np.ndarray],
+        bounds_min: np.ndarray,
+        bounds_max: np.ndarray,
+        previous_action: np.ndarray | None = None,
     ) -> np.ndarray:
+        """previous_action: (n, 3) each world's last policy action, needed with
+        `ObsConfig.previous_action` (zeros on an episode's first step)."""
         state = np.asarray(obs["state"], dtype=float)
         quat = state[:, 6:10]
         _, rz = heading_rotations(quat)
@@ -118,7 +126,10 @@ class BatchedObservationEncoder:
         pos = state[:, 0:3]
         faces = np.concatenate([pos - bounds_min, bounds_max - pos], axis=1)
         faces = np.clip(faces / self.cfg.bounds_margin, 0.0, 1.0)
-        out = np.concatenate([lidar, direction, (np.minimum(dist, g) / g)[:, None], vel, faces], 1)
+        prev = previous_features(self.cfg, previous_action, len(state))
+        out = np.concatenate(
+            [lidar, direction, (np.minimum(dist, g) / g)[:, None], vel, faces, prev], 1
+        )
         return out.astype(np.float32)
 
 
@@ -158,6 +169,8 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._clearance = np.full(n, np.inf)  # m, each world's clearance after its last step
         self._env_ret, self._shaped_ret = np.zeros(n), np.zeros(n)
         self._len = np.zeros(n, dtype=np.int64)
+        self._previous = np.zeros((n, N_PREVIOUS))  # each world's last action
+        self._actions = np.zeros((n, N_PREVIOUS))  # the actions being stepped
 
     def seed(self, seed: int | None = None):
         """Seeds world i with TRAIN_SEED_LOW + seed + i: training worlds come from seeds
@@ -170,7 +183,8 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._dist = np.linalg.norm(np.asarray(raw["goal"], dtype=float), axis=1)
         self._clearance = np.full(self.num_envs, np.inf)  # no closing speed on a first step
         self._env_ret[:], self._shaped_ret[:], self._len[:] = 0.0, 0.0, 0
-        return self.encoder(raw, *self.vec.world_bounds())
+        self._previous[:] = 0.0
+        return self.encoder(raw, *self.vec.world_bounds(), self._previous)
 
     def step_async(self, actions: np.ndarray) -> None:
         if self._raw is None:
@@ -178,6 +192,7 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._bounds = self.vec.world_bounds()  # the finishing episodes' bounds
         self._names = self.vec.scenario_names
         self._index = self.vec.scenario_index.copy()
+        self._actions = np.clip(np.asarray(actions, dtype=float).reshape(-1, N_PREVIOUS), -1, 1)
         self.venv.step_async(decode_actions(actions, self._raw["state"][:, 6:10]))
 
     def step_wait(self):
@@ -206,7 +221,9 @@ class BatchedLearningVecEnv(VecEnvWrapper):
             lo, hi = self._bounds
             enc_last = np.zeros((self.num_envs, self.encoder.dim), dtype=np.float32)
             sub = {k: v[done_idx] for k, v in last.items()}
-            enc_last[done_idx] = self.encoder(sub, lo[done_idx], hi[done_idx])
+            enc_last[done_idx] = self.encoder(
+                sub, lo[done_idx], hi[done_idx], self._actions[done_idx]
+            )
         for i, info in enumerate(infos):
             info["env_reward"] = float(env_reward[i])
         for i in done_idx:
@@ -224,7 +241,8 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._dist = np.linalg.norm(np.asarray(raw["goal"], dtype=float), axis=1)
         self._clearance = np.where(dones, np.inf, clearance)
         self._raw = raw
-        obs = self.encoder(raw, *self.vec.world_bounds())
+        self._previous = np.where(dones[:, None], 0.0, self._actions)
+        obs = self.encoder(raw, *self.vec.world_bounds(), self._previous)
         return obs, r.astype(np.float32), dones, infos
 
 
@@ -288,11 +306,14 @@ def _fly_once(vec, model, seeds, obs_cfg, deterministic) -> list[dict[str, Any]]
     enc = BatchedObservationEncoder(spec.directions, spec.max_range, vec.v_max, obs_cfg)
     n = len(seeds)
     raw, _ = vec.reset(seed=list(seeds))
+    previous = np.zeros((n, N_PREVIOUS))
     finished = np.zeros(n, dtype=bool)
     rows = [{"seed": s, "is_success": False, "collision": False, "length": 0,
              "env_return": 0.0} for s in seeds]  # fmt: skip
     while not finished.all():
-        act, _ = model.predict(enc(raw, *vec.world_bounds()), deterministic=deterministic)
+        x = enc(raw, *vec.world_bounds(), previous)
+        act, _ = model.predict(x, deterministic=deterministic)
+        previous = np.clip(np.asarray(act, dtype=float).reshape(n, N_PREVIOUS), -1.0, 1.0)
         raw, rew, term, trunc, info = vec.step(decode_actions(act, raw["state"][:, 6:10]))
         live = ~finished
         for i in np.flatnonzero(live):

@@ -51,6 +51,11 @@ class ObsConfig:
     bounds_margin: m; distances to the six faces of the flight volume enter as
         min(dist, margin) / margin (leaving the volume ends an episode, and the
         lidar cannot see its faces).
+    previous_action: append the policy's own previous action (heading frame, in
+        [-1, 1]^3, zeros on an episode's first step) after the vector features. The
+        velocity controller lags its command (first order, about 0.42 s), so the
+        velocity alone does not tell the policy where the drone is already headed.
+        False (the default) is the encoding of the shipped checkpoints.
     """
 
     n_elevation: int = 6
@@ -59,6 +64,7 @@ class ObsConfig:
     log_scale: float = 0.5
     goal_distance_scale: float = 10.0
     bounds_margin: float = 2.0
+    previous_action: bool = False
 
     def __post_init__(self) -> None:
         _positive(self, "n_elevation", "n_azimuth", "log_scale", "goal_distance_scale")

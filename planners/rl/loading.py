@@ -44,11 +44,14 @@ class RLPlanner:
         self.model, self.env, self.meta, self.obs_cfg = model, env, meta, obs_cfg
         self.encoder: Any = None  # built on first use: the env's interface exists after reset
         self.decoder = ActionDecoder()
+        self.previous: np.ndarray | None = None  # (n, 3) last actions, heading frame
 
     def reset(self) -> None:
-        """Re-read the env's lidar and flight-volume bounds (call after each env reset)."""
+        """Re-read the env's lidar and flight-volume bounds and forget the previous
+        action (call after each env reset)."""
         from planners.rl.wrappers import ObservationEncoder
 
+        self.previous = None
         iface = self.env.unwrapped.planner_interface()
         if self.encoder is None:
             self.encoder = ObservationEncoder(iface, self.obs_cfg)
@@ -71,8 +74,11 @@ class RLPlanner:
             if batched
             else [observation]
         )
-        x = np.stack([self.encoder(o) for o in obs_list])
+        if self.previous is None or len(self.previous) != len(obs_list):
+            self.previous = np.zeros((len(obs_list), 3))
+        x = np.stack([self.encoder(o, p) for o, p in zip(obs_list, self.previous, strict=True)])
         a, _ = self.model.predict(x, deterministic=deterministic)
+        self.previous = np.clip(np.asarray(a, dtype=float).reshape(len(obs_list), 3), -1.0, 1.0)
         actions = np.stack([self.decoder(ai, o) for ai, o in zip(a, obs_list, strict=True)])
         return (actions if batched else actions[0]), state
 

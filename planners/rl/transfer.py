@@ -1,7 +1,9 @@
-"""Start a policy with a finer lidar image from one trained on a coarser image.
+"""Start a policy with a richer observation from a checkpoint trained on a plainer one:
+a finer lidar image, and/or the previous action added.
 
-The observation is [lidar image (n_elevation x n_azimuth, row-major) | vector features]
-(`planners.rl.wrappers`). Cells nest: with n_azimuth multiplied by an integer fa (and
+The observation is [lidar image (n_elevation x n_azimuth, row-major) | 13 vector features
+| previous action (3), with `ObsConfig.previous_action`] (`planners.rl.wrappers`).
+Cells nest: with n_azimuth multiplied by an integer fa (and
 n_elevation by fe), coarse cell (b, s) is exactly the union of the fine cells
 (b * fe + i, s * fa + j), because both encodings bin the same ray directions with floor().
 A coarse cell holds the minimum range of its fine cells.
@@ -9,9 +11,10 @@ A coarse cell holds the minimum range of its fine cells.
 `refine_lidar_weights` rewrites every first-layer weight matrix that reads the
 observation: the weights of coarse cell (b, s) are spread evenly over its fe * fa fine
 cells, and the columns after the image (vector features, and a critic's action inputs)
-are copied unchanged. On an image whose fine cells agree within each coarse cell the new
-network computes exactly what the old one did; elsewhere the mean of the fine cells
-stands in for their minimum, which fine-tuning then corrects. Only an MLP extractor is
+are copied unchanged; previous-action columns the checkpoint did not read start at zero.
+On an image whose fine cells agree within each coarse cell the new network computes
+exactly what the old one did (whatever the previous action); elsewhere the mean of the
+fine cells stands in for their minimum, which fine-tuning then corrects. Only an MLP extractor is
 supported: the conv extractor's flattened layer has another layout.
 """
 
@@ -20,25 +23,27 @@ from __future__ import annotations
 from typing import Any
 
 from planners.rl.config import ObsConfig
+from planners.rl.wrappers import N_PREVIOUS, N_VEC, obs_dim
 
 
 def refinement_factors(old: ObsConfig, new: ObsConfig) -> tuple[int, int] | None:
     """(fe, fa) if `new` refines `old`'s lidar image by integer factors in elevation and
-    azimuth with every other field equal; None if the two are the same encoding.
-    Raises ValueError for any other difference (no meaningful weight transfer exists)."""
+    azimuth (1, 1 for the same image) and may add the previous action, every other field
+    equal; None if the two are the same encoding. Raises ValueError for any other
+    difference (no meaningful weight transfer exists)."""
     if old == new:
         return None
     fe, re = divmod(new.n_elevation, old.n_elevation)
     fa, ra = divmod(new.n_azimuth, old.n_azimuth)
-    same_rest = (
-        ObsConfig(**{**old.__dict__, "n_elevation": new.n_elevation, "n_azimuth": new.n_azimuth})
-        == new
-    )
-    if re or ra or fe < 1 or fa < 1 or not same_rest:
+    same_rest = ObsConfig(**{**old.__dict__, "n_elevation": new.n_elevation,
+                             "n_azimuth": new.n_azimuth,
+                             "previous_action": new.previous_action}) == new  # fmt: skip
+    dropped = old.previous_action and not new.previous_action
+    if re or ra or fe < 1 or fa < 1 or not same_rest or dropped:
         raise ValueError(
-            f"cannot start a {new.n_elevation}x{new.n_azimuth} policy from a "
-            f"{old.n_elevation}x{old.n_azimuth} one: the new image must refine the old by "
-            f"integer factors, with every other observation setting equal (old {old}, new {new})"
+            f"cannot start this policy from the checkpoint's: the new image must refine the "
+            f"old by integer factors and the previous action may only be added, with every "
+            f"other observation setting equal (old {old}, new {new})"
         )
     return fe, fa
 
@@ -58,11 +63,17 @@ def refine_lidar_weights(
         return dict(state_dict)
     fe, fa = factors
     n_old = old.n_elevation * old.n_azimuth
-    n_new = new.n_elevation * new.n_azimuth
     # fine cell (b, s) reads coarse cell (b // fe, s // fa), with 1 / (fe * fa) of its weight
     band = torch.arange(new.n_elevation).repeat_interleave(new.n_azimuth)
     sector = torch.arange(new.n_azimuth).repeat(new.n_elevation)
-    source = (band // fe) * old.n_azimuth + sector // fa
+    source = [(band // fe) * old.n_azimuth + sector // fa, n_old + torch.arange(N_VEC)]
+    weight = [torch.full((len(band),), 1.0 / (fe * fa)), torch.ones(N_VEC)]
+    if new.previous_action:  # read from the checkpoint, or new columns at zero
+        source.append(n_old + N_VEC + torch.arange(N_PREVIOUS) if old.previous_action
+                      else torch.zeros(N_PREVIOUS, dtype=torch.long))  # fmt: skip
+        weight.append(torch.full((N_PREVIOUS,), 1.0 if old.previous_action else 0.0))
+    source_cols, scale = torch.cat(source), torch.cat(weight)
+    d_old, d_new = obs_dim(old), obs_dim(new)
     out: dict[str, Any] = {}
     for name, tensor in state_dict.items():
         target = expected.get(name)
@@ -74,12 +85,14 @@ def refine_lidar_weights(
         if (
             tensor.dim() != 2
             or tensor.shape[0] != target.shape[0]
-            or target.shape[1] - tensor.shape[1] != n_new - n_old
+            or tensor.shape[1] < d_old
+            or target.shape[1] - tensor.shape[1] != d_new - d_old
         ):
             raise ValueError(
                 f"parameter {name!r}: shape {tuple(tensor.shape)} cannot become "
-                f"{tuple(target.shape)} by refining the lidar image (an MLP extractor only)"
+                f"{tuple(target.shape)} by refining the observation (an MLP extractor only)"
             )
-        image = tensor[:, :n_old][:, source] / float(fe * fa)
-        out[name] = torch.cat([image, tensor[:, n_old:]], dim=1)
+        obs_part = tensor[:, source_cols] * scale.to(tensor.dtype)
+        # columns after the observation (a critic's action inputs) are kept as they were
+        out[name] = torch.cat([obs_part, tensor[:, d_old:]], dim=1)
     return out

@@ -36,6 +36,25 @@ from sh_gym.contract import POS, QUAT, VEL, PlannerInterface, quat_to_matrix
 TRAIN_SEED_LOW, TRAIN_SEED_HIGH = 2**20, 2**31 - 1
 EVAL_SEED_BASE = 100_000  # EvalCallback (model selection); tests/reports use 0..49
 N_VEC = 13  # goal direction (3), goal distance (1), velocity (3), bounds distances (6)
+N_PREVIOUS = 3  # the previous action, with ObsConfig.previous_action
+
+
+def obs_dim(cfg: ObsConfig) -> int:
+    """Length of the encoded observation for `cfg`."""
+    return cfg.n_elevation * cfg.n_azimuth + N_VEC + (N_PREVIOUS if cfg.previous_action else 0)
+
+
+def previous_features(cfg: ObsConfig, previous_action: np.ndarray | None, n: int) -> np.ndarray:
+    """The (n, 0 or 3) previous-action columns of an encoding; ValueError if `cfg` needs
+    them and none was given (a caller that forgot it would feed the policy zeros)."""
+    if not cfg.previous_action:
+        return np.zeros((n, 0))
+    if previous_action is None:
+        raise ValueError(
+            "this observation encoding reads the policy's previous action "
+            "(ObsConfig.previous_action): pass previous_action, zeros on an episode's first step"
+        )
+    return np.clip(np.asarray(previous_action, dtype=float).reshape(n, N_PREVIOUS), -1.0, 1.0)
 
 
 def heading_rotation(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -50,8 +69,10 @@ def heading_rotation(quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def encoded_space(cfg: ObsConfig) -> spaces.Box:
     """The Box of `ObservationEncoder`'s output (it depends on the config only)."""
     n = cfg.n_elevation * cfg.n_azimuth
-    low = np.concatenate([np.zeros(n), -np.ones(3), [0.0], -2 * np.ones(3), np.zeros(6)])
-    high = np.concatenate([np.ones(n), np.ones(3), [1.0], 2 * np.ones(3), np.ones(6)])
+    k = N_PREVIOUS if cfg.previous_action else 0
+    low = np.concatenate([np.zeros(n), -np.ones(3), [0.0], -2 * np.ones(3), np.zeros(6),
+                          -np.ones(k)])  # fmt: skip
+    high = np.concatenate([np.ones(n), np.ones(3), [1.0], 2 * np.ones(3), np.ones(6), np.ones(k)])
     return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
@@ -86,7 +107,7 @@ class ObservationEncoder:
 
     @property
     def dim(self) -> int:
-        return self.n_cells + N_VEC
+        return obs_dim(self.cfg)
 
     def set_bounds(self, interface: PlannerInterface) -> None:
         """Refresh the flight-volume bounds (they may change per scenario)."""
@@ -113,7 +134,11 @@ class ObservationEncoder:
     def scale(self, ranges_m: np.ndarray) -> np.ndarray:
         return scale_ranges(ranges_m, self.max_range, self.cfg)
 
-    def __call__(self, obs: dict[str, np.ndarray]) -> np.ndarray:
+    def __call__(
+        self, obs: dict[str, np.ndarray], previous_action: np.ndarray | None = None
+    ) -> np.ndarray:
+        """previous_action: (3,) the policy's last action, needed with
+        `ObsConfig.previous_action` (zeros on an episode's first step)."""
         state = np.asarray(obs["state"], dtype=float)
         _, rz = heading_rotation(state[QUAT])
         lidar = self.scale(self.lidar_image(obs["lidar"], state[QUAT]))
@@ -125,7 +150,8 @@ class ObservationEncoder:
         pos = state[POS]
         faces = np.concatenate([pos - self.bounds_min, self.bounds_max - pos])
         faces = np.clip(faces / self.cfg.bounds_margin, 0.0, 1.0)
-        out = np.concatenate([lidar, direction, [min(dist, gscale) / gscale], vel, faces])
+        prev = previous_features(self.cfg, previous_action, 1)[0]
+        out = np.concatenate([lidar, direction, [min(dist, gscale) / gscale], vel, faces, prev])
         return out.astype(np.float32)
 
 
@@ -155,6 +181,7 @@ class LearningEnv(gym.Wrapper):
         self.observation_space = encoded_space(self.obs_cfg)
         self.action_space = self.decoder.space
         self._raw: dict[str, np.ndarray] | None = None
+        self._previous = np.zeros(N_PREVIOUS)  # the agent's last action (ObsConfig.previous_action)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         raw, info = self.env.reset(seed=seed, options=options)
@@ -164,14 +191,16 @@ class LearningEnv(gym.Wrapper):
         else:
             self.encoder.set_bounds(iface)
         self._raw = raw
-        return self.encoder(raw), info
+        self._previous = np.zeros(N_PREVIOUS)
+        return self.encoder(raw, self._previous), info
 
     def step(self, action):
         if self._raw is None or self.encoder is None:
             raise RuntimeError("LearningEnv.step called before reset")
         raw, reward, terminated, truncated, info = self.env.step(self.decoder(action, self._raw))
         self._raw = raw
-        return self.encoder(raw), reward, terminated, truncated, info
+        self._previous = np.clip(np.asarray(action, dtype=float).reshape(N_PREVIOUS), -1.0, 1.0)
+        return self.encoder(raw, self._previous), reward, terminated, truncated, info
 
 
 class ShapedReward(gym.Wrapper):

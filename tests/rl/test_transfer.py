@@ -82,12 +82,22 @@ def test_refined_first_layer_computes_the_same_on_images_that_agree_within_cells
         refine_lidar_weights(old, COARSE, FINE, {"w": torch.zeros(8, nf + extra), "b": old["b"]})
 
 
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_a_finer_image_run_starts_from_a_coarse_checkpoint_acting_as_it_did(tmp_path, algo):
-    """--init-from a 6 x 24 checkpoint with a 12 x 48 config: on observations whose fine
-    cells repeat the coarse ones the new model's actions (and SAC's Q values) equal the
-    old model's; it then trains and the run records the finer image."""
+@pytest.mark.parametrize(
+    ("algo", "new_obs"),
+    [("ppo", FINE), ("sac", FINE), ("ppo", ObsConfig(n_azimuth=48, previous_action=True)),
+     ("sac", ObsConfig(previous_action=True))],
+)  # fmt: skip
+def test_a_richer_observation_starts_from_a_plain_checkpoint_acting_as_it_did(
+    tmp_path, algo, new_obs
+):
+    """--init-from a 6 x 24 checkpoint with a finer image and/or the previous action: on
+    observations whose fine cells repeat the coarse ones, whatever the previous action, the
+    new model's actions (and SAC's Q values) equal the old model's; it then trains, and the
+    exported planner flies a PyBullet episode (it keeps its own previous action)."""
+    import gymnasium as gym
     from stable_baselines3 import PPO, SAC
+
+    from planners.rl.loading import load_policy
 
     net = PolicyConfig(net_arch=(32, 32))
     cfg = (PPOConfig(n_steps=16, batch_size=64, n_epochs=1, policy=net) if algo == "ppo" else
@@ -96,13 +106,15 @@ def test_a_finer_image_run_starts_from_a_coarse_checkpoint_acting_as_it_did(tmp_
               checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
     train(algo, MIX, 64, tmp_path / "coarse", cfg, **kw)
     ckpt = tmp_path / "coarse" / "last_model.zip"
-    fine_cfg = dataclasses.replace(cfg, obs=FINE)
+    fine_cfg = dataclasses.replace(cfg, obs=new_obs)
     spec = RunSpec(algo, tuple(MIX), 64, tmp_path / "fine", init_from=ckpt, **kw)
     model = TrainingRun(spec, fine_cfg).build_model(make_vec_env(spec, fine_cfg))
     src = (PPO if algo == "ppo" else SAC).load(ckpt, device="cpu")
-    x = np.random.default_rng(2).uniform(size=(16, src.observation_space.shape[0]))
-    x = x.astype(np.float32)
-    y = fine_from_coarse(x, COARSE, FINE)
+    rng = np.random.default_rng(2)
+    x = rng.uniform(size=(16, src.observation_space.shape[0])).astype(np.float32)
+    y = fine_from_coarse(x, COARSE, new_obs)
+    if new_obs.previous_action:
+        y = np.concatenate([y, rng.uniform(-1, 1, (16, 3))], axis=1).astype(np.float32)
     assert y.shape[1] == model.observation_space.shape[0]
     a_src, _ = src.predict(x, deterministic=True)
     a_new, _ = model.predict(y, deterministic=True)
@@ -115,13 +127,23 @@ def test_a_finer_image_run_starts_from_a_coarse_checkpoint_acting_as_it_did(tmp_
         for qs, qn in zip(q_src, q_new, strict=True):
             torch.testing.assert_close(qn, qs, atol=1e-5, rtol=0)
     train(algo, MIX, 64, tmp_path / "fine", fine_cfg, init_from=ckpt, **kw)
-    again = (PPO if algo == "ppo" else SAC).load(tmp_path / "fine" / "last_model.zip")
-    assert again.observation_space.shape == model.observation_space.shape
+    env = gym.make("ShGym/Forest-v1")
+    planner = load_policy(algo, env, tmp_path / "fine" / "last_model.zip")
+    assert planner.model.observation_space.shape == model.observation_space.shape
+    obs, _ = env.reset(seed=0)
+    planner.reset()
+    for _ in range(3):
+        action, _ = planner.predict(obs)
+        obs, *_ = env.step(action)
+    if new_obs.previous_action:  # the planner remembers the action it took, heading frame
+        x_next = planner.encoder(obs, planner.previous[0])
+        assert np.abs(x_next[-3:]).max() > 0
+    env.close()
 
 
 def test_a_finer_image_is_refused_for_the_conv_extractor(tmp_path):
-    cfg = PPOConfig(n_steps=16, batch_size=64, n_epochs=1,
-                    policy=PolicyConfig(extractor="conv", conv_channels=(4, 4), net_arch=(16,)))  # fmt: skip
+    conv = PolicyConfig(extractor="conv", conv_channels=(4, 4), net_arch=(16,))
+    cfg = PPOConfig(n_steps=16, batch_size=64, n_epochs=1, policy=conv)
     kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
               checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
     train("ppo", MIX, 64, tmp_path / "coarse", cfg, **kw)
@@ -130,3 +152,43 @@ def test_a_finer_image_is_refused_for_the_conv_extractor(tmp_path):
                    init_from=tmp_path / "coarse" / "last_model.zip", **kw)  # fmt: skip
     with pytest.raises(ValueError, match="mlp extractor"):
         TrainingRun(spec, fine_cfg).build_model(make_vec_env(spec, fine_cfg))
+
+
+def test_the_previous_action_is_each_worlds_last_action_and_zero_after_a_restart():
+    """BatchedLearningVecEnv with ObsConfig(previous_action=True): the last three columns
+    are the (clipped) action each world just took, zeros where an episode restarted, and the
+    terminal observation carries the action that ended it; the per-env encoder agrees and
+    refuses to encode without one."""
+    from planners.rl.batched import make_batched_vec_env
+    from planners.rl.config import RewardConfig
+    from planners.rl.wrappers import ObservationEncoder
+
+    cfg = ObsConfig(previous_action=True)
+    env = make_batched_vec_env(MIX, 6, cfg, RewardConfig(), env_kwargs=SHORT)
+    env.seed(4)
+    obs = env.reset()
+    np.testing.assert_array_equal(obs[:, -3:], 0.0)
+    rng = np.random.default_rng(3)
+    restarts = 0
+    for _ in range(80):
+        actions = rng.uniform(-1.5, 1.5, (6, 3))
+        obs, _, dones, infos = env.step(actions)
+        expect = np.where(dones[:, None], 0.0, np.clip(actions, -1, 1))
+        np.testing.assert_allclose(obs[:, -3:], expect, atol=1e-6)
+        for i in np.flatnonzero(dones):
+            np.testing.assert_allclose(infos[i]["terminal_observation"][-3:],
+                                       np.clip(actions[i], -1, 1), atol=1e-6)  # fmt: skip
+        restarts += int(dones.sum())
+    assert restarts > 0
+    env.close()
+    import gymnasium as gym
+
+    pb = gym.make("ShGym/Forest-v1")
+    raw, _ = pb.reset(seed=1)
+    enc = ObservationEncoder(pb.unwrapped.planner_interface(), cfg)
+    x = enc(raw, np.array([0.5, -2.0, 0.0]))
+    np.testing.assert_allclose(x[-3:], [0.5, -1.0, 0.0])
+    np.testing.assert_allclose(x[:-3], ObservationEncoder(pb.unwrapped.planner_interface())(raw))
+    with pytest.raises(ValueError, match="previous action"):
+        enc(raw)
+    pb.close()
