@@ -29,6 +29,7 @@ from planners.rl.wrappers import (
     TRAIN_SEED_LOW,
     ActionDecoder,
     encoded_space,
+    near_field_image,
     obs_dim,
     previous_features,
     scale_ranges,
@@ -116,7 +117,8 @@ class BatchedObservationEncoder:
         quat = state[:, 6:10]
         _, rz = heading_rotations(quat)
         rzt = np.transpose(rz, (0, 2, 1))
-        lidar = self.scale(self.lidar_images(obs["lidar"], quat))
+        image_m = self.lidar_images(obs["lidar"], quat)
+        lidar = self.scale(image_m)
         goal_h = np.einsum("nij,nj->ni", rzt, np.asarray(obs["goal"], dtype=float))
         dist = np.linalg.norm(goal_h, axis=1)
         safe = np.where(dist > 1e-9, dist, 1.0)[:, None]
@@ -127,9 +129,9 @@ class BatchedObservationEncoder:
         faces = np.concatenate([pos - bounds_min, bounds_max - pos], axis=1)
         faces = np.clip(faces / self.cfg.bounds_margin, 0.0, 1.0)
         prev = previous_features(self.cfg, previous_action, len(state))
-        out = np.concatenate(
-            [lidar, direction, (np.minimum(dist, g) / g)[:, None], vel, faces, prev], 1
-        )
+        near = near_field_image(self.cfg, image_m)
+        goal_d = (np.minimum(dist, g) / g)[:, None]
+        out = np.concatenate([lidar, direction, goal_d, vel, faces, prev, near], 1)
         return out.astype(np.float32)
 
 

@@ -56,6 +56,10 @@ class ObsConfig:
         velocity controller lags its command (first order, about 0.42 s), so the
         velocity alone does not tell the policy where the drone is already headed.
         False (the default) is the encoding of the shipped checkpoints.
+    near_field: m; > 0 appends a second copy of the lidar image, min(range, near_field)
+        / near_field, after everything else: with the image scaled to the 8 m range a
+        centimetre near an obstacle moves an input by about 0.001; here by 1 / near_field
+        per metre. 0 (the default, the shipped encoding) leaves it out.
     """
 
     n_elevation: int = 6
@@ -65,10 +69,12 @@ class ObsConfig:
     goal_distance_scale: float = 10.0
     bounds_margin: float = 2.0
     previous_action: bool = False
+    near_field: float = 0.0
 
     def __post_init__(self) -> None:
         _positive(self, "n_elevation", "n_azimuth", "log_scale", "goal_distance_scale")
         _positive(self, "bounds_margin")
+        _non_negative(self, "near_field")
         if self.lidar_scaling not in LIDAR_SCALINGS:
             raise ValueError(
                 f"lidar_scaling must be one of {LIDAR_SCALINGS}, got {self.lidar_scaling!r}"

@@ -41,7 +41,16 @@ N_PREVIOUS = 3  # the previous action, with ObsConfig.previous_action
 
 def obs_dim(cfg: ObsConfig) -> int:
     """Length of the encoded observation for `cfg`."""
-    return cfg.n_elevation * cfg.n_azimuth + N_VEC + (N_PREVIOUS if cfg.previous_action else 0)
+    n = cfg.n_elevation * cfg.n_azimuth
+    return n + N_VEC + (N_PREVIOUS if cfg.previous_action else 0) + (n if cfg.near_field else 0)
+
+
+def near_field_image(cfg: ObsConfig, image_m: np.ndarray) -> np.ndarray:
+    """The near-field columns, min(range, near_field) / near_field, of min-range images
+    (n, n_cells) in metres; (n, 0) with `cfg.near_field` 0."""
+    if not cfg.near_field:
+        return np.zeros((len(image_m), 0))
+    return np.clip(np.asarray(image_m, dtype=float) / cfg.near_field, 0.0, 1.0)
 
 
 def previous_features(cfg: ObsConfig, previous_action: np.ndarray | None, n: int) -> np.ndarray:
@@ -70,9 +79,11 @@ def encoded_space(cfg: ObsConfig) -> spaces.Box:
     """The Box of `ObservationEncoder`'s output (it depends on the config only)."""
     n = cfg.n_elevation * cfg.n_azimuth
     k = N_PREVIOUS if cfg.previous_action else 0
+    m = n if cfg.near_field else 0
     low = np.concatenate([np.zeros(n), -np.ones(3), [0.0], -2 * np.ones(3), np.zeros(6),
-                          -np.ones(k)])  # fmt: skip
-    high = np.concatenate([np.ones(n), np.ones(3), [1.0], 2 * np.ones(3), np.ones(6), np.ones(k)])
+                          -np.ones(k), np.zeros(m)])  # fmt: skip
+    high = np.concatenate([np.ones(n), np.ones(3), [1.0], 2 * np.ones(3), np.ones(6), np.ones(k),
+                           np.ones(m)])  # fmt: skip
     return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
@@ -141,7 +152,8 @@ class ObservationEncoder:
         `ObsConfig.previous_action` (zeros on an episode's first step)."""
         state = np.asarray(obs["state"], dtype=float)
         _, rz = heading_rotation(state[QUAT])
-        lidar = self.scale(self.lidar_image(obs["lidar"], state[QUAT]))
+        image_m = self.lidar_image(obs["lidar"], state[QUAT])
+        lidar = self.scale(image_m)
         goal_h = rz.T @ np.asarray(obs["goal"], dtype=float)
         dist = float(np.linalg.norm(goal_h))
         direction = goal_h / dist if dist > 1e-9 else np.zeros(3)
@@ -151,7 +163,10 @@ class ObservationEncoder:
         faces = np.concatenate([pos - self.bounds_min, self.bounds_max - pos])
         faces = np.clip(faces / self.cfg.bounds_margin, 0.0, 1.0)
         prev = previous_features(self.cfg, previous_action, 1)[0]
-        out = np.concatenate([lidar, direction, [min(dist, gscale) / gscale], vel, faces, prev])
+        near = near_field_image(self.cfg, image_m[None])[0]
+        out = np.concatenate(
+            [lidar, direction, [min(dist, gscale) / gscale], vel, faces, prev, near]
+        )
         return out.astype(np.float32)
 
 

@@ -58,6 +58,36 @@ def test_coarse_cells_are_the_minimum_of_their_fine_cells_on_flown_scans():
     assert (pooled < 1).any()  # the scans saw obstacles
 
 
+def test_the_near_field_image_is_the_lidar_image_clipped_at_its_range_per_env_and_batched():
+    """ObsConfig.near_field: min(range, near_field) / near_field per cell, after the previous
+    action; the batched encoder gives the per-env encoder's vector world by world."""
+    import gymnasium as gym
+
+    from planners.rl.wrappers import ObservationEncoder
+
+    cfg = ObsConfig(previous_action=True, near_field=1.0)
+    pb = gym.make("ShGym/Forest-v1")
+    raw, _ = pb.reset(seed=2)
+    for _ in range(30):  # fly into the forest so some cells are within 1 m
+        raw, *_ = pb.step(np.array([1.0, 0.0, 0.0, 0.0], dtype=np.float32))
+    iface = pb.unwrapped.planner_interface()
+    prev = np.array([0.2, -0.4, 0.1])
+    x = ObservationEncoder(iface, cfg)(raw, prev)
+    plain = ObservationEncoder(iface)(raw)
+    n = 144
+    near = np.clip(plain[:n] * iface.lidar.max_range / 1.0, 0, 1)
+    np.testing.assert_allclose(x[-n:], near, atol=1e-5)
+    np.testing.assert_allclose(x[: n + 13], plain, atol=1e-7)
+    np.testing.assert_allclose(x[n + 13 : n + 16], prev, atol=1e-7)
+    assert 0 < near.min() < 1  # a tree is within the near field
+    lo, hi = np.asarray(iface.bounds_min)[None], np.asarray(iface.bounds_max)[None]
+    batch = {k: np.asarray(v)[None] for k, v in raw.items()}
+    enc = BatchedObservationEncoder(iface.lidar.directions, iface.lidar.max_range,
+                                    iface.action_scaling.v_max, cfg)  # fmt: skip
+    np.testing.assert_allclose(enc(batch, lo, hi, prev[None])[0], x, atol=1e-6)
+    pb.close()
+
+
 def test_refinement_factors_accepts_integer_refinements_only():
     assert refinement_factors(COARSE, COARSE) is None
     assert refinement_factors(COARSE, FINE) == (2, 2)
@@ -66,6 +96,10 @@ def test_refinement_factors_accepts_integer_refinements_only():
                 ObsConfig(n_azimuth=48, lidar_scaling="log")):  # fmt: skip
         with pytest.raises(ValueError, match="refine"):
             refinement_factors(COARSE, bad)
+    for old, bad in ((ObsConfig(previous_action=True), COARSE),
+                     (ObsConfig(near_field=1.0), ObsConfig(near_field=2.0))):  # fmt: skip
+        with pytest.raises(ValueError, match="may only"):
+            refinement_factors(old, bad)
 
 
 def test_refined_first_layer_computes_the_same_on_images_that_agree_within_cells():
@@ -85,7 +119,8 @@ def test_refined_first_layer_computes_the_same_on_images_that_agree_within_cells
 @pytest.mark.parametrize(
     ("algo", "new_obs"),
     [("ppo", FINE), ("sac", FINE), ("ppo", ObsConfig(n_azimuth=48, previous_action=True)),
-     ("sac", ObsConfig(previous_action=True))],
+     ("sac", ObsConfig(previous_action=True)), ("ppo", ObsConfig(near_field=1.0)),
+     ("sac", ObsConfig(n_azimuth=48, previous_action=True, near_field=1.0))],
 )  # fmt: skip
 def test_a_richer_observation_starts_from_a_plain_checkpoint_acting_as_it_did(
     tmp_path, algo, new_obs
@@ -115,6 +150,9 @@ def test_a_richer_observation_starts_from_a_plain_checkpoint_acting_as_it_did(
     y = fine_from_coarse(x, COARSE, new_obs)
     if new_obs.previous_action:
         y = np.concatenate([y, rng.uniform(-1, 1, (16, 3))], axis=1).astype(np.float32)
+    if new_obs.near_field:
+        near = rng.uniform(size=(16, new_obs.n_elevation * new_obs.n_azimuth))
+        y = np.concatenate([y, near], axis=1).astype(np.float32)
     assert y.shape[1] == model.observation_space.shape[0]
     a_src, _ = src.predict(x, deterministic=True)
     a_new, _ = model.predict(y, deterministic=True)
