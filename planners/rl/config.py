@@ -202,6 +202,10 @@ class PPOConfig:
     n_steps: rollout length per env (total rollout = n_steps * n_envs), batch_size
     (minibatch), n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef,
     max_grad_norm, learning_rate; log_std_init: initial log std of the Gaussian policy.
+    reset_log_std: a run started from a checkpoint (`init_from`) sets the log std to
+        `log_std_init` instead of keeping the checkpoint's. The shipped PPO's std stayed at
+        about 0.3 of v_max per axis through every fine-tune (ent_coef 0): its training
+        flights are that much noisier than the deterministic flights it is judged on.
     """
 
     learning_rate: float = 3e-4
@@ -215,6 +219,7 @@ class PPOConfig:
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     log_std_init: float = -0.5
+    reset_log_std: bool = False
     obs: ObsConfig = field(default_factory=ObsConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)

@@ -330,6 +330,9 @@ class TrainingRun:
                          tensorboard_log=tb, verbose=0, **self.cfg.sb3_kwargs())  # fmt: skip
         if self.spec.init_from is not None:
             _load_weights(model, self.spec.init_from, self.cfg)
+            if isinstance(self.cfg, PPOConfig) and self.cfg.reset_log_std:
+                with torch.no_grad():
+                    model.policy.log_std.fill_(self.cfg.log_std_init)
         return model
 
     def train(self):

@@ -230,3 +230,22 @@ def test_the_previous_action_is_each_worlds_last_action_and_zero_after_a_restart
     with pytest.raises(ValueError, match="previous action"):
         enc(raw)
     pb.close()
+
+
+def test_reset_log_std_starts_a_fine_tune_at_log_std_init_and_keeps_the_rest(tmp_path):
+    from stable_baselines3 import PPO
+
+    cfg = PPOConfig(n_steps=16, batch_size=64, n_epochs=1, policy=PolicyConfig(net_arch=(16,)))
+    kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
+              checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
+    train("ppo", MIX, 64, tmp_path / "base", cfg, **kw)
+    ckpt = tmp_path / "base" / "last_model.zip"
+    src = PPO.load(ckpt, device="cpu").policy.state_dict()
+    for reset in (False, True):
+        tuned = dataclasses.replace(cfg, log_std_init=-2.0, reset_log_std=reset)
+        spec = RunSpec("ppo", tuple(MIX), 64, tmp_path / f"ft{reset}", init_from=ckpt, **kw)
+        got = TrainingRun(spec, tuned).build_model(make_vec_env(spec, tuned)).policy.state_dict()
+        want = torch.full_like(src["log_std"], -2.0) if reset else src["log_std"]
+        torch.testing.assert_close(got["log_std"], want, rtol=0, atol=0)
+        assert all(torch.equal(v, src[k]) for k, v in got.items() if k != "log_std")
+    assert not torch.equal(src["log_std"], torch.full_like(src["log_std"], -2.0))
