@@ -48,10 +48,12 @@ def forward_means(checkpoint: Path, scenario: str, n_seeds: int, steps: int):
     raw, _ = vec.reset(seed=seeds)
     live = np.ones(n_seeds, dtype=bool)
     means, clearances = [], []
+    last = np.zeros((n_seeds, 3))  # the previous action, for a policy that reads it
     for _ in range(steps):
-        x = torch.as_tensor(enc(raw, *vec.world_bounds()))
+        x = torch.as_tensor(enc(raw, *vec.world_bounds(), last))
         with torch.no_grad():
             mean = model.policy.get_distribution(x).distribution.mean.numpy()
+        last = np.clip(mean, -1, 1)
         raw, _, term, trunc, info = vec.step(
             decode_actions(np.clip(mean, -1, 1), raw["state"][:, 6:10])
         )

@@ -35,7 +35,8 @@ def fly_pair(algo: str, checkpoint: Path | None, scenario: str, seed: int, max_s
     planner.reset()
     p_enc, p_act, p_pos, p_end = [], [], [], "running"
     for _ in range(max_steps):
-        p_enc.append(planner.encoder(obs))
+        last = np.zeros(3) if planner.previous is None else planner.previous[0]
+        p_enc.append(planner.encoder(obs, last))  # what predict encodes next
         a, _ = planner.predict(obs, deterministic=True)
         p_act.append(np.asarray(a, dtype=float))
         p_pos.append(np.asarray(obs["state"][:3], dtype=float))
@@ -50,9 +51,11 @@ def fly_pair(algo: str, checkpoint: Path | None, scenario: str, seed: int, max_s
     enc = BatchedObservationEncoder(spec.directions, spec.max_range, vec.v_max, planner.obs_cfg)
     raw, _ = vec.reset(seed=[seed])
     b_enc, b_act, b_pos, b_end = [], [], [], "running"
+    last_b = np.zeros((1, 3))  # the previous action, for a policy that reads it
     for _ in range(max_steps):
-        x = enc(raw, *vec.world_bounds())
+        x = enc(raw, *vec.world_bounds(), last_b)
         act, _ = planner.model.predict(x, deterministic=True)
+        last_b = np.clip(np.asarray(act, dtype=float).reshape(1, 3), -1.0, 1.0)
         a = decode_actions(act, raw["state"][:, 6:10])
         b_enc.append(x[0].astype(float))
         b_act.append(a[0].astype(float))

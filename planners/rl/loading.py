@@ -44,7 +44,8 @@ class RLPlanner:
         self.model, self.env, self.meta, self.obs_cfg = model, env, meta, obs_cfg
         self.encoder: Any = None  # built on first use: the env's interface exists after reset
         self.decoder = ActionDecoder()
-        self.previous: np.ndarray | None = None  # (n, 3) last actions, heading frame
+        # (n, 3) the policy's own last actions, heading frame, [-1, 1] (before any shield)
+        self.previous: np.ndarray | None = None
 
     def reset(self) -> None:
         """Re-read the env's lidar and flight-volume bounds and forget the previous
@@ -75,10 +76,12 @@ class RLPlanner:
             else [observation]
         )
         if self.previous is None or len(self.previous) != len(obs_list):
-            self.previous = np.zeros((len(obs_list), 3))
+            from planners.rl.wrappers import N_PREVIOUS
+
+            self.previous = np.zeros((len(obs_list), N_PREVIOUS))
         x = np.stack([self.encoder(o, p) for o, p in zip(obs_list, self.previous, strict=True)])
         a, _ = self.model.predict(x, deterministic=deterministic)
-        self.previous = np.clip(np.asarray(a, dtype=float).reshape(len(obs_list), 3), -1.0, 1.0)
+        self.previous = np.clip(np.asarray(a, dtype=float).reshape(len(obs_list), -1), -1.0, 1.0)
         actions = np.stack([self.decoder(ai, o) for ai, o in zip(a, obs_list, strict=True)])
         return (actions if batched else actions[0]), state
 

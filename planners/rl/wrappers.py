@@ -99,7 +99,9 @@ def scale_ranges(ranges_m: np.ndarray, max_range: float, cfg: ObsConfig) -> np.n
 
 
 class ObservationEncoder:
-    """Raw env observation dict -> flat float32 vector [lidar image | 13 vector features].
+    """Raw env observation dict -> flat float32 vector [lidar image | 13 vector features
+    | previous action (3), with `ObsConfig.previous_action` | near-field image, with
+    `ObsConfig.near_field`], `obs_dim(cfg)` long.
 
     Layout: lidar cells row-major (elevation band from down to up, then azimuth sector
     from -pi, counter-clockwise), then goal direction (3), goal distance (1), velocity /

@@ -249,3 +249,18 @@ def test_reset_log_std_starts_a_fine_tune_at_log_std_init_and_keeps_the_rest(tmp
         torch.testing.assert_close(got["log_std"], want, rtol=0, atol=0)
         assert all(torch.equal(v, src[k]) for k, v in got.items() if k != "log_std")
     assert not torch.equal(src["log_std"], torch.full_like(src["log_std"], -2.0))
+
+
+def test_the_pybullet_training_stack_feeds_back_the_agents_last_action():
+    from planners.rl.wrappers import make_learning_env
+
+    env = make_learning_env(["Forest"], ObsConfig(previous_action=True), None, {})
+    x, _ = env.reset(seed=5)
+    np.testing.assert_array_equal(x[-3:], 0.0)
+    assert x.shape == env.observation_space.shape
+    for a in ([0.5, 2.0, -0.3], [-1.0, 0.2, 0.0]):
+        x, *_ = env.step(np.asarray(a, dtype=np.float32))
+        np.testing.assert_allclose(x[-3:], np.clip(a, -1, 1), atol=1e-7)
+    x, _ = env.reset(seed=6)
+    np.testing.assert_array_equal(x[-3:], 0.0)
+    env.close()
