@@ -3,20 +3,20 @@ a finer lidar image, and/or the previous action or the near-field image added.
 
 The observation is [lidar image (n_elevation x n_azimuth, row-major) | 13 vector features
 | previous action (3), with `ObsConfig.previous_action` | near-field image, with
-`ObsConfig.near_field`] (`planners.rl.wrappers`).
-Cells nest: with n_azimuth multiplied by an integer fa (and
-n_elevation by fe), coarse cell (b, s) is exactly the union of the fine cells
-(b * fe + i, s * fa + j), because both encodings bin the same ray directions with floor().
-A coarse cell holds the minimum range of its fine cells.
+`ObsConfig.near_field`] (`planners.rl.wrappers`). Cells nest: with n_azimuth multiplied
+by an integer fa (and n_elevation by fe), coarse cell (b, s) is exactly the union of the
+fine cells (b * fe + i, s * fa + j), because both encodings bin the same ray directions
+with floor(); a coarse cell holds the minimum range of its fine cells.
 
 `refine_lidar_weights` rewrites every first-layer weight matrix that reads the
 observation: the weights of coarse cell (b, s) are spread evenly over its fe * fa fine
-cells, and the columns after the image (vector features, and a critic's action inputs)
-are copied unchanged; columns of a block the checkpoint did not read start at zero.
-On an image whose fine cells agree within each coarse cell the new network computes
-exactly what the old one did (whatever the added blocks hold); elsewhere the mean of the
-fine cells stands in for their minimum, which fine-tuning then corrects. Only an MLP extractor is
-supported: the conv extractor's flattened layer has another layout.
+cells (in both images), the vector features' columns and any columns after the
+observation (a critic's action inputs) are copied unchanged, and the columns of a block
+the checkpoint did not read start at zero. On an image whose fine cells agree within each
+coarse cell the new network computes exactly what the old one did, whatever the added
+blocks hold; elsewhere the mean of the fine cells stands in for their minimum, which
+fine-tuning then corrects. Only an MLP extractor is supported: the conv extractor's
+flattened layer has another layout.
 """
 
 from __future__ import annotations
