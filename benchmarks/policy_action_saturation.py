@@ -53,7 +53,7 @@ def forward_means(checkpoint: Path, scenario: str, n_seeds: int, steps: int):
         x = torch.as_tensor(enc(raw, *vec.world_bounds(), last))
         with torch.no_grad():
             mean = model.policy.get_distribution(x).distribution.mean.numpy()
-        last = np.clip(mean, -1, 1)
+        last = mean  # the encoder clips it
         raw, _, term, trunc, info = vec.step(
             decode_actions(np.clip(mean, -1, 1), raw["state"][:, 6:10])
         )

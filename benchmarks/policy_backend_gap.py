@@ -55,7 +55,7 @@ def fly_pair(algo: str, checkpoint: Path | None, scenario: str, seed: int, max_s
     for _ in range(max_steps):
         x = enc(raw, *vec.world_bounds(), last_b)
         act, _ = planner.model.predict(x, deterministic=True)
-        last_b = np.clip(np.asarray(act, dtype=float).reshape(1, 3), -1.0, 1.0)
+        last_b = act
         a = decode_actions(act, raw["state"][:, 6:10])
         b_enc.append(x[0].astype(float))
         b_act.append(a[0].astype(float))

@@ -194,7 +194,7 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._bounds = self.vec.world_bounds()  # the finishing episodes' bounds
         self._names = self.vec.scenario_names
         self._index = self.vec.scenario_index.copy()
-        self._actions = np.clip(np.asarray(actions, dtype=float).reshape(-1, N_PREVIOUS), -1, 1)
+        self._actions = np.array(actions, dtype=float).reshape(-1, N_PREVIOUS)
         self.venv.step_async(decode_actions(actions, self._raw["state"][:, 6:10]))
 
     def step_wait(self):
@@ -315,7 +315,7 @@ def _fly_once(vec, model, seeds, obs_cfg, deterministic) -> list[dict[str, Any]]
     while not finished.all():
         x = enc(raw, *vec.world_bounds(), previous)
         act, _ = model.predict(x, deterministic=deterministic)
-        previous = np.clip(np.asarray(act, dtype=float).reshape(n, N_PREVIOUS), -1.0, 1.0)
+        previous = act  # the encoder clips it
         raw, rew, term, trunc, info = vec.step(decode_actions(act, raw["state"][:, 6:10]))
         live = ~finished
         for i in np.flatnonzero(live):

@@ -44,7 +44,7 @@ class RLPlanner:
         self.model, self.env, self.meta, self.obs_cfg = model, env, meta, obs_cfg
         self.encoder: Any = None  # built on first use: the env's interface exists after reset
         self.decoder = ActionDecoder()
-        # (n, 3) the policy's own last actions, heading frame, [-1, 1] (before any shield)
+        # (n, 3) the policy's own last actions, heading frame (before any shield)
         self.previous: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -81,7 +81,7 @@ class RLPlanner:
             self.previous = np.zeros((len(obs_list), N_PREVIOUS))
         x = np.stack([self.encoder(o, p) for o, p in zip(obs_list, self.previous, strict=True)])
         a, _ = self.model.predict(x, deterministic=deterministic)
-        self.previous = np.clip(np.asarray(a, dtype=float).reshape(len(obs_list), -1), -1.0, 1.0)
+        self.previous = np.asarray(a, dtype=float).reshape(len(obs_list), -1)
         actions = np.stack([self.decoder(ai, o) for ai, o in zip(a, obs_list, strict=True)])
         return (actions if batched else actions[0]), state
 

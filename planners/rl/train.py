@@ -415,10 +415,10 @@ def _load_weights(model, path: Path, cfg: AlgoConfig | None = None) -> None:
     """`path`'s parameters into `model`: every state dict SB3 saves (policy, optimisers),
     exactly matched, and its tensors (SAC's log_ent_coef), which `set_parameters` skips.
 
-    If `cfg` (the new run's config) asks for a finer lidar image than the checkpoint's
-    JSON records, the first-layer weights are spread over the finer cells
-    (`planners.rl.transfer`) and the optimisers start afresh (their moments have the
-    old shapes)."""
+    If `cfg` (the new run's config) asks for a richer observation than the checkpoint's
+    JSON records (a finer lidar image, added blocks), the first-layer weights are carried
+    over by `planners.rl.transfer` and the optimisers start afresh (their moments have
+    the old shapes)."""
     from stable_baselines3.common.save_util import load_from_zip_file, recursive_setattr
 
     _, params, variables = load_from_zip_file(path, device="cpu")
@@ -429,7 +429,7 @@ def _load_weights(model, path: Path, cfg: AlgoConfig | None = None) -> None:
 
         if cfg.policy.extractor != "mlp":
             raise ValueError(
-                "init_from with a finer lidar image needs the mlp extractor, "
+                "init_from with a richer observation needs the mlp extractor, "
                 f"not {cfg.policy.extractor!r}"
             )
         expected = model.policy.state_dict()

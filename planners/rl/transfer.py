@@ -66,12 +66,12 @@ def _column_sources(old: ObsConfig, new: ObsConfig, fe: int, fa: int):
     after_vec = n_old + N_VEC
     if new.previous_action:
         k = torch.arange(N_PREVIOUS)
-        source.append(after_vec + k if old.previous_action else k * 0)
+        source.append(after_vec + k if old.previous_action else torch.zeros_like(k))
         weight.append(torch.full((N_PREVIOUS,), 1.0 if old.previous_action else 0.0))
     if new.near_field:
         start = after_vec + (N_PREVIOUS if old.previous_action else 0)
-        source.append(start + cells if old.near_field else cells * 0)
-        weight.append(share if old.near_field else share * 0)
+        source.append(start + cells if old.near_field else torch.zeros_like(cells))
+        weight.append(share if old.near_field else torch.zeros_like(share))
     return torch.cat(source), torch.cat(weight)
 
 

@@ -216,7 +216,7 @@ class LearningEnv(gym.Wrapper):
             raise RuntimeError("LearningEnv.step called before reset")
         raw, reward, terminated, truncated, info = self.env.step(self.decoder(action, self._raw))
         self._raw = raw
-        self._previous = np.clip(np.asarray(action, dtype=float).reshape(N_PREVIOUS), -1.0, 1.0)
+        self._previous = np.array(action, dtype=float)  # previous_features clips it
         return self.encoder(raw, self._previous), reward, terminated, truncated, info
 
 
