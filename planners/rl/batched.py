@@ -24,6 +24,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from planners.rl.config import ObsConfig, RewardConfig
+from planners.rl.replay import FailureReplayMix
 from planners.rl.wrappers import (
     N_PREVIOUS,
     TRAIN_SEED_LOW,
@@ -194,6 +195,7 @@ class BatchedLearningVecEnv(VecEnvWrapper):
         self._bounds = self.vec.world_bounds()  # the finishing episodes' bounds
         self._names = self.vec.scenario_names
         self._index = self.vec.scenario_index.copy()
+        self._specs = list(self.vec.specs)  # the finishing episodes' scenarios
         self._actions = np.array(actions, dtype=float).reshape(-1, N_PREVIOUS)
         self.venv.step_async(decode_actions(actions, self._raw["state"][:, 6:10]))
 
@@ -239,6 +241,10 @@ class BatchedLearningVecEnv(VecEnvWrapper):
                 "collision": bool(collision[i]),
             }
         self._env_ret[done_idx], self._shaped_ret[done_idx], self._len[done_idx] = 0.0, 0.0, 0
+        mix = self.vec.scenario_mix
+        if isinstance(mix, FailureReplayMix):
+            for i in done_idx[collision[done_idx]]:
+                mix.record(self._index[i], self._specs[i])
         # the next episodes start from the new first observations
         self._dist = np.linalg.norm(np.asarray(raw["goal"], dtype=float), axis=1)
         self._clearance = np.where(dones, np.inf, clearance)
@@ -257,17 +263,19 @@ def make_batched_vec_env(
     weights: Sequence[float] | None = None,
     num_threads: int | None = 1,
     contact_margin: float = 0.0,
+    failure_replay: float = 0.0,
 ) -> BatchedLearningVecEnv:
     """`num_envs` worlds drawing from the mix of `scenarios` (names; per-name generator
     parameters in `env_kwargs`), wrapped for SB3 training. `num_threads`: numba threads.
     `contact_margin` (m): training worlds count a distance <= it as a collision
-    (`DroneNavVectorEnv`); evaluations stay exact."""
+    (`DroneNavVectorEnv`); evaluations stay exact. `failure_replay`: probability that a new
+    episode re-flies a recent collision scenario (`replay.FailureReplayMix`; 0: never)."""
     from sh_gym.batched.mix import ScenarioMix
     from sh_gym.batched.sb3 import SB3VecEnv
     from sh_gym.batched.vector_env import DroneNavVectorEnv
 
-    mix = ScenarioMix(tuple(scenarios), None if weights is None else tuple(weights),
-                      dict(env_kwargs or {}))  # fmt: skip
+    args = (tuple(scenarios), None if weights is None else tuple(weights), dict(env_kwargs or {}))
+    mix = FailureReplayMix(*args, replay=failure_replay) if failure_replay else ScenarioMix(*args)
     vec = DroneNavVectorEnv(num_envs, mix, autoreset_mode="same_step", num_threads=num_threads,
                             contact_margin=contact_margin)  # fmt: skip
     return BatchedLearningVecEnv(SB3VecEnv(vec), obs_cfg, reward_cfg)

@@ -46,6 +46,9 @@ def _train_parser() -> argparse.ArgumentParser:
     p.add_argument("--contact-margin", type=float, default=0.0,
                    help="batched: training worlds count a distance <= this (m) from an "
                         "obstacle as a collision (0: exact contact)")  # fmt: skip
+    p.add_argument("--failure-replay", type=float, default=0.0,
+                   help="batched: probability that a new training episode re-flies one of the "
+                        "last 256 that collided (0: never)")  # fmt: skip
     p.add_argument("--eval-freq", type=int, default=10_000, help="env steps between evals")
     p.add_argument("--eval-seeds", type=int, default=8, help="held-out seeds per scenario")
     p.add_argument("--checkpoint-freq", type=int, default=25_000)
@@ -100,6 +103,7 @@ def train_main(argv: list[str] | None = None) -> int:
         num_threads=args.num_threads,
         init_from=args.init_from,
         contact_margin=args.contact_margin,
+        failure_replay=args.failure_replay,
     )
     return 0
 

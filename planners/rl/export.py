@@ -82,6 +82,7 @@ def export_checkpoint(
         "which": str(which),
         "init_from": state.get("init_from"),
         "contact_margin": state.get("contact_margin", 0.0),
+        "failure_replay": state.get("failure_replay", 0.0),
         "git_commit": git_commit(),
         "last_eval": _last_eval(run),
     }

@@ -87,6 +87,8 @@ class RunSpec:
     contact_margin: m (batched only): training worlds count a distance <= it from an
     obstacle as a collision (`sh_gym.batched.DroneNavVectorEnv`); 0 is the exact contact.
     Training-time evaluations stay exact.
+    failure_replay: probability in [0, 1) (batched only) that a new training episode
+    re-flies one of the last 256 that collided (`planners.rl.replay.FailureReplayMix`).
     """
 
     algo: str
@@ -107,6 +109,7 @@ class RunSpec:
     num_threads: int = 1
     init_from: Path | None = None
     contact_margin: float = 0.0
+    failure_replay: float = 0.0
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -120,6 +123,11 @@ class RunSpec:
             raise ValueError(f"contact_margin must be >= 0 m, got {self.contact_margin!r}")
         if self.contact_margin and self.backend != "batched":
             raise ValueError("contact_margin needs backend='batched'")
+        object.__setattr__(self, "failure_replay", float(self.failure_replay))
+        if not 0.0 <= self.failure_replay < 1.0:
+            raise ValueError(f"failure_replay must be in [0, 1), got {self.failure_replay!r}")
+        if self.failure_replay and self.backend != "batched":
+            raise ValueError("failure_replay needs backend='batched'")
         if self.scenario_weights is not None:
             w = tuple(float(x) for x in self.scenario_weights)
             if len(w) != len(self.scenarios):
@@ -167,7 +175,7 @@ def make_vec_env(spec: RunSpec, cfg: AlgoConfig) -> VecEnv:
         weights = spec.curriculum[0][1] if spec.curriculum else spec.scenario_weights
         return make_batched_vec_env(spec.scenarios, spec.n_envs, cfg.obs, cfg.reward,
                                     spec.env_kwargs, weights, spec.num_threads,
-                                    spec.contact_margin)  # fmt: skip
+                                    spec.contact_margin, spec.failure_replay)  # fmt: skip
     fns = [_env_factory(spec, cfg) for _ in range(spec.n_envs)]
     return SubprocVecEnv(fns) if spec.n_envs > 1 else DummyVecEnv(fns)
 
@@ -202,6 +210,7 @@ class TrainingRun:
                 "scenario_weights": spec.scenario_weights,
                 "curriculum": [[t, list(w)] for t, w in spec.curriculum],
                 "contact_margin": spec.contact_margin,
+                "failure_replay": spec.failure_replay,
                 "config": config_to_dict(self.cfg),
                 "training_time_s": 0.0,
                 "cpu_time_s": 0.0,
@@ -220,6 +229,12 @@ class TrainingRun:
             raise ValueError(
                 f"{self.out} was trained with contact_margin "
                 f"{self.state.get('contact_margin', 0.0)} m, not {spec.contact_margin} m; "
+                "use a new --out"
+            )
+        if float(self.state.get("failure_replay", 0.0)) != spec.failure_replay:
+            raise ValueError(
+                f"{self.out} was trained with failure_replay "
+                f"{self.state.get('failure_replay', 0.0)}, not {spec.failure_replay}; "
                 "use a new --out"
             )
         self._t0, self._c0 = time.monotonic(), time.process_time()
@@ -289,6 +304,7 @@ class TrainingRun:
             "scenario_weights": spec.scenario_weights,
             "curriculum": [[t, list(w)] for t, w in spec.curriculum],
             "contact_margin": spec.contact_margin,
+            "failure_replay": spec.failure_replay,
             "env_kwargs": spec.env_kwargs,
             "backend": spec.backend,
             "n_envs": spec.n_envs,
