@@ -67,8 +67,12 @@ class RLPlanner:
         deterministic: bool = True,
     ) -> tuple[np.ndarray, Any]:
         lidar = np.asarray(observation["lidar"])
-        if self.encoder is None or (episode_start is not None and np.any(episode_start)):
+        starts = None if episode_start is None else np.asarray(episode_start, bool).reshape(-1)
+        if self.encoder is None or (starts is not None and starts.any()):
+            kept = self.previous
             self.reset()
+            if kept is not None and len(starts) == len(kept):  # a batch: only these restart
+                self.previous = np.where(starts[:, None], 0.0, kept)
         batched = lidar.ndim == 2
         obs_list = (
             [{k: np.asarray(v)[i] for k, v in observation.items()} for i in range(lidar.shape[0])]

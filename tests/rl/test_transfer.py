@@ -175,7 +175,15 @@ def test_a_richer_observation_starts_from_a_plain_checkpoint_acting_as_it_did(
         obs, *_ = env.step(action)
     if new_obs.previous_action:  # the planner remembers the action it took, heading frame
         x_next = planner.encoder(obs, planner.previous[0])
-        assert np.abs(x_next[-3:]).max() > 0
+        cols = slice(new_obs.n_elevation * new_obs.n_azimuth + 13, None)
+        assert np.abs(x_next[cols][:3]).max() > 0
+        # a batch forgets the previous action only of the worlds whose episode starts
+        seen, real = [], planner.model.predict
+        planner.model.predict = lambda x, **kw: (seen.append(x.copy()), real(x, **kw))[1]
+        both = {k: np.stack([v, v]) for k, v in obs.items()}
+        planner.predict(both)
+        planner.predict(both, episode_start=np.array([True, False]))
+        assert not seen[1][0, cols][:3].any() and seen[1][1, cols][:3].any()
     env.close()
 
 
