@@ -206,6 +206,10 @@ class PPOConfig:
         `log_std_init` instead of keeping the checkpoint's. The shipped PPO's std stayed at
         about 0.3 of v_max per axis through every fine-tune (ent_coef 0): its training
         flights are that much noisier than the deterministic flights it is judged on.
+    reset_optimizer: a run started from a checkpoint starts Adam afresh instead of with
+        the checkpoint's moments. Adam's second moments track the size of the (clipped)
+        gradients: a fine-tune that changes it, e.g. with another max_grad_norm, would
+        otherwise take steps many times learning_rate until they catch up.
     """
 
     learning_rate: float = 3e-4
@@ -220,6 +224,7 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     log_std_init: float = -0.5
     reset_log_std: bool = False
+    reset_optimizer: bool = False
     obs: ObsConfig = field(default_factory=ObsConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)

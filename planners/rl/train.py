@@ -349,6 +349,11 @@ class TrainingRun:
             if isinstance(self.cfg, PPOConfig) and self.cfg.reset_log_std:
                 with torch.no_grad():
                     model.policy.log_std.fill_(self.cfg.log_std_init)
+            if isinstance(self.cfg, PPOConfig) and self.cfg.reset_optimizer:
+                pol = model.policy
+                pol.optimizer = pol.optimizer_class(
+                    pol.parameters(), lr=model.lr_schedule(1.0), **pol.optimizer_kwargs
+                )
         return model
 
     def train(self):

@@ -259,6 +259,27 @@ def test_reset_log_std_starts_a_fine_tune_at_log_std_init_and_keeps_the_rest(tmp
     assert not torch.equal(src["log_std"], torch.full_like(src["log_std"], -2.0))
 
 
+def test_reset_optimizer_starts_adam_afresh_and_keeps_the_weights(tmp_path):
+    cfg = PPOConfig(n_steps=16, batch_size=64, n_epochs=1, policy=PolicyConfig(net_arch=(16,)))
+    kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
+              checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
+    train("ppo", MIX, 64, tmp_path / "base", cfg, **kw)
+    ckpt = tmp_path / "base" / "last_model.zip"
+    models = {}
+    for reset in (False, True):
+        tuned = dataclasses.replace(cfg, max_grad_norm=10.0, reset_optimizer=reset)
+        spec = RunSpec("ppo", tuple(MIX), 64, tmp_path / f"opt{reset}", init_from=ckpt, **kw)
+        models[reset] = TrainingRun(spec, tuned).build_model(make_vec_env(spec, tuned))
+    kept, fresh = models[False].policy, models[True].policy
+    assert len(kept.optimizer.state) > 0 and len(fresh.optimizer.state) == 0
+    assert fresh.optimizer.param_groups[0]["lr"] == kept.optimizer.param_groups[0]["lr"]
+    params = dict(fresh.named_parameters())
+    assert all(torch.equal(p, params[k]) for k, p in kept.named_parameters())
+    assert {id(p) for g in fresh.optimizer.param_groups for p in g["params"]} == {
+        id(p) for p in fresh.parameters()
+    }
+
+
 def test_the_pybullet_training_stack_feeds_back_the_agents_last_action():
     from planners.rl.wrappers import make_learning_env
 
