@@ -35,4 +35,4 @@ for it in range(int(sys.argv[2]) if len(sys.argv) > 2 else 2):
         model.policy.zero_grad(); (model.vf_coef * vl).backward()
         gv = torch.sqrt(sum((p.grad**2).sum() for p in model.policy.parameters() if p.grad is not None))
         tot = torch.sqrt(gp**2 + gv**2)
-        print(f"  |g_policy| {gp:.3f}  |vf_coef*g_value| {gv:.3f}  value loss {vl:.2f}  clip scale {min(1, 0.5/float(tot)):.3f}")
+        print(f"  |g_policy| {gp:.3f}  |vf_coef*g_value| {gv:.3f}  value loss {vl:.2f}  clip scale at 0.5 {min(1, 0.5/float(tot)):.3f}, at this config's {model.max_grad_norm} {min(1, model.max_grad_norm/float(tot)):.3f}")
