@@ -249,7 +249,10 @@ def corridor(rng: np.random.Generator, p: CorridorParams) -> ScenarioSpec:
                 Box(
                     _v(mid[0], mid[1], p.ceiling / 2),
                     _v(length / 2, t / 2, p.ceiling / 2),
-                    yaw=float(np.arctan2(dv[1], dv[0])),
+                    # libm's atan2, not numpy's: numpy dispatches arctan2 to a SIMD kernel
+                    # on AVX-512 CPUs whose last bit differs, and scenarios must not depend
+                    # on the CPU that draws them
+                    yaw=math.atan2(float(dv[1]), float(dv[0])),
                 )
             )
     lo = np.min([geometry.aabb(w)[0] for w in walls], axis=0)
