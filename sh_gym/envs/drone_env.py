@@ -147,7 +147,7 @@ class DroneNavEnv(gym.Env):
       2.3 s (return +0.17 against -10 for a crash). The ids gained a batched
       `vector_entry_point` (`sh_gym.batched`); dynamics and observations are unchanged.
       Later in v1, no bump: Corridor's wall yaws come from libm's atan2, the same on every
-      CPU (numpy's AVX-512 kernel differed in the last bit on 76 of the fixture's 200 seeds).
+      CPU (numpy's, dispatched by CPU, differed in the last bit on 76 of the fixture's 200 seeds).
     - v0: initial release.
     """
 

@@ -249,9 +249,8 @@ def corridor(rng: np.random.Generator, p: CorridorParams) -> ScenarioSpec:
                 Box(
                     _v(mid[0], mid[1], p.ceiling / 2),
                     _v(length / 2, t / 2, p.ceiling / 2),
-                    # libm's atan2, not numpy's: numpy dispatches arctan2 to a SIMD kernel
-                    # on AVX-512 CPUs whose last bit differs, and scenarios must not depend
-                    # on the CPU that draws them
+                    # libm's atan2, not numpy's: numpy dispatches arctan2 by CPU (SIMD kernels
+                    # whose last bit differs), and scenarios must not depend on the CPU
                     yaw=math.atan2(float(dv[1]), float(dv[0])),
                 )
             )
