@@ -225,18 +225,13 @@ class TrainingRun:
                 f"{self.out} holds a {self.state.get('backend', 'pybullet')!r} run, "
                 f"not {spec.backend!r}; use a new --out"
             )
-        if float(self.state.get("contact_margin", 0.0)) != spec.contact_margin:
-            raise ValueError(
-                f"{self.out} was trained with contact_margin "
-                f"{self.state.get('contact_margin', 0.0)} m, not {spec.contact_margin} m; "
-                "use a new --out"
-            )
-        if float(self.state.get("failure_replay", 0.0)) != spec.failure_replay:
-            raise ValueError(
-                f"{self.out} was trained with failure_replay "
-                f"{self.state.get('failure_replay', 0.0)}, not {spec.failure_replay}; "
-                "use a new --out"
-            )
+        for name, unit in (("contact_margin", " m"), ("failure_replay", "")):
+            saved, asked = float(self.state.get(name, 0.0)), getattr(spec, name)
+            if saved != asked:
+                raise ValueError(
+                    f"{self.out} was trained with {name} {saved}{unit}, not {asked}{unit}; "
+                    "use a new --out"
+                )
         self._t0, self._c0 = time.monotonic(), time.process_time()
         self._time_before = float(self.state["training_time_s"])
         self._cpu_before = float(self.state.get("cpu_time_s", 0.0))

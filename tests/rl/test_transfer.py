@@ -16,6 +16,7 @@ from planners.rl.batched import BatchedObservationEncoder  # noqa: E402
 from planners.rl.config import ObsConfig, PolicyConfig, PPOConfig, SACConfig  # noqa: E402
 from planners.rl.train import RunSpec, TrainingRun, make_vec_env, train  # noqa: E402
 from planners.rl.transfer import refine_lidar_weights, refinement_factors  # noqa: E402
+from planners.rl.wrappers import N_VEC  # noqa: E402
 from sh_gym.batched.mix import ScenarioMix  # noqa: E402
 from sh_gym.batched.vector_env import DroneNavVectorEnv  # noqa: E402
 
@@ -175,7 +176,7 @@ def test_a_richer_observation_starts_from_a_plain_checkpoint_acting_as_it_did(
         obs, *_ = env.step(action)
     if new_obs.previous_action:  # the planner remembers the action it took, heading frame
         x_next = planner.encoder(obs, planner.previous[0])
-        cols = slice(new_obs.n_elevation * new_obs.n_azimuth + 13, None)
+        cols = slice(new_obs.n_elevation * new_obs.n_azimuth + N_VEC, None)
         assert np.abs(x_next[cols][:3]).max() > 0
         # a batch forgets the previous action only of the worlds whose episode starts
         seen, real = [], planner.model.predict
@@ -240,19 +241,29 @@ def test_the_previous_action_is_each_worlds_last_action_and_zero_after_a_restart
     pb.close()
 
 
-def test_reset_log_std_starts_a_fine_tune_at_log_std_init_and_keeps_the_rest(tmp_path):
-    from stable_baselines3 import PPO
-
+def _tiny_ppo_checkpoint(tmp_path):
+    """A 64-step PPO run on MIX: (its config, the run's keywords, its last checkpoint)."""
     cfg = PPOConfig(n_steps=16, batch_size=64, n_epochs=1, policy=PolicyConfig(net_arch=(16,)))
     kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
               checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
     train("ppo", MIX, 64, tmp_path / "base", cfg, **kw)
-    ckpt = tmp_path / "base" / "last_model.zip"
+    return cfg, kw, tmp_path / "base" / "last_model.zip"
+
+
+def _fine_tuned_model(out, cfg, kw, ckpt):
+    """The model a new run at `out` with `cfg` starts from `ckpt` with (not trained)."""
+    spec = RunSpec("ppo", tuple(MIX), 64, out, init_from=ckpt, **kw)
+    return TrainingRun(spec, cfg).build_model(make_vec_env(spec, cfg))
+
+
+def test_reset_log_std_starts_a_fine_tune_at_log_std_init_and_keeps_the_rest(tmp_path):
+    from stable_baselines3 import PPO
+
+    cfg, kw, ckpt = _tiny_ppo_checkpoint(tmp_path)
     src = PPO.load(ckpt, device="cpu").policy.state_dict()
     for reset in (False, True):
         tuned = dataclasses.replace(cfg, log_std_init=-2.0, reset_log_std=reset)
-        spec = RunSpec("ppo", tuple(MIX), 64, tmp_path / f"ft{reset}", init_from=ckpt, **kw)
-        got = TrainingRun(spec, tuned).build_model(make_vec_env(spec, tuned)).policy.state_dict()
+        got = _fine_tuned_model(tmp_path / f"ft{reset}", tuned, kw, ckpt).policy.state_dict()
         want = torch.full_like(src["log_std"], -2.0) if reset else src["log_std"]
         torch.testing.assert_close(got["log_std"], want, rtol=0, atol=0)
         assert all(torch.equal(v, src[k]) for k, v in got.items() if k != "log_std")
@@ -260,16 +271,11 @@ def test_reset_log_std_starts_a_fine_tune_at_log_std_init_and_keeps_the_rest(tmp
 
 
 def test_reset_optimizer_starts_adam_afresh_and_keeps_the_weights(tmp_path):
-    cfg = PPOConfig(n_steps=16, batch_size=64, n_epochs=1, policy=PolicyConfig(net_arch=(16,)))
-    kw = dict(n_envs=4, backend="batched", eval_freq=10_000, n_eval_seeds=1,
-              checkpoint_freq=10_000, progress=False, env_kwargs=SHORT)  # fmt: skip
-    train("ppo", MIX, 64, tmp_path / "base", cfg, **kw)
-    ckpt = tmp_path / "base" / "last_model.zip"
+    cfg, kw, ckpt = _tiny_ppo_checkpoint(tmp_path)
     models = {}
     for reset in (False, True):
         tuned = dataclasses.replace(cfg, max_grad_norm=10.0, reset_optimizer=reset)
-        spec = RunSpec("ppo", tuple(MIX), 64, tmp_path / f"opt{reset}", init_from=ckpt, **kw)
-        models[reset] = TrainingRun(spec, tuned).build_model(make_vec_env(spec, tuned))
+        models[reset] = _fine_tuned_model(tmp_path / f"opt{reset}", tuned, kw, ckpt)
     kept, fresh = models[False].policy, models[True].policy
     assert len(kept.optimizer.state) > 0 and len(fresh.optimizer.state) == 0
     assert fresh.optimizer.param_groups[0]["lr"] == kept.optimizer.param_groups[0]["lr"]
